@@ -1,0 +1,145 @@
+//! Sorted per-horizon score columns: quantile tables and per-cell confidence (paper Sec. 2.1).
+//!
+//! The confidence that a place with clearance `d` is safe at horizon `t` is
+//!
+//! ```text
+//! c(d, t) = #{ j : R_j(t) <= d } / (n + 1)      (finite-sample valid, the default)
+//! c(d, t) = #{ j : R_j(t) <= d } / n            (the paper's form, ConfidenceForm::Paper)
+//! ```
+//!
+//! With each column sorted once, a query is one binary search: O(log n). The inverse question,
+//! "what clearance gives confidence >= c?", is answered by [`CalibratedScores::radius`] with one
+//! order statistic, which is how the planners turn confidence levels into inflation radii.
+
+use crate::error::{ConformalError, Result};
+use crate::levels::{ConfidenceForm, min_count};
+use crate::miscoverage::Miscoverage;
+use crate::quantile::{Quantile, order_statistic};
+use crate::scores::ScoreTable;
+
+/// Calibration scores with every horizon's column sorted ascending.
+#[derive(Debug, Clone)]
+pub struct CalibratedScores {
+    columns: Vec<Vec<f64>>,
+    samples: usize,
+}
+
+impl CalibratedScores {
+    /// Sorts each column of `table`.
+    pub fn new(table: &ScoreTable) -> Self {
+        let columns = (1..=table.horizons())
+            .map(|t| {
+                let mut c = table.column(t);
+                c.sort_by(f64::total_cmp);
+                c
+            })
+            .collect();
+        Self {
+            columns,
+            samples: table.samples(),
+        }
+    }
+
+    /// Number of calibration samples `n`.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Number of horizons `K`.
+    pub fn horizons(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// The sorted column used at time `t`: column `min(t, K)`, and column 1 for `t = 0`.
+    pub fn column(&self, t: usize) -> &[f64] {
+        &self.columns[t.clamp(1, self.columns.len()) - 1]
+    }
+
+    /// `#{j : R_j(t) <= d}` by binary search (0 for a NaN `d`).
+    pub fn count_le(&self, t: usize, d: f64) -> usize {
+        if d.is_nan() {
+            return 0;
+        }
+        self.column(t).partition_point(|&x| x <= d)
+    }
+
+    /// The confidence `c(d, t)` of a clearance `d` at time `t`, see the module docs.
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_conformal::{CalibratedScores, ConfidenceForm, ScoreTable};
+    /// let table = ScoreTable::from_rows(&[[0.1], [0.2], [0.3], [0.4]])?;
+    /// let cal = CalibratedScores::new(&table);
+    /// assert_eq!(cal.confidence(1, 0.25, ConfidenceForm::FiniteSample), 2.0 / 5.0);
+    /// assert_eq!(cal.confidence(1, 0.25, ConfidenceForm::Paper), 2.0 / 4.0);
+    /// assert_eq!(cal.confidence(7, 1.0, ConfidenceForm::FiniteSample), 4.0 / 5.0);
+    /// # Ok::<(), cpnav_conformal::ConformalError>(())
+    /// ```
+    pub fn confidence(&self, t: usize, d: f64, form: ConfidenceForm) -> f64 {
+        form.confidence(self.count_le(t, d), self.samples)
+    }
+
+    /// The smallest clearance whose confidence at time `t` is `>= level`: the `k`-th smallest
+    /// score with `k` from [`min_count`]; infinite if no clearance reaches `level`.
+    ///
+    /// `confidence(t, d) >= level` holds exactly when `d >= radius(t, level)`.
+    pub fn radius(&self, t: usize, level: f64, form: ConfidenceForm) -> Quantile {
+        match min_count(level, self.samples, form) {
+            Some(k) => order_statistic(self.column(t), k),
+            None => Quantile::Infinite,
+        }
+    }
+
+    /// The split-conformal quantile of horizon `t` at miscoverage `a`.
+    pub fn quantile(&self, t: usize, miscoverage: Miscoverage) -> Quantile {
+        order_statistic(self.column(t), miscoverage.rank(self.samples))
+    }
+
+    /// Quantiles for every horizon `1..=K` at one miscoverage.
+    pub fn quantiles(&self, miscoverage: Miscoverage) -> Vec<Quantile> {
+        (1..=self.horizons())
+            .map(|t| self.quantile(t, miscoverage))
+            .collect()
+    }
+
+    /// The quantile table across horizons and a set of miscoverage levels (the paper's
+    /// quantile-table figure).
+    ///
+    /// # Errors
+    /// [`ConformalError::Shape`] for an empty set of levels.
+    pub fn quantile_table(&self, miscoverages: &[Miscoverage]) -> Result<QuantileTable> {
+        if miscoverages.is_empty() {
+            return Err(ConformalError::Shape("no miscoverage levels".into()));
+        }
+        let values = miscoverages.iter().map(|&a| self.quantiles(a)).collect();
+        Ok(QuantileTable {
+            samples: self.samples,
+            miscoverages: miscoverages.to_vec(),
+            values,
+        })
+    }
+}
+
+/// Conformal quantiles for several miscoverage levels (rows) and horizons (columns).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct QuantileTable {
+    /// Calibration size `n`.
+    pub samples: usize,
+    /// The miscoverage of each row.
+    pub miscoverages: Vec<Miscoverage>,
+    /// `values[l][t - 1]` is the quantile at `miscoverages[l]`, horizon `t`.
+    pub values: Vec<Vec<Quantile>>,
+}
+
+impl QuantileTable {
+    /// The quantile at row `level` and horizon `t` (1-based, clamped to `1..=K`).
+    pub fn get(&self, level: usize, t: usize) -> Quantile {
+        let row = &self.values[level];
+        row[t.clamp(1, row.len()) - 1]
+    }
+
+    /// Number of horizons.
+    pub fn horizons(&self) -> usize {
+        self.values.first().map(Vec::len).unwrap_or(0)
+    }
+}

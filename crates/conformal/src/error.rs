@@ -1,0 +1,78 @@
+//! The error type of this crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when building conformal objects from user input.
+#[derive(Debug, thiserror::Error)]
+pub enum ConformalError {
+    /// A miscoverage outside the open interval (0, 1), or one that cannot be read.
+    #[error("miscoverage {value} is not in the open interval (0, 1)")]
+    MiscoverageOutOfRange {
+        /// The offending value as written.
+        value: String,
+    },
+    /// A miscoverage whose text is not a decimal number.
+    #[error("miscoverage {value:?} is not a decimal number (e.g. 0.05 or 5e-2)")]
+    MiscoverageSyntax {
+        /// The offending text.
+        value: String,
+    },
+    /// A confidence level outside (0, 1].
+    #[error("confidence level {value} is not in (0, 1]")]
+    ConfidenceOutOfRange {
+        /// The offending value.
+        value: f64,
+    },
+    /// A score that is NaN, infinite or negative.
+    #[error(
+        "score at sample {sample}, horizon {horizon} is {value}: scores must be finite and >= 0"
+    )]
+    BadScore {
+        /// 0-based sample (row) index.
+        sample: usize,
+        /// 1-based horizon (column) index.
+        horizon: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// Rows of different lengths, no rows, or no columns.
+    #[error("score table shape: {0}")]
+    Shape(String),
+    /// A weight that is NaN, infinite or negative, or weights that do not match the scores.
+    #[error("weights: {0}")]
+    BadWeights(String),
+    /// A parameter of an online method out of range.
+    #[error("parameter {name} = {value}: {reason}")]
+    BadParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// A malformed CSV file, with the place of the fault.
+    #[error("{file}: line {line}, column {column}: {message}")]
+    Csv {
+        /// The file (or `<input>` for a reader).
+        file: PathBuf,
+        /// 1-based line number.
+        line: u64,
+        /// 1-based column number (0 when the fault is the whole row).
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// An I/O failure reading or writing a file.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Result alias of this crate.
+pub type Result<T, E = ConformalError> = std::result::Result<T, E>;

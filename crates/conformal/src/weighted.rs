@@ -1,0 +1,102 @@
+//! Weighted split conformal prediction (Barber, Candes, Ramdas, Tibshirani 2023).
+//!
+//! For non-exchangeable data (drift, recency), calibration sample `j` gets a fixed weight
+//! `w_j >= 0` and the test point a weight `w_{n+1}` whose mass sits at `+infinity`:
+//!
+//! ```text
+//! p_j = w_j / (sum_i w_i + w_{n+1})
+//! C   = Quantile_{1-a}( sum_j p_j delta_{R_j} + p_{n+1} delta_{+inf} )
+//!     = the smallest R_(k) with sum_{i <= k} p_(i) >= 1 - a, or +inf if none
+//! ```
+//!
+//! With all weights equal to one this is exactly split CP (rank `ceil((n+1)(1-a))`). The
+//! cumulative sum is compared with a relative slack of `1e-12` so that equal weights reproduce
+//! the exact integer rank despite rounding in the sum.
+
+use crate::error::{ConformalError, Result};
+use crate::miscoverage::Miscoverage;
+use crate::quantile::{Quantile, check_scores};
+
+const SLACK: f64 = 1e-12;
+
+/// The weighted conformal quantile.
+///
+/// # Arguments
+/// * `scores`: calibration scores `R_1..R_n` (finite, `>= 0`).
+/// * `weights`: one weight `>= 0` per score, not all zero together with `test_weight`.
+/// * `test_weight`: the test point's weight `w_{n+1} >= 0` (placed at `+infinity`).
+///
+/// # Errors
+/// [`ConformalError::BadWeights`] for mismatched lengths, negative or non-finite weights, or a
+/// zero total; [`ConformalError::BadScore`] for bad scores.
+///
+/// # Example
+/// ```
+/// use cpnav_conformal::{weighted_quantile, split_conformal_quantile, Miscoverage};
+/// let scores = [0.5, 0.1, 0.4, 0.2, 0.3];
+/// let a = Miscoverage::new(0.2)?;
+/// let equal = weighted_quantile(&scores, &[1.0; 5], 1.0, a)?;
+/// assert_eq!(equal, split_conformal_quantile(&scores, a)?);
+/// // Heavier weight on the recent (last) samples moves the quantile toward them.
+/// let recent = weighted_quantile(&scores, &[0.1, 0.1, 1.0, 1.0, 1.0], 1.0, a)?;
+/// assert_eq!(recent.finite(), Some(0.4));
+/// # Ok::<(), cpnav_conformal::ConformalError>(())
+/// ```
+pub fn weighted_quantile(
+    scores: &[f64],
+    weights: &[f64],
+    test_weight: f64,
+    miscoverage: Miscoverage,
+) -> Result<Quantile> {
+    if scores.len() != weights.len() {
+        return Err(ConformalError::BadWeights(format!(
+            "{} scores but {} weights",
+            scores.len(),
+            weights.len()
+        )));
+    }
+    if scores.is_empty() {
+        return Err(ConformalError::Shape("no calibration scores".into()));
+    }
+    check_scores(scores, 1)?;
+    if let Some(w) = weights
+        .iter()
+        .chain(std::iter::once(&test_weight))
+        .find(|w| !(w.is_finite() && **w >= 0.0))
+    {
+        return Err(ConformalError::BadWeights(format!(
+            "weight {w} is not finite and >= 0"
+        )));
+    }
+    let total: f64 = weights.iter().sum::<f64>() + test_weight;
+    if total <= 0.0 {
+        return Err(ConformalError::BadWeights("all weights are zero".into()));
+    }
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    order.sort_by(|&i, &j| scores[i].total_cmp(&scores[j]));
+    let target = miscoverage.confidence() * total * (1.0 - SLACK);
+    let mut cumulative = 0.0;
+    for &i in &order {
+        cumulative += weights[i];
+        if cumulative >= target {
+            return Ok(Quantile::Finite(scores[i]));
+        }
+    }
+    Ok(Quantile::Infinite)
+}
+
+/// Recency weights `w_j = decay^(n - j)` for `j = 1..n` (the newest sample has weight 1), the
+/// choice Barber et al. use for drifting data.
+///
+/// # Errors
+/// [`ConformalError::BadParameter`] unless `0 < decay <= 1`.
+pub fn recency_weights(n: usize, decay: f64) -> Result<Vec<f64>> {
+    if !(decay > 0.0 && decay <= 1.0) {
+        return Err(ConformalError::BadParameter {
+            name: "decay",
+            value: decay,
+            reason: "must be in (0, 1]",
+        });
+    }
+    Ok((0..n).map(|j| decay.powi((n - 1 - j) as i32)).collect())
+}

@@ -1,0 +1,1 @@
+//! Cross-crate and CLI end-to-end tests of cpnav live in `tests/`.
