@@ -1,8 +1,8 @@
 //! Quantile table: n = 1000 samples x 50 horizons x 5 levels.
-#![expect(missing_docs, reason = "criterion generates the entry point")]
 
 use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
 use rand::{RngExt, SeedableRng};
 
 fn table(n: usize, k: usize) -> ScoreTable {

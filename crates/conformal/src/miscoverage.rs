@@ -1,8 +1,8 @@
 //! The miscoverage rate as an exact rational number.
 //!
 //! The split-conformal rank is `r = ceil((n + 1)(1 - a))`. Computing it in floating point is
-//! wrong for many pairs: `(1000 + 1) * (1 - 0.1)` is `900.9000000000001` in f64, fine, but
-//! `(19 + 1) * (1 - 0.05)` is `19.000000000000004`, whose ceiling is 20, not 19. This module
+//! wrong for many pairs: `(999 + 1) * (1 - 0.059)` is `941.0000000000001` in f64, whose ceiling
+//! is 942, not the exact 941 (2388 such pairs with three-decimal `a` and `n < 2000`). This module
 //! stores `a = num / den` exactly (from its decimal text, `0.3` is `3/10`) and computes the rank
 //! in integer arithmetic.
 
@@ -222,9 +222,11 @@ mod tests {
 
     #[test]
     fn rank_where_the_float_formula_is_off_by_one() {
+        // float: (999+1)*(1-0.059) = 941.0000000000001 -> 942; exact: 941
+        assert_eq!(((999.0 + 1.0) * (1.0_f64 - 0.059)).ceil() as usize, 942);
+        assert_eq!(Miscoverage::new(0.059).unwrap().rank(999), 941);
+        assert_eq!(Miscoverage::new(0.172).unwrap().rank(249), 207);
         let a = Miscoverage::new(0.05).unwrap();
-        // float: (19+1)*(1-0.05) = 19.000000000000004 -> 20; exact: 19
-        assert!(((19.0 + 1.0) * (1.0_f64 - 0.05)).ceil() as usize == 20);
         assert_eq!(a.rank(19), 19);
         assert_eq!(a.min_samples(), 19);
         assert_eq!(a.rank(18), 19);

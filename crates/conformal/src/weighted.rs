@@ -34,10 +34,11 @@ const SLACK: f64 = 1e-12;
 /// ```
 /// use cpnav_conformal::{weighted_quantile, split_conformal_quantile, Miscoverage};
 /// let scores = [0.5, 0.1, 0.4, 0.2, 0.3];
-/// let a = Miscoverage::new(0.2)?;
+/// let a = Miscoverage::new(0.3)?;
 /// let equal = weighted_quantile(&scores, &[1.0; 5], 1.0, a)?;
 /// assert_eq!(equal, split_conformal_quantile(&scores, a)?);
-/// // Heavier weight on the recent (last) samples moves the quantile toward them.
+/// assert_eq!(equal.finite(), Some(0.5));           // rank ceil(6 * 0.7) = 5
+/// // Down-weighting the two oldest samples (0.5 and 0.1) moves the quantile to 0.4.
 /// let recent = weighted_quantile(&scores, &[0.1, 0.1, 1.0, 1.0, 1.0], 1.0, a)?;
 /// assert_eq!(recent.finite(), Some(0.4));
 /// # Ok::<(), cpnav_conformal::ConformalError>(())

@@ -1,0 +1,103 @@
+//! The paper's calibration-free ACP and Gibbs & Candes' ACI track the target miscoverage.
+//!
+//! Setup (fixed seeds): T = 20000 steps, step size kappa = 0.01 (ACP) and 0.005 (ACI),
+//! target a = 0.1. Stationary stream: scores ~ |N(0, 1)|, base = 1. Change point: at t = T/2
+//! the score scale jumps from 1 to 3 (a distribution shift that breaks exchangeability).
+//! Theorem 2: |mean(e) - a| = O(kappa) + O(T^{-1/2}); we require it within 0.01.
+
+use cpnav_conformal::{AdaptiveConformalInference, AdaptiveCp, Miscoverage};
+use rand::{SeedableRng, rngs::ChaCha8Rng};
+use rand_distr::{Distribution, Normal};
+
+const T: usize = 20_000;
+
+fn stream(seed: u64, shift: bool) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::<f64>::new(0.0, 1.0).expect("sd");
+    (0..T)
+        .map(|t| {
+            let scale = if shift && t >= T / 2 { 3.0 } else { 1.0 };
+            scale * normal.sample(&mut rng).abs()
+        })
+        .collect()
+}
+
+fn acp_rate(scores: &[f64]) -> f64 {
+    let mut acp = AdaptiveCp::new(Miscoverage::new(0.1).expect("ok"), 0.01).expect("ok");
+    for &s in scores {
+        acp.update(s, 1.0).expect("finite");
+    }
+    acp.realized_miscoverage()
+}
+
+fn aci_rate(scores: &[f64]) -> f64 {
+    let mut aci = AdaptiveConformalInference::new(Miscoverage::new(0.1).expect("ok"), 0.005, &[])
+        .expect("ok");
+    for &s in scores {
+        aci.update(s).expect("finite");
+    }
+    aci.realized_miscoverage()
+}
+
+#[test]
+fn acp_tracks_target_on_a_stationary_stream() {
+    for seed in 0..3 {
+        let rate = acp_rate(&stream(seed, false));
+        assert!((rate - 0.1).abs() <= 0.01, "seed {seed}: realized {rate}");
+    }
+}
+
+#[test]
+fn acp_tracks_target_through_a_change_point() {
+    for seed in 10..13 {
+        let rate = acp_rate(&stream(seed, true));
+        assert!((rate - 0.1).abs() <= 0.01, "seed {seed}: realized {rate}");
+    }
+}
+
+#[test]
+fn aci_tracks_target_on_both_streams() {
+    for seed in 20..22 {
+        for shift in [false, true] {
+            let rate = aci_rate(&stream(seed, shift));
+            assert!(
+                (rate - 0.1).abs() <= 0.01,
+                "seed {seed} shift {shift}: realized {rate}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_fixed_calibrated_threshold_drifts_after_the_change_point() {
+    // the calibrated 90% quantile of |N(0,1)| is ~1.645: after the shift it misses far more
+    let scores = stream(30, true);
+    let misses = scores.iter().filter(|&&s| s > 1.645).count() as f64 / T as f64;
+    assert!(misses > 0.3, "fixed threshold miscoverage {misses}");
+}
+
+#[test]
+fn lambda_stays_clamped_and_bad_input_changes_nothing() {
+    let a = Miscoverage::new(0.1).expect("ok");
+    let mut acp = AdaptiveCp::with_bounds(a, 1.0, 1.0, 0.5, 2.0).expect("ok");
+    for _ in 0..100 {
+        acp.update(1e9, 1.0).expect("finite");
+        assert!(acp.lambda() <= 2.0);
+    }
+    let before = (acp.lambda(), acp.steps());
+    assert!(acp.update(f64::NAN, 1.0).is_err());
+    assert!(acp.update(1.0, f64::INFINITY).is_err());
+    assert_eq!(before, (acp.lambda(), acp.steps()));
+    for bad in [
+        (0.0, 1.0, 0.5, 2.0),
+        (1.0, 3.0, 0.5, 2.0),
+        (1.0, 1.0, 0.0, 2.0),
+        (1.0, 1.0, 2.0, 1.0),
+        (f64::NAN, 1.0, 0.5, 2.0),
+    ] {
+        assert!(
+            AdaptiveCp::with_bounds(a, bad.0, bad.1, bad.2, bad.3).is_err(),
+            "{bad:?}"
+        );
+    }
+}

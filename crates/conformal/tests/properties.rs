@@ -1,0 +1,105 @@
+//! Property tests of the conformal core against independent oracles.
+
+use cpnav_conformal::{
+    CalibratedScores, ConfidenceForm, Miscoverage, Quantile, ScoreTable, split_conformal_quantile,
+    weighted_quantile,
+};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use proptest::prelude::*;
+
+/// Oracle: ceil((n+1)(1-a)) with a = digits / 10^decimals, in exact rationals.
+fn rational_rank(n: usize, digits: u64, decimals: u32) -> usize {
+    let a = BigRational::new(BigInt::from(digits), BigInt::from(10u64.pow(decimals)));
+    let one = BigRational::from_integer(BigInt::from(1));
+    let r = (BigRational::from_integer(BigInt::from(n + 1)) * (one - a)).ceil();
+    r.to_integer().try_into().expect("small rank")
+}
+
+/// The decimal text of digits / 10^decimals, e.g. (5, 2) -> "0.05".
+fn decimal_text(digits: u64, decimals: u32) -> String {
+    format!("0.{:0>width$}", digits, width = decimals as usize)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn integer_rank_equals_exact_rational_rank(
+        n in 0usize..=5000,
+        decimals in 1u32..=6,
+        raw in 1u64..1_000_000,
+    ) {
+        let den = 10u64.pow(decimals);
+        let digits = 1 + raw % (den - 1);
+        let text = decimal_text(digits, decimals);
+        let a: Miscoverage = text.parse().expect("valid miscoverage");
+        prop_assert_eq!(a.rank(n), rational_rank(n, digits, decimals), "n={} a={}", n, text);
+        // the f64 constructor reads the same decimal
+        let from_float = Miscoverage::new(text.parse::<f64>().expect("float")).expect("valid");
+        prop_assert_eq!(from_float, a);
+    }
+
+    #[test]
+    fn quantiles_are_monotone_in_miscoverage(
+        scores in prop::collection::vec(0.0f64..100.0, 1..200),
+        a in 1u64..999, b in 1u64..999,
+    ) {
+        let (lo, hi) = (a.min(b), a.max(b));
+        let q_lo = split_conformal_quantile(&scores, Miscoverage::from_ratio(lo, 1000).expect("ok")).expect("ok");
+        let q_hi = split_conformal_quantile(&scores, Miscoverage::from_ratio(hi, 1000).expect("ok")).expect("ok");
+        // smaller miscoverage -> larger (or equal) quantile
+        prop_assert!(q_lo.to_f64() >= q_hi.to_f64());
+    }
+
+    #[test]
+    fn quantile_is_the_rank_th_order_statistic(
+        scores in prop::collection::vec(0.0f64..10.0, 1..100),
+        num in 1u64..100,
+    ) {
+        let a = Miscoverage::from_ratio(num, 100).expect("ok");
+        let mut sorted = scores.clone();
+        sorted.sort_by(f64::total_cmp);
+        let r = a.rank(scores.len());
+        let expected = if r > scores.len() { Quantile::Infinite } else { Quantile::Finite(sorted[r - 1]) };
+        prop_assert_eq!(split_conformal_quantile(&scores, a).expect("ok"), expected);
+        // the quantile covers at least ceil((n+1)(1-a)) of the calibration scores
+        if let Quantile::Finite(q) = expected {
+            prop_assert!(scores.iter().filter(|&&x| x <= q).count() >= r);
+        }
+    }
+
+    #[test]
+    fn weighted_cp_with_equal_weights_is_split_cp(
+        scores in prop::collection::vec(0.0f64..10.0, 1..300),
+        num in 1u64..1000,
+        w in 0.01f64..100.0,
+    ) {
+        let a = Miscoverage::from_ratio(num, 1000).expect("ok");
+        let weights = vec![w; scores.len()];
+        prop_assert_eq!(
+            weighted_quantile(&scores, &weights, w, a).expect("ok"),
+            split_conformal_quantile(&scores, a).expect("ok")
+        );
+    }
+
+    #[test]
+    fn confidence_is_a_count_and_radius_is_its_inverse(
+        rows in prop::collection::vec(prop::collection::vec(0.0f64..5.0, 3), 1..60),
+        d in -1.0f64..6.0,
+        t in 0usize..6,
+        level in 0.01f64..1.0,
+    ) {
+        let table = ScoreTable::from_rows(&rows).expect("valid");
+        let cal = CalibratedScores::new(&table);
+        let col = table.column(t.max(1));
+        let count = col.iter().filter(|&&x| x <= d).count();
+        for form in [ConfidenceForm::FiniteSample, ConfidenceForm::Paper] {
+            let c = cal.confidence(t, d, form);
+            prop_assert_eq!(c, count as f64 / form.denominator(rows.len()) as f64);
+            // d >= radius(level)  <=>  c(d) >= level
+            let r = cal.radius(t, level, form);
+            prop_assert_eq!(r.is_finite() && d >= r.to_f64(), c >= level, "d={} r={:?} c={} level={}", d, r, c, level);
+        }
+    }
+}
