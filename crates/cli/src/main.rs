@@ -34,14 +34,32 @@ fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
+/// Folds clap's multi-line usage error into one line (without the usage and help hints).
+fn one_line_usage_error(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let parts: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information")
+        })
+        .map(|l| l.strip_prefix("error: ").unwrap_or(l))
+        .collect();
+    parts.join(" ")
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
-            // clap prints help/version to stdout (exit 0) and usage errors to stderr (exit 2)
-            let code = e.exit_code();
+        Err(e) if !e.use_stderr() => {
+            // --help and --version: print to stdout, exit 0
             let _ = e.print();
-            return ExitCode::from(code.clamp(0, 255) as u8);
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // a usage error: one line on stderr naming the option, exit 2
+            eprintln!("cpnav: {}", one_line_usage_error(&e));
+            return ExitCode::from(2);
         }
     };
     match run(cli) {

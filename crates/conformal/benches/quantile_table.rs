@@ -2,8 +2,8 @@
 
 use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
 use criterion::{Criterion, criterion_group, criterion_main};
-use std::hint::black_box;
 use rand::{RngExt, SeedableRng};
+use std::hint::black_box;
 
 fn table(n: usize, k: usize) -> ScoreTable {
     let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
