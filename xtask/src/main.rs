@@ -1,4 +1,8 @@
-//! cpnav's task runner (`cargo xtask <task>`).
+//! cpnav's task runner (`cargo xtask <task>`), one file per task.
+
+mod ci;
+mod coverage;
+mod meta;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -16,9 +20,12 @@ struct Cli {
 enum Task {
     /// What CI runs: rustfmt check, clippy with warnings denied, the workspace tests.
     Ci,
+    /// The long statistical tests (coverage, gate size and power, ACP tracking), release mode.
+    Coverage(coverage::Args),
 }
 
-fn cargo(args: &[&str]) -> Result<()> {
+/// Runs `cargo` with `args`, failing on a non-zero exit.
+pub(crate) fn cargo(args: &[&str]) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     eprintln!("$ cargo {}", args.join(" "));
     let status = Command::new(cargo)
@@ -33,17 +40,7 @@ fn cargo(args: &[&str]) -> Result<()> {
 
 fn main() -> Result<()> {
     match Cli::parse().task {
-        Task::Ci => {
-            cargo(&["fmt", "--all", "--check"])?;
-            cargo(&[
-                "clippy",
-                "--workspace",
-                "--all-targets",
-                "--",
-                "-D",
-                "warnings",
-            ])?;
-            cargo(&["test", "--workspace"])
-        }
+        Task::Ci => ci::run(),
+        Task::Coverage(args) => coverage::run(args),
     }
 }

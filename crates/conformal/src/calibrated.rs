@@ -27,13 +27,18 @@ pub struct CalibratedScores {
 impl CalibratedScores {
     /// Sorts each column of `table`.
     pub fn new(table: &ScoreTable) -> Self {
-        let columns = (1..=table.horizons())
-            .map(|t| {
-                let mut c = table.column(t);
-                c.sort_by(f64::total_cmp);
-                c
-            })
+        // transpose in one pass over the rows, then sort each column
+        let mut columns: Vec<Vec<f64>> = (0..table.horizons())
+            .map(|_| Vec::with_capacity(table.samples()))
             .collect();
+        for row in table.rows() {
+            for (column, &x) in columns.iter_mut().zip(row) {
+                column.push(x);
+            }
+        }
+        for column in &mut columns {
+            column.sort_unstable_by(f64::total_cmp);
+        }
         Self {
             columns,
             samples: table.samples(),
