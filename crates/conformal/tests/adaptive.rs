@@ -43,6 +43,7 @@ fn aci_rate(scores: &[f64]) -> f64 {
 fn acp_tracks_target_on_a_stationary_stream() {
     for seed in 0..3 {
         let rate = acp_rate(&stream(seed, false));
+        eprintln!("ACP stationary seed {seed}: realized {rate:.4} (target 0.1, kappa 0.01, T {T})");
         assert!((rate - 0.1).abs() <= 0.01, "seed {seed}: realized {rate}");
     }
 }
@@ -51,6 +52,7 @@ fn acp_tracks_target_on_a_stationary_stream() {
 fn acp_tracks_target_through_a_change_point() {
     for seed in 10..13 {
         let rate = acp_rate(&stream(seed, true));
+        eprintln!("ACP change point seed {seed}: realized {rate:.4} (target 0.1, kappa 0.01, T {T})");
         assert!((rate - 0.1).abs() <= 0.01, "seed {seed}: realized {rate}");
     }
 }
@@ -60,6 +62,7 @@ fn aci_tracks_target_on_both_streams() {
     for seed in 20..22 {
         for shift in [false, true] {
             let rate = aci_rate(&stream(seed, shift));
+            eprintln!("ACI seed {seed} shift {shift}: realized {rate:.4} (target 0.1, step 0.005, T {T})");
             assert!(
                 (rate - 0.1).abs() <= 0.01,
                 "seed {seed} shift {shift}: realized {rate}"
@@ -73,6 +76,7 @@ fn a_fixed_calibrated_threshold_drifts_after_the_change_point() {
     // the calibrated 90% quantile of |N(0,1)| is ~1.645: after the shift it misses far more
     let scores = stream(30, true);
     let misses = scores.iter().filter(|&&s| s > 1.645).count() as f64 / T as f64;
+    eprintln!("fixed calibrated threshold after the change point: realized {misses:.4}");
     assert!(misses > 0.3, "fixed threshold miscoverage {misses}");
 }
 
