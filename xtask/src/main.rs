@@ -3,6 +3,7 @@
 mod ci;
 mod coverage;
 mod meta;
+mod repro;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
@@ -22,6 +23,8 @@ enum Task {
     Ci,
     /// The long statistical tests (coverage, gate size and power, ACP tracking), release mode.
     Coverage(coverage::Args),
+    /// Reproduces a figure of the paper under `results/`.
+    Repro(repro::Args),
 }
 
 /// Runs `cargo` with `args`, failing on a non-zero exit.
@@ -42,5 +45,6 @@ fn main() -> Result<()> {
     match Cli::parse().task {
         Task::Ci => ci::run(),
         Task::Coverage(args) => coverage::run(args),
+        Task::Repro(args) => repro::run(args),
     }
 }

@@ -52,7 +52,9 @@ fn acp_tracks_target_on_a_stationary_stream() {
 fn acp_tracks_target_through_a_change_point() {
     for seed in 10..13 {
         let rate = acp_rate(&stream(seed, true));
-        eprintln!("ACP change point seed {seed}: realized {rate:.4} (target 0.1, kappa 0.01, T {T})");
+        eprintln!(
+            "ACP change point seed {seed}: realized {rate:.4} (target 0.1, kappa 0.01, T {T})"
+        );
         assert!((rate - 0.1).abs() <= 0.01, "seed {seed}: realized {rate}");
     }
 }
@@ -62,7 +64,9 @@ fn aci_tracks_target_on_both_streams() {
     for seed in 20..22 {
         for shift in [false, true] {
             let rate = aci_rate(&stream(seed, shift));
-            eprintln!("ACI seed {seed} shift {shift}: realized {rate:.4} (target 0.1, step 0.005, T {T})");
+            eprintln!(
+                "ACI seed {seed} shift {shift}: realized {rate:.4} (target 0.1, step 0.005, T {T})"
+            );
             assert!(
                 (rate - 0.1).abs() <= 0.01,
                 "seed {seed} shift {shift}: realized {rate}"

@@ -67,7 +67,12 @@ impl Format {
     /// # Errors
     /// [`VizError::Format`] for another extension.
     pub fn of(path: &Path) -> Result<Self, VizError> {
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("png") => Ok(Format::Png),
             Some("svg") => Ok(Format::Svg),
             _ => Err(VizError::Format(path.display().to_string())),
@@ -99,8 +104,18 @@ pub fn quantile_table_figure(
     let format = Format::of(path)?;
     let size = (900, 560);
     match format {
-        Format::Png => draw_quantile_table(BitMapBackend::new(path, size).into_drawing_area(), table, dt, title),
-        Format::Svg => draw_quantile_table(SVGBackend::new(path, size).into_drawing_area(), table, dt, title),
+        Format::Png => draw_quantile_table(
+            BitMapBackend::new(path, size).into_drawing_area(),
+            table,
+            dt,
+            title,
+        ),
+        Format::Svg => draw_quantile_table(
+            SVGBackend::new(path, size).into_drawing_area(),
+            table,
+            dt,
+            title,
+        ),
     }
     .map_err(draw_err(path))
 }
@@ -153,10 +168,15 @@ where
             format!("{:.3} confidence", a.confidence())
         };
         chart
-            .draw_series(LineSeries::new(points.iter().copied(), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                colour.stroke_width(2),
+            ))
             .map_err(e)?
             .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
         chart
             .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
             .map_err(e)?;
@@ -178,9 +198,21 @@ mod tests {
     use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
 
     fn table() -> QuantileTable {
-        let rows: Vec<[f64; 4]> = (1..=40).map(|j| [0.1 * j as f64, 0.2 * j as f64, 0.3 * j as f64, 0.4 * j as f64]).collect();
+        let rows: Vec<[f64; 4]> = (1..=40)
+            .map(|j| {
+                [
+                    0.1 * j as f64,
+                    0.2 * j as f64,
+                    0.3 * j as f64,
+                    0.4 * j as f64,
+                ]
+            })
+            .collect();
         let cal = CalibratedScores::new(&ScoreTable::from_rows(&rows).expect("valid"));
-        let levels: Vec<Miscoverage> = ["0.01", "0.1", "0.3"].iter().map(|s| s.parse().expect("valid")).collect();
+        let levels: Vec<Miscoverage> = ["0.01", "0.1", "0.3"]
+            .iter()
+            .map(|s| s.parse().expect("valid"))
+            .collect();
         cal.quantile_table(&levels).expect("levels")
     }
 
@@ -190,7 +222,10 @@ mod tests {
         let svg = dir.path().join("q.svg");
         quantile_table_figure(&table(), 0.4, &svg, "test").expect("drawn");
         let text = std::fs::read_to_string(&svg).expect("written");
-        assert!(text.starts_with("<svg") && text.contains("polyline"), "an SVG with curves");
+        assert!(
+            text.starts_with("<svg") && text.contains("polyline"),
+            "an SVG with curves"
+        );
         assert!(matches!(
             quantile_table_figure(&table(), 0.4, dir.path().join("q.jpg"), "t"),
             Err(VizError::Format(_))
