@@ -1,9 +1,9 @@
 //! The exchangeability gate: N = 999 block permutations on n = m = 500 scores.
-#![expect(missing_docs, reason = "criterion generates the entry point")]
 
 use cpnav_exchangeability::{BlockPermutationTest, ks_distance};
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
+use std::hint::black_box;
 
 fn scores(len: usize, shift: f64, seed: u64) -> Vec<f64> {
     let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
@@ -24,7 +24,10 @@ fn bench(c: &mut Criterion) {
     let (cal_t, new_t) = (round(&cal), round(&new));
     let test = BlockPermutationTest::new(20, 999, 42).expect("valid");
     c.bench_function("gate/N=999 n=m=500 L=20, 20 distinct values", |b| {
-        b.iter(|| test.run(black_box(&cal_t), black_box(&new_t)).expect("valid"))
+        b.iter(|| {
+            test.run(black_box(&cal_t), black_box(&new_t))
+                .expect("valid")
+        })
     });
     c.bench_function("ks_distance/n=m=500 (sort + merge)", |b| {
         b.iter(|| ks_distance(black_box(&cal), black_box(&new)).expect("valid"))

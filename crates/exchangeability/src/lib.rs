@@ -52,12 +52,13 @@
 //! // hand-checked KS distance with ties: at x = 1, F_cal = 2/3 and F_new = 1/3
 //! assert_eq!(ks_distance(&[1.0, 1.0, 2.0], &[1.0, 2.0, 2.0])?, 1.0 / 3.0);
 //!
-//! // calibration scores 0.00..0.99; the new batch is shifted up by 0.5
-//! let calibration: Vec<f64> = (0..100).map(|k| f64::from(k) / 100.0).collect();
-//! let shifted: Vec<f64> = (0..40).map(|k| 0.5 + f64::from(k) / 40.0).collect();
+//! // calibration scores 0, 1, ..., 99 and a new batch 50, 51, ..., 89, both in scrambled
+//! // order (a sorted series would be one long trend, which blocks of 5 would keep)
+//! let calibration: Vec<f64> = (0..100).map(|k| f64::from(k * 37 % 100)).collect();
+//! let shifted: Vec<f64> = (0..40).map(|k| f64::from(50 + k * 7 % 40)).collect();
 //! let test = BlockPermutationTest::new(5, 999, 7)?;
 //! let outcome = test.run(&calibration, &shifted)?;
-//! assert_eq!(outcome.ks, 0.5);                       // at x = 0.49: 1/2 against 0
+//! assert_eq!(outcome.ks, 0.5);                       // at x = 49: 50/100 against 0
 //! assert!(outcome.reject(0.05));
 //! assert_eq!(test.run(&calibration, &shifted)?, outcome); // same seed, same p-value
 //!
