@@ -25,12 +25,15 @@ enum Command {
     Quantiles(cmd::quantiles::Args),
     /// Calibration-free adaptive CP (the paper's lambda update) on a score stream.
     Acp(cmd::acp::Args),
+    /// Exchangeability gate: block-permutation KS test of calibration against new scores.
+    Gate(cmd::gate::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
+        Command::Gate(args) => cmd::gate::run(args),
     }
 }
 

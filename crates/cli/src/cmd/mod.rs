@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod acp;
+pub mod gate;
 pub mod quantiles;
 
 use crate::error::CliError;
