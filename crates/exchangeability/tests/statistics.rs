@@ -119,7 +119,7 @@ fn iid_null_size_with_blocks_is_nominal() {
 }
 
 /// AR(1) with phi = 0.8, one series split into calibration (first n) and new (last m): blocks
-/// of L = 25 keep the size near nominal; L = 1 (the i.i.d. permutation test) is far too liberal.
+/// of L = 20 keep the size near nominal; L = 1 (the i.i.d. permutation test) is far too liberal.
 #[test]
 fn ar1_block_permutation_keeps_size_where_block_1_does_not() {
     let level = 0.1;
@@ -129,15 +129,15 @@ fn ar1_block_permutation_keeps_size_where_block_1_does_not() {
         let z = ar1(&mut r, n + m, phi);
         (z[..n].to_vec(), z[n..].to_vec())
     };
-    let blocked = rejection_rate(level, 25, series);
+    let blocked = rejection_rate(level, 20, series);
     let naive = rejection_rate(level, 1, series);
     eprintln!(
-        "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: size L=25 {blocked:.4}, L=1 {naive:.4}"
+        "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: size L=20 {blocked:.4}, L=1 {naive:.4}"
     );
     let tol = 0.05;
     assert!(
         (blocked - level).abs() <= tol,
-        "L=25 size {blocked} not within {level} +- {tol}"
+        "L=20 size {blocked} not within {level} +- {tol}"
     );
     assert!(
         naive >= 2.5 * level,
@@ -187,5 +187,28 @@ fn seed_determines_p_value() {
             "block {block}: only {} distinct p-values",
             distinct.len()
         );
+    }
+}
+
+/// The AR(1) size as a function of the block length (long run only): the size falls towards
+/// nominal as `L` grows past the dependence range (about `(1 + phi) / (1 - phi) = 9` lags).
+#[cfg(feature = "long-tests")]
+#[test]
+fn ar1_size_by_block_length() {
+    let level = 0.1;
+    let (n, m, phi) = (300, 200, 0.8);
+    let series = |rep| {
+        let mut r = rng(3, rep);
+        let z = ar1(&mut r, n + m, phi);
+        (z[..n].to_vec(), z[n..].to_vec())
+    };
+    for block in [1usize, 5, 10, 20, 25, 50] {
+        let size = rejection_rate(level, block, series);
+        eprintln!(
+            "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: L = {block} size {size:.4}"
+        );
+        if block >= 20 {
+            assert!((size - level).abs() <= 0.04, "L = {block}: size {size}");
+        }
     }
 }
