@@ -5,7 +5,7 @@ use cpnav_exchangeability::BlockPermutationTest;
 use std::path::{Path, PathBuf};
 
 fn cpnav() -> Command {
-    Command::cargo_bin("cpnav").expect("the cpnav binary")
+    cpnav_integration::cpnav()
 }
 
 /// Writes `text` to `name` in `dir` and returns the path.
