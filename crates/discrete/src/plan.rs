@@ -1,0 +1,160 @@
+//! One planning query: field, heuristic, search, `min_confidence = "auto"`, and the report.
+//!
+//! For `"auto"` the field is built once for every level, and the highest level with a plan is
+//! found by binary search over the levels: feasibility is monotone (a plan at `c_min` is a plan
+//! at every lower `c_min`), so `ceil(log2 m) + 1` searches replace `m`.
+
+use crate::astar::space_time_astar;
+use crate::error::Result;
+use crate::field::ConfidenceField;
+use crate::problem::{MinConfidence, PathReport, Problem};
+use crate::search::SearchResult;
+use crate::sipp::cp_sipp;
+use crate::static_search::bfs_steps;
+use std::time::Instant;
+
+/// Which planner to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Planner {
+    /// [`space_time_astar`]: minimum `J` for any `gamma`.
+    SpaceTimeAStar,
+    /// [`cp_sipp`]: minimum arrival time.
+    CpSipp,
+}
+
+impl Planner {
+    /// The CLI name: `st-astar` or `cp-sipp`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Planner::SpaceTimeAStar => "st-astar",
+            Planner::CpSipp => "cp-sipp",
+        }
+    }
+}
+
+/// The outcome of [`plan`].
+#[derive(Debug, Clone)]
+pub struct PlanOutput {
+    /// The planner that ran.
+    pub planner: Planner,
+    /// The `c_min` used (under auto: the chosen level, or the lowest level if none has a plan).
+    pub min_confidence: f64,
+    /// The plan evaluated with the exact semantics, or `None` when no plan exists.
+    pub report: Option<PathReport>,
+    /// The plan, cell `(x, y)` at `t = 0..=k`.
+    pub path: Option<Vec<(usize, usize)>>,
+    /// States expanded, over all searches.
+    pub expanded: u64,
+    /// Successors generated, over all searches.
+    pub generated: u64,
+    /// Searches run (more than one under auto).
+    pub searches: usize,
+    /// Milliseconds building the confidence field.
+    pub field_ms: f64,
+    /// Milliseconds in the heuristic table and the searches.
+    pub search_ms: f64,
+    /// Cells x times stamped by the field build.
+    pub field_stamped: u64,
+    /// Runs stored by the field.
+    pub field_runs: usize,
+}
+
+/// Solves `problem` with `planner`.
+///
+/// # Errors
+/// [`crate::DiscreteError::Invalid`] if the problem is invalid ([`Problem::validate`]).
+/// No plan is not an error: `report` is `None`.
+///
+/// # Example
+/// ```
+/// use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
+/// use cpnav_discrete::{plan, Connectivity, DiscObstacle, GoalMode, Grid, MinConfidence, Planner, Problem};
+/// let scores = ScoreTable::from_rows(&[[0.1], [0.2], [0.3], [0.4], [0.5], [0.6], [0.7], [0.8], [0.9]])?;
+/// let problem = Problem {
+///     grid: Grid::open(6, 3)?,
+///     connectivity: Connectivity::Eight,
+///     start: (0, 1),
+///     goal: (5, 1),
+///     robot_radius: 0.0,
+///     horizon: 20,
+///     scores: CalibratedScores::new(&scores),
+///     levels: ConfidenceLevels::new(&[0.9, 0.8])?,
+///     min_confidence: MinConfidence::Value(0.8),
+///     gamma: 0.0,
+///     goal_mode: GoalMode::Arrive,
+///     // an obstacle parked in the middle row
+///     obstacles: vec![DiscObstacle { radius: 0.5, path: vec![[2.5, 1.0]] }],
+///     form: ConfidenceForm::FiniteSample,
+/// };
+/// let out = plan(&problem, Planner::CpSipp)?;
+/// let report = out.report.expect("a plan exists");
+/// assert_eq!(report.steps.len() - 1, 5); // 5 steps: around the obstacle, no wait
+/// assert!(report.fault.is_none());
+/// assert!(report.lowest_confidence >= 0.8);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn plan(problem: &Problem, planner: Planner) -> Result<PlanOutput> {
+    problem.validate()?;
+    let levels = &problem.levels;
+    let field_levels = match problem.min_confidence {
+        MinConfidence::Value(_) => problem.fixed_max_level_index(),
+        MinConfidence::Auto => Some(levels.len() - 1),
+    };
+    let field = ConfidenceField::build(problem, field_levels);
+    let field_ms = field.build_ms();
+    let clock = Instant::now();
+    let bfs = bfs_steps(&problem.grid, problem.goal_cell(), problem.connectivity);
+    let search = |max_level: Option<usize>| match planner {
+        Planner::SpaceTimeAStar => space_time_astar(problem, &field, &bfs, max_level),
+        Planner::CpSipp => cp_sipp(problem, &field, &bfs, max_level),
+    };
+    let mut expanded = 0;
+    let mut generated = 0;
+    let mut searches = 0;
+    let mut run = |max_level: Option<usize>| -> SearchResult {
+        let r = search(max_level);
+        expanded += r.expanded;
+        generated += r.generated;
+        searches += 1;
+        r
+    };
+    let (c_min, best) = match problem.min_confidence {
+        MinConfidence::Value(c) => (c, run(field_levels)),
+        MinConfidence::Auto => {
+            let m = levels.len();
+            let lowest = run(Some(m - 1));
+            if lowest.path.is_none() {
+                (levels.get(m - 1), lowest)
+            } else {
+                // invariant: lo-1 infeasible (or lo = 0), hi feasible with result `best`
+                let (mut lo, mut hi, mut best) = (0usize, m - 1, lowest);
+                while lo < hi {
+                    let mid = (lo + hi) / 2;
+                    let r = run(Some(mid));
+                    if r.path.is_some() {
+                        hi = mid;
+                        best = r;
+                    } else {
+                        lo = mid + 1;
+                    }
+                }
+                (levels.get(hi), best)
+            }
+        }
+    };
+    let search_ms = clock.elapsed().as_secs_f64() * 1e3;
+    let report = best.path.as_ref().map(|p| problem.evaluate(p, c_min));
+    Ok(PlanOutput {
+        planner,
+        min_confidence: c_min,
+        report,
+        path: best.path,
+        expanded,
+        generated,
+        searches,
+        field_ms,
+        search_ms,
+        field_stamped: field.stamped(),
+        field_runs: field.run_count(),
+    })
+}

@@ -1,0 +1,354 @@
+//! The planning problem of paper Problem 1 on a grid, and the exact per-step semantics of
+//! `shared/interfaces.md` (clearance, confidence, level, admissibility, cost).
+//!
+//! ```text
+//! d(s, t) = min_i ( |s - p_i(t)| - radius_i ) - robot_radius
+//! c(s, t) = #{ j : R_j(min(t, K)) <= d(s, t) } / (n + 1)
+//! level(s, t) = the largest configured level <= c(s, t)
+//! (s, t), t >= 1, admissible  <=>  s passable and level(s, t) exists and is >= c_min
+//! J = sum_{j=1..k} ( (1 - gamma) - gamma ln level(s_j, j) )
+//! ```
+//!
+//! [`Problem::evaluate`] applies these definitions directly, step by step, to any path: it is
+//! what the CLI reports and what the tests use to recheck the planners.
+
+use crate::error::{DiscreteError, Result};
+use crate::grid::{Connectivity, Grid};
+use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, union_bound};
+
+/// A disc obstacle with a predicted centre trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscObstacle {
+    /// Disc radius (cell units, `>= 0`).
+    pub radius: f64,
+    /// Predicted centre at `t = 0, 1, 2, ...`, held at the last entry afterwards.
+    pub path: Vec<[f64; 2]>,
+}
+
+impl DiscObstacle {
+    /// The predicted centre at time `t` (the last entry after the end of the path).
+    pub fn position(&self, t: usize) -> [f64; 2] {
+        self.path[t.min(self.path.len() - 1)]
+    }
+}
+
+/// The clearance term of one obstacle at a cell: `|s - p| - radius`, with
+/// `|s - p| = sqrt(dx^2 + dy^2)`. Every part of the crate computes distances with this one
+/// function, so the field, the planners and [`Problem::evaluate`] agree to the last bit.
+#[inline]
+pub fn obstacle_clearance(x: usize, y: usize, centre: [f64; 2], radius: f64) -> f64 {
+    let dx = x as f64 - centre[0];
+    let dy = y as f64 - centre[1];
+    (dx * dx + dy * dy).sqrt() - radius
+}
+
+/// When a plan ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GoalMode {
+    /// The plan ends on reaching the goal.
+    #[default]
+    Arrive,
+    /// The goal must also stay admissible from the arrival to the horizon.
+    Stay,
+}
+
+/// The minimum confidence `c_min`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MinConfidence {
+    /// A fixed threshold in `[0, 1]`.
+    Value(f64),
+    /// The highest configured level for which a plan exists (the paper's adaptive quantile).
+    Auto,
+}
+
+/// A grid planning problem (paper Problem 1).
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The static map.
+    pub grid: Grid,
+    /// 4- or 8-connected moves.
+    pub connectivity: Connectivity,
+    /// Start `(x, y)`.
+    pub start: (usize, usize),
+    /// Goal `(x, y)`.
+    pub goal: (usize, usize),
+    /// Robot radius (cell units, `>= 0`).
+    pub robot_radius: f64,
+    /// The horizon `T`: the goal must be reached at some `t <= T`.
+    pub horizon: usize,
+    /// Sorted calibration score columns.
+    pub scores: CalibratedScores,
+    /// The discrete confidence levels, highest first.
+    pub levels: ConfidenceLevels,
+    /// `c_min` or auto.
+    pub min_confidence: MinConfidence,
+    /// The safety weight `gamma` in `[0, 1]`.
+    pub gamma: f64,
+    /// Arrive or stay.
+    pub goal_mode: GoalMode,
+    /// The predicted obstacles.
+    pub obstacles: Vec<DiscObstacle>,
+    /// `count / (n + 1)` (default) or the paper's `count / n`.
+    pub form: ConfidenceForm,
+}
+
+/// One step of a path evaluated with the exact semantics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// Column.
+    pub x: usize,
+    /// Row.
+    pub y: usize,
+    /// Time.
+    pub t: usize,
+    /// `c(s, t)`; 1 at `t = 0` (no prediction is involved there).
+    pub confidence: f64,
+    /// The level of `(s, t)`, `None` at `t = 0` or when no level is `<= c(s, t)`.
+    pub level: Option<f64>,
+    /// The clearance `d(s, t)`.
+    pub clearance: f64,
+}
+
+/// A path checked against the semantics, see [`Problem::evaluate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathReport {
+    /// One entry per `t = 0..=k`.
+    pub steps: Vec<StepReport>,
+    /// `J = sum_{j>=1} ((1 - gamma) - gamma ln level_j)` (infinite if a level is missing).
+    pub cost: f64,
+    /// `min_{j>=1} c(s_j, j)` (1 for `k = 0`).
+    pub lowest_confidence: f64,
+    /// Theorem 1: `min(1, sum_{j>=1} (1 - c(s_j, j)))`.
+    pub violation_bound: f64,
+    /// The first fault that makes the path not a plan at the given `c_min`, if any.
+    pub fault: Option<String>,
+}
+
+impl Problem {
+    /// Checks ranges and the start: every value finite and in range, start and goal inside,
+    /// the start passable with `d(start, 0) >= 0`, the goal passable.
+    ///
+    /// # Errors
+    /// [`DiscreteError::Invalid`] naming the scenario key at fault.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, msg: String| Err(DiscreteError::invalid(key, msg));
+        if !(self.robot_radius.is_finite() && self.robot_radius >= 0.0) {
+            return bad(
+                "robot.radius",
+                format!("{} is not a finite radius >= 0", self.robot_radius),
+            );
+        }
+        if !(self.gamma >= 0.0 && self.gamma <= 1.0) {
+            return bad("conformal.gamma", format!("{} is not in [0, 1]", self.gamma));
+        }
+        if let MinConfidence::Value(c) = self.min_confidence
+            && !(0.0..=1.0).contains(&c)
+        {
+            return bad("conformal.min_confidence", format!("{c} is not in [0, 1]"));
+        }
+        if self.levels.len() > 250 {
+            return bad(
+                "conformal.confidence_levels",
+                format!("{} levels, at most 250 are supported", self.levels.len()),
+            );
+        }
+        if self.horizon > u32::MAX as usize / 2 {
+            return bad("time.horizon", format!("{} is too large", self.horizon));
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            if !(o.radius.is_finite() && o.radius >= 0.0) {
+                return bad(
+                    &format!("obstacles[{i}].radius"),
+                    format!("{} is not a finite radius >= 0", o.radius),
+                );
+            }
+            if o.path.is_empty() {
+                return bad(&format!("obstacles[{i}].path"), "is empty".into());
+            }
+            if let Some(t) = o.path.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+                return bad(
+                    &format!("obstacles[{i}].path[{t}]"),
+                    "is not a finite point".into(),
+                );
+            }
+        }
+        for (key, (x, y)) in [("robot.start", self.start), ("robot.goal", self.goal)] {
+            if x >= self.grid.width() || y >= self.grid.height() {
+                return bad(
+                    key,
+                    format!(
+                        "[{x}, {y}] is outside the {} x {} map",
+                        self.grid.width(),
+                        self.grid.height()
+                    ),
+                );
+            }
+            if !self.grid.is_passable(x as i64, y as i64) {
+                return bad(key, format!("[{x}, {y}] is not a passable cell"));
+            }
+        }
+        let d0 = self.clearance(self.start.0, self.start.1, 0);
+        if d0.is_nan() || d0 < 0.0 {
+            return bad(
+                "robot.start",
+                format!("the start collides with an obstacle at t = 0 (clearance {d0})"),
+            );
+        }
+        Ok(())
+    }
+
+    /// The cell index of the start.
+    pub fn start_cell(&self) -> usize {
+        self.start.1 * self.grid.width() + self.start.0
+    }
+
+    /// The cell index of the goal.
+    pub fn goal_cell(&self) -> usize {
+        self.goal.1 * self.grid.width() + self.goal.0
+    }
+
+    /// `d(s, t)` by a direct scan of every obstacle (`+inf` without obstacles).
+    pub fn clearance(&self, x: usize, y: usize, t: usize) -> f64 {
+        let mut m = f64::INFINITY;
+        for o in &self.obstacles {
+            m = m.min(obstacle_clearance(x, y, o.position(t), o.radius));
+        }
+        m - self.robot_radius
+    }
+
+    /// `c(s, t)` for `t >= 1`, by a direct evaluation.
+    pub fn confidence(&self, x: usize, y: usize, t: usize) -> f64 {
+        self.scores
+            .confidence(t.max(1), self.clearance(x, y, t), self.form)
+    }
+
+    /// The index (0 = highest) of the largest level `<= c(s, t)`, if any.
+    pub fn level_index(&self, x: usize, y: usize, t: usize) -> Option<usize> {
+        self.levels.level_of(self.confidence(x, y, t))
+    }
+
+    /// The largest level index `l` with `level_l >= c_min` for a fixed `c_min` (`None` when
+    /// every level is below it); `None` for [`MinConfidence::Auto`] too.
+    pub fn fixed_max_level_index(&self) -> Option<usize> {
+        match self.min_confidence {
+            MinConfidence::Value(c) => max_index_at_least(&self.levels, c),
+            MinConfidence::Auto => None,
+        }
+    }
+
+    /// Evaluates `path` (cell `(x, y)` at `t = 0, 1, ...`) with the exact semantics: legal
+    /// moves, admissibility at `c_min`, the goal rule, the cost, the confidences and the union
+    /// bound. `fault` says why the path is not a plan, if it is not.
+    pub fn evaluate(&self, path: &[(usize, usize)], c_min: f64) -> PathReport {
+        let mut steps = Vec::with_capacity(path.len());
+        let mut fault = None;
+        let mut cost = 0.0;
+        let set_fault = |f: &mut Option<String>, msg: String| {
+            if f.is_none() {
+                *f = Some(msg);
+            }
+        };
+        if path.first() != Some(&self.start) {
+            set_fault(&mut fault, "the path does not begin at the start".into());
+        }
+        if path.last() != Some(&self.goal) {
+            set_fault(&mut fault, "the path does not end at the goal".into());
+        }
+        if path.len() > self.horizon + 1 {
+            set_fault(&mut fault, "the path is longer than the horizon".into());
+        }
+        for (t, &(x, y)) in path.iter().enumerate() {
+            let clearance = self.clearance(x, y, t);
+            if t == 0 {
+                steps.push(StepReport {
+                    x,
+                    y,
+                    t,
+                    confidence: 1.0,
+                    level: None,
+                    clearance,
+                });
+                continue;
+            }
+            let (px, py) = path[t - 1];
+            if !self.is_action(px, py, x, y) {
+                set_fault(
+                    &mut fault,
+                    format!("({px}, {py}) -> ({x}, {y}) at t = {t} is not an action"),
+                );
+            }
+            let confidence = self.scores.confidence(t, clearance, self.form);
+            let level_index = self.levels.level_of(confidence);
+            let level = level_index.map(|l| self.levels.get(l));
+            match level {
+                Some(c) if c >= c_min && self.grid.is_passable(x as i64, y as i64) => {}
+                _ => set_fault(
+                    &mut fault,
+                    format!("({x}, {y}, t = {t}) is not admissible (confidence {confidence})"),
+                ),
+            }
+            cost += level.map_or(f64::INFINITY, |c| self.step_cost(c));
+            steps.push(StepReport {
+                x,
+                y,
+                t,
+                confidence,
+                level,
+                clearance,
+            });
+        }
+        if self.goal_mode == GoalMode::Stay && path.last() == Some(&self.goal) {
+            let k = path.len().saturating_sub(1);
+            for t in k.max(1)..=self.horizon {
+                let ok = self
+                    .level_index(self.goal.0, self.goal.1, t)
+                    .is_some_and(|l| self.levels.get(l) >= c_min);
+                if !ok {
+                    set_fault(
+                        &mut fault,
+                        format!("goal_mode stay: the goal is not admissible at t = {t}"),
+                    );
+                    break;
+                }
+            }
+        }
+        let later = || steps.iter().skip(1).map(|s| s.confidence);
+        let lowest_confidence = later().fold(1.0_f64, f64::min);
+        let violation_bound = union_bound(later());
+        PathReport {
+            steps,
+            cost,
+            lowest_confidence,
+            violation_bound,
+            fault,
+        }
+    }
+
+    /// The cost of a step that lands on a place of level `c`: `(1 - gamma) - gamma ln c`.
+    pub fn step_cost(&self, level: f64) -> f64 {
+        (1.0 - self.gamma) - self.gamma * level.ln()
+    }
+
+    /// Whether `(x0, y0) -> (x1, y1)` is a wait or a legal move (no corner cutting).
+    pub fn is_action(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> bool {
+        let (dx, dy) = (x1 as i64 - x0 as i64, y1 as i64 - y0 as i64);
+        let g = &self.grid;
+        if !g.is_passable(x1 as i64, y1 as i64) {
+            return false;
+        }
+        match (dx.abs(), dy.abs()) {
+            (0, 0) | (1, 0) | (0, 1) => true,
+            (1, 1) => {
+                self.connectivity == Connectivity::Eight
+                    && g.is_passable(x0 as i64 + dx, y0 as i64)
+                    && g.is_passable(x0 as i64, y0 as i64 + dy)
+            }
+            _ => false,
+        }
+    }
+}
+
+/// The largest index `l` (levels are highest first) with `levels[l] >= c`.
+pub(crate) fn max_index_at_least(levels: &ConfidenceLevels, c: f64) -> Option<usize> {
+    levels.as_slice().iter().rposition(|&l| l >= c)
+}

@@ -1,0 +1,292 @@
+//! The grid scenario file (TOML) of `shared/interfaces.md`, read into a [`Problem`].
+//!
+//! ```toml
+//! [map]
+//! file = "room-32-32-4.map"   # MovingAI .map, relative to this file; or rows = ["..@.", ...]
+//! connectivity = 8            # 4 or 8
+//! [robot]
+//! start = [1, 1]
+//! goal = [30, 30]
+//! radius = 0.0
+//! [time]
+//! horizon = 200
+//! [conformal]
+//! scores = "scores.csv"       # or inline rows [[...], ...]
+//! confidence_levels = [0.95, 0.9, 0.8]
+//! min_confidence = 0.8        # or "auto"
+//! gamma = 0.0
+//! goal_mode = "arrive"        # or "stay"
+//! [[obstacles]]
+//! radius = 0.5
+//! path = [[10.0, 4.0], [10.5, 4.0]]
+//! ```
+//! Every error names the file and the key (or line and column) at fault.
+
+use crate::error::{DiscreteError, Result};
+use crate::grid::{Connectivity, Grid, read_text};
+use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
+use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A number written as a TOML integer or float.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(untagged)]
+enum Num {
+    Int(i64),
+    Float(f64),
+}
+
+impl Num {
+    fn get(self) -> f64 {
+        match self {
+            Num::Int(i) => i as f64,
+            Num::Float(x) => x,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    map: RawMap,
+    robot: RawRobot,
+    time: RawTime,
+    conformal: RawConformal,
+    #[serde(default)]
+    obstacles: Vec<RawObstacle>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMap {
+    file: Option<String>,
+    rows: Option<Vec<String>>,
+    connectivity: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    start: [i64; 2],
+    goal: [i64; 2],
+    radius: Option<Num>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTime {
+    horizon: i64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawScores {
+    File(String),
+    Rows(Vec<Vec<Num>>),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawMin {
+    Value(Num),
+    Text(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum RawGoalMode {
+    Arrive,
+    Stay,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConformal {
+    scores: RawScores,
+    confidence_levels: Vec<Num>,
+    min_confidence: RawMin,
+    gamma: Option<Num>,
+    goal_mode: Option<RawGoalMode>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObstacle {
+    radius: Num,
+    path: Vec<[Num; 2]>,
+}
+
+/// Reads a scenario file into a validated [`Problem`]; relative `map.file` and
+/// `conformal.scores` paths are resolved against the scenario's folder.
+///
+/// # Errors
+/// [`DiscreteError`] naming the file and the key, line or column at fault: bad TOML, a missing
+/// or unknown key, a value out of range, a bad map or scores file, a start or goal outside the
+/// map or blocked, a start in collision at `t = 0`.
+pub fn load_scenario(path: impl AsRef<Path>, form: ConfidenceForm) -> Result<Problem> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    parse_scenario(&text, path, &base, form)
+}
+
+/// Parses scenario text; `label` names it in errors and `base` resolves relative paths.
+///
+/// # Errors
+/// As [`load_scenario`].
+///
+/// # Example
+/// ```
+/// use cpnav_discrete::parse_scenario;
+/// let text = r#"
+/// [map]
+/// rows = ["....", "....", "...."]
+/// connectivity = 4
+/// [robot]
+/// start = [0, 0]
+/// goal = [3, 2]
+/// [time]
+/// horizon = 10
+/// [conformal]
+/// scores = [[0.1], [0.2], [0.3]]
+/// confidence_levels = [0.5]
+/// min_confidence = "auto"
+/// "#;
+/// let p = parse_scenario(text, "s.toml", ".", Default::default())?;
+/// assert_eq!((p.grid.width(), p.goal), (4, (3, 2)));
+/// let bad = text.replace("horizon = 10", "horizon = -1");
+/// let e = parse_scenario(&bad, "s.toml", ".", Default::default()).unwrap_err();
+/// assert!(e.to_string().contains("time.horizon"));
+/// # Ok::<(), cpnav_discrete::DiscreteError>(())
+/// ```
+pub fn parse_scenario(
+    text: &str,
+    label: impl AsRef<Path>,
+    base: impl AsRef<Path>,
+    form: ConfidenceForm,
+) -> Result<Problem> {
+    let label = label.as_ref();
+    let base = base.as_ref();
+    let raw: RawScenario = toml::from_str(text).map_err(|e| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_col(text, s.start))
+            .unwrap_or((0, 0));
+        DiscreteError::Parse {
+            file: label.to_path_buf(),
+            line,
+            column,
+            message: e.message().trim().replace('\n', " "),
+        }
+    })?;
+    let invalid = |key: &str, message: String| DiscreteError::Invalid {
+        file: label.to_path_buf(),
+        key: key.to_string(),
+        message,
+    };
+    let grid = match (&raw.map.file, &raw.map.rows) {
+        (Some(f), None) => Grid::read_movingai(base.join(f))?,
+        (None, Some(rows)) => Grid::from_rows(rows, label.join("map.rows"))?,
+        _ => {
+            return Err(invalid(
+                "map",
+                "give exactly one of `file` and `rows`".into(),
+            ));
+        }
+    };
+    let connectivity_n = raw.map.connectivity.unwrap_or(8);
+    let connectivity = Connectivity::from_number(connectivity_n)
+        .ok_or_else(|| invalid("map.connectivity", format!("{connectivity_n} is not 4 or 8")))?;
+    let cell = |key: &str, v: [i64; 2]| -> Result<(usize, usize)> {
+        if v[0] < 0 || v[1] < 0 {
+            return Err(invalid(key, format!("{v:?} has a negative coordinate")));
+        }
+        Ok((v[0] as usize, v[1] as usize))
+    };
+    let start = cell("robot.start", raw.robot.start)?;
+    let goal = cell("robot.goal", raw.robot.goal)?;
+    let robot_radius = raw.robot.radius.map_or(0.0, Num::get);
+    if raw.time.horizon < 0 {
+        return Err(invalid(
+            "time.horizon",
+            format!("{} is negative", raw.time.horizon),
+        ));
+    }
+    let horizon = raw.time.horizon as usize;
+    let c = &raw.conformal;
+    let table = match &c.scores {
+        RawScores::File(f) => {
+            let file: PathBuf = base.join(f);
+            ScoreTable::read_csv(&file).map_err(|source| DiscreteError::Scores {
+                file: label.join("conformal.scores"),
+                source,
+            })?
+        }
+        RawScores::Rows(rows) => {
+            let rows: Vec<Vec<f64>> = rows
+                .iter()
+                .map(|r| r.iter().map(|x| x.get()).collect())
+                .collect();
+            ScoreTable::from_rows(&rows).map_err(|source| DiscreteError::Scores {
+                file: label.join("conformal.scores"),
+                source,
+            })?
+        }
+    };
+    let level_values: Vec<f64> = c.confidence_levels.iter().map(|x| x.get()).collect();
+    let levels = ConfidenceLevels::new(&level_values)
+        .map_err(|e| invalid("conformal.confidence_levels", e.to_string()))?;
+    let min_confidence = match &c.min_confidence {
+        RawMin::Value(v) => MinConfidence::Value(v.get()),
+        RawMin::Text(s) if s == "auto" => MinConfidence::Auto,
+        RawMin::Text(s) => {
+            return Err(invalid(
+                "conformal.min_confidence",
+                format!("{s:?} is neither a number nor \"auto\""),
+            ));
+        }
+    };
+    let obstacles = raw
+        .obstacles
+        .iter()
+        .map(|o| DiscObstacle {
+            radius: o.radius.get(),
+            path: o.path.iter().map(|p| [p[0].get(), p[1].get()]).collect(),
+        })
+        .collect();
+    let problem = Problem {
+        grid,
+        connectivity,
+        start,
+        goal,
+        robot_radius,
+        horizon,
+        scores: CalibratedScores::new(&table),
+        levels,
+        min_confidence,
+        gamma: c.gamma.map_or(0.0, Num::get),
+        goal_mode: match c.goal_mode {
+            None | Some(RawGoalMode::Arrive) => GoalMode::Arrive,
+            Some(RawGoalMode::Stay) => GoalMode::Stay,
+        },
+        obstacles,
+        form,
+    };
+    problem.validate().map_err(|e| match e {
+        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
+            file: label.to_path_buf(),
+            key,
+            message,
+        },
+        other => other,
+    })?;
+    Ok(problem)
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
