@@ -59,9 +59,7 @@ pub fn space_time_astar(
         return result;
     }
     let gamma = problem.gamma;
-    let top = field
-        .free_level()
-        .map_or(1.0, |l| problem.levels.get(l));
+    let top = field.free_level().map_or(1.0, |l| problem.levels.get(l));
     let min_step = ((1.0 - gamma) - gamma * top.ln()).max(0.0);
     let step_cost: Vec<(f64, f64)> = problem
         .levels

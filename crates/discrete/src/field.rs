@@ -107,7 +107,10 @@ impl ConfidenceField {
             .map(|col| {
                 (free..=lmax)
                     .map(|l| {
-                        match problem.scores.radius(col, problem.levels.get(l), problem.form) {
+                        match problem
+                            .scores
+                            .radius(col, problem.levels.get(l), problem.form)
+                        {
                             Quantile::Finite(r) => r,
                             Quantile::Infinite => f64::INFINITY,
                         }
@@ -124,16 +127,22 @@ impl ConfidenceField {
             let r_free = r[0];
             for o in &problem.obstacles {
                 let p = o.position(t);
-                stamp_disc(grid, p, o.radius, r_free + o.radius + robot, |cell, x, y| {
-                    let d = obstacle_clearance(x, y, p, o.radius);
-                    let b = &mut best[cell];
-                    if b.is_infinite() {
-                        touched.push(cell as u32);
-                    }
-                    if d < *b {
-                        *b = d;
-                    }
-                });
+                stamp_disc(
+                    grid,
+                    p,
+                    o.radius,
+                    r_free + o.radius + robot,
+                    |cell, x, y| {
+                        let d = obstacle_clearance(x, y, p, o.radius);
+                        let b = &mut best[cell];
+                        if b.is_infinite() {
+                            touched.push(cell as u32);
+                        }
+                        if d < *b {
+                            *b = d;
+                        }
+                    },
+                );
             }
             field.stamped += touched.len() as u64;
             for &cell in &touched {

@@ -77,9 +77,17 @@ impl Grid {
     pub fn from_rows<S: AsRef<str>>(rows: &[S], label: impl AsRef<Path>) -> Result<Self> {
         let label = label.as_ref();
         let height = rows.len();
-        let width = rows.first().map(|r| r.as_ref().chars().count()).unwrap_or(0);
+        let width = rows
+            .first()
+            .map(|r| r.as_ref().chars().count())
+            .unwrap_or(0);
         if height == 0 || width == 0 {
-            return Err(parse_error(label, 0, 0, "a map needs at least one non-empty row"));
+            return Err(parse_error(
+                label,
+                0,
+                0,
+                "a map needs at least one non-empty row",
+            ));
         }
         check_size(width, height, label)?;
         let mut passable = Vec::with_capacity(width * height);
@@ -295,7 +303,11 @@ pub fn is_passable_char(c: char) -> bool {
 }
 
 fn check_size(width: usize, height: usize, label: impl AsRef<Path>) -> Result<()> {
-    if width == 0 || height == 0 || width.checked_mul(height).is_none_or(|n| n > u32::MAX as usize)
+    if width == 0
+        || height == 0
+        || width
+            .checked_mul(height)
+            .is_none_or(|n| n > u32::MAX as usize)
     {
         return Err(parse_error(
             label.as_ref(),
@@ -368,10 +380,9 @@ pub fn parse_scen(text: &str, label: impl AsRef<Path>) -> Result<Vec<ScenEntry>>
             ));
         }
         let num = |k: usize| -> Result<usize> {
-            fields[k]
-                .trim()
-                .parse()
-                .map_err(|_| parse_error(label, no, k + 1, format!("{:?} is not a count", fields[k])))
+            fields[k].trim().parse().map_err(|_| {
+                parse_error(label, no, k + 1, format!("{:?} is not a count", fields[k]))
+            })
         };
         let length: f64 = fields[8]
             .trim()
@@ -421,7 +432,10 @@ mod tests {
         assert_eq!(n, want);
         let corner = g.index(0, 0).unwrap();
         // (0,0) -> (1,1) needs (1,0) passable: it is not
-        assert_eq!(g.neighbours(corner, Connectivity::Eight), vec![g.index(0, 1).unwrap()]);
+        assert_eq!(
+            g.neighbours(corner, Connectivity::Eight),
+            vec![g.index(0, 1).unwrap()]
+        );
     }
 
     #[test]

@@ -139,7 +139,10 @@ impl Problem {
             );
         }
         if !(self.gamma >= 0.0 && self.gamma <= 1.0) {
-            return bad("conformal.gamma", format!("{} is not in [0, 1]", self.gamma));
+            return bad(
+                "conformal.gamma",
+                format!("{} is not in [0, 1]", self.gamma),
+            );
         }
         if let MinConfidence::Value(c) = self.min_confidence
             && !(0.0..=1.0).contains(&c)
@@ -165,7 +168,11 @@ impl Problem {
             if o.path.is_empty() {
                 return bad(&format!("obstacles[{i}].path"), "is empty".into());
             }
-            if let Some(t) = o.path.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+            if let Some(t) = o
+                .path
+                .iter()
+                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+            {
                 return bad(
                     &format!("obstacles[{i}].path[{t}]"),
                     "is not a finite point".into(),

@@ -169,10 +169,7 @@ pub fn parse_scenario(
     let label = label.as_ref();
     let base = base.as_ref();
     let raw: RawScenario = toml::from_str(text).map_err(|e| {
-        let (line, column) = e
-            .span()
-            .map(|s| line_col(text, s.start))
-            .unwrap_or((0, 0));
+        let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
         DiscreteError::Parse {
             file: label.to_path_buf(),
             line,
@@ -196,8 +193,12 @@ pub fn parse_scenario(
         }
     };
     let connectivity_n = raw.map.connectivity.unwrap_or(8);
-    let connectivity = Connectivity::from_number(connectivity_n)
-        .ok_or_else(|| invalid("map.connectivity", format!("{connectivity_n} is not 4 or 8")))?;
+    let connectivity = Connectivity::from_number(connectivity_n).ok_or_else(|| {
+        invalid(
+            "map.connectivity",
+            format!("{connectivity_n} is not 4 or 8"),
+        )
+    })?;
     let cell = |key: &str, v: [i64; 2]| -> Result<(usize, usize)> {
         if v[0] < 0 || v[1] < 0 {
             return Err(invalid(key, format!("{v:?} has a negative coordinate")));

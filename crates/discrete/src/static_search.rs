@@ -117,7 +117,11 @@ pub fn octile_distance(
         closed[c] = true;
         let gc = g[c];
         grid.for_each_neighbour(c, connectivity, |n, diagonal| {
-            let w = if diagonal { std::f64::consts::SQRT_2 } else { 1.0 };
+            let w = if diagonal {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            };
             let cand = gc + w;
             if !closed[n] && cand < g[n] {
                 g[n] = cand;
