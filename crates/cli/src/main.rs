@@ -25,12 +25,15 @@ enum Command {
     Quantiles(cmd::quantiles::Args),
     /// Calibration-free adaptive CP (the paper's lambda update) on a score stream.
     Acp(cmd::acp::Args),
+    /// Time-aware grid planning with confidence: space-time A* or CP-SIPP on a scenario file.
+    Plan(cmd::plan::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
+        Command::Plan(args) => cmd::plan::run(args),
     }
 }
 

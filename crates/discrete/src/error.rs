@@ -40,10 +40,12 @@ pub enum DiscreteError {
         source: std::io::Error,
     },
     /// A scores file or table that the conformal crate rejected.
-    #[error("{file}: {source}")]
+    #[error("{file}: {key}: {source}")]
     Scores {
-        /// The scenario key or file the scores came from.
+        /// The scenario file.
         file: PathBuf,
+        /// The scenario key (`conformal.scores`).
+        key: String,
         /// The underlying error.
         #[source]
         source: cpnav_conformal::ConformalError,

@@ -127,22 +127,16 @@ impl ConfidenceField {
             let r_free = r[0];
             for o in &problem.obstacles {
                 let p = o.position(t);
-                stamp_disc(
-                    grid,
-                    p,
-                    o.radius,
-                    r_free + o.radius + robot,
-                    |cell, x, y| {
-                        let d = obstacle_clearance(x, y, p, o.radius);
-                        let b = &mut best[cell];
-                        if b.is_infinite() {
-                            touched.push(cell as u32);
-                        }
-                        if d < *b {
-                            *b = d;
-                        }
-                    },
-                );
+                stamp_disc(grid, p, r_free + o.radius + robot, |cell, x, y| {
+                    let d = obstacle_clearance(x, y, p, o.radius);
+                    let b = &mut best[cell];
+                    if b.is_infinite() {
+                        touched.push(cell as u32);
+                    }
+                    if d < *b {
+                        *b = d;
+                    }
+                });
             }
             field.stamped += touched.len() as u64;
             for &cell in &touched {
@@ -271,14 +265,8 @@ impl ConfidenceField {
 
 /// Calls `f(cell, x, y)` for every passable cell of the box `|x - p.x| < reach + 1`,
 /// `|y - p.y| < reach + 1` (a one-cell margin keeps the box conservative under rounding).
-fn stamp_disc(
-    grid: &Grid,
-    p: [f64; 2],
-    _radius: f64,
-    reach: f64,
-    mut f: impl FnMut(usize, usize, usize),
-) {
-    if !(reach > -1.0) {
+fn stamp_disc(grid: &Grid, p: [f64; 2], reach: f64, mut f: impl FnMut(usize, usize, usize)) {
+    if reach.is_nan() || reach <= -1.0 {
         return;
     }
     let m = reach + 1.0;

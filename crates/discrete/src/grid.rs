@@ -280,10 +280,11 @@ impl Grid {
         }
         if connectivity == Connectivity::Eight {
             for (dx, dy) in DIAGONALS {
-                if self.is_passable(x + dx, y) && self.is_passable(x, y + dy) {
-                    if let Some(n) = self.index(x + dx, y + dy).filter(|&n| self.passable[n]) {
-                        f(n, true);
-                    }
+                if self.is_passable(x + dx, y)
+                    && self.is_passable(x, y + dy)
+                    && let Some(n) = self.index(x + dx, y + dy).filter(|&n| self.passable[n])
+                {
+                    f(n, true);
                 }
             }
         }

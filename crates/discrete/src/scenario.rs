@@ -184,7 +184,17 @@ pub fn parse_scenario(
     };
     let grid = match (&raw.map.file, &raw.map.rows) {
         (Some(f), None) => Grid::read_movingai(base.join(f))?,
-        (None, Some(rows)) => Grid::from_rows(rows, label.join("map.rows"))?,
+        (None, Some(rows)) => Grid::from_rows(rows, label).map_err(|e| match e {
+            DiscreteError::Parse { line, message, .. } => invalid(
+                "map.rows",
+                if line > 0 {
+                    format!("row {}: {message}", line - 1)
+                } else {
+                    message
+                },
+            ),
+            other => other,
+        })?,
         _ => {
             return Err(invalid(
                 "map",
@@ -220,7 +230,8 @@ pub fn parse_scenario(
         RawScores::File(f) => {
             let file: PathBuf = base.join(f);
             ScoreTable::read_csv(&file).map_err(|source| DiscreteError::Scores {
-                file: label.join("conformal.scores"),
+                file: label.to_path_buf(),
+                key: "conformal.scores".into(),
                 source,
             })?
         }
@@ -230,7 +241,8 @@ pub fn parse_scenario(
                 .map(|r| r.iter().map(|x| x.get()).collect())
                 .collect();
             ScoreTable::from_rows(&rows).map_err(|source| DiscreteError::Scores {
-                file: label.join("conformal.scores"),
+                file: label.to_path_buf(),
+                key: "conformal.scores".into(),
                 source,
             })?
         }

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod acp;
+pub mod plan;
 pub mod quantiles;
 
 use crate::error::CliError;

@@ -138,13 +138,13 @@ impl Spec {
                 if !self.free(nx, ny) {
                     continue;
                 }
-                if dx != 0 && dy != 0 {
-                    if !self.eight
+                let diagonal = dx != 0 && dy != 0;
+                if diagonal
+                    && (!self.eight
                         || !self.free(x as i64 + dx, y as i64)
-                        || !self.free(x as i64, y as i64 + dy)
-                    {
-                        continue;
-                    }
+                        || !self.free(x as i64, y as i64 + dy))
+                {
+                    continue;
                 }
                 out.push((nx as usize, ny as usize));
             }
