@@ -8,7 +8,6 @@
 //!
 //! Before measuring, each setup prints one line with the arrival time, expansions and the
 //! field's stamped cell-times, so the expansion comparison comes from the same instances.
-#![expect(missing_docs, reason = "criterion generates the entry point")]
 
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use cpnav_discrete::{
@@ -168,7 +167,7 @@ fn berlin_bench(c: &mut Criterion) {
 
 fn field_scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("field");
-    let mut run = |group: &mut criterion::BenchmarkGroup<'_, _>, id: String, p: Problem| {
+    let run = |group: &mut criterion::BenchmarkGroup<'_, _>, id: String, p: Problem| {
         let f = ConfidenceField::build(&p, Some(2));
         eprintln!(
             "field/{id}: {} stamped cell-times, {} runs, {:.2} ms",
