@@ -4,15 +4,17 @@
 //!   straight-line obstacles (radius 0.5, velocities uniform in [-0.3, 0.3] cells/step),
 //!   100 calibration scores per horizon, start (1, 1), goal (62, 62).
 //! - `berlin/cp-sipp`: `Berlin_1_256`, 200 obstacles (reflected at the borders), H = 1000.
-//! - `field/...`: the field build alone, scaling in obstacles, horizon and map size.
+//! - `field/...`: the eager (whole) field build alone, scaling in obstacles, horizon and map
+//!   size. The queries use the lazy field (cells computed on first use); `-eager` variants
+//!   build the whole field first.
 //!
 //! Before measuring, each setup prints one line with the arrival time, expansions and the
 //! field's stamped cell-times, so the expansion comparison comes from the same instances.
 
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use cpnav_discrete::{
-    ConfidenceField, Connectivity, DiscObstacle, GoalMode, Grid, MinConfidence, Planner, Problem,
-    plan,
+    ConfidenceField, Connectivity, DiscObstacle, FieldMode, GoalMode, Grid, MinConfidence, Planner,
+    Problem, plan, plan_with,
 };
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::rngs::ChaCha8Rng;
@@ -121,10 +123,14 @@ fn berlin() -> Problem {
 }
 
 fn describe(name: &str, p: &Problem) {
-    for planner in [Planner::CpSipp, Planner::SpaceTimeAStar] {
-        let out = plan(p, planner).expect("valid problem");
+    for (planner, mode) in [
+        (Planner::CpSipp, FieldMode::Lazy),
+        (Planner::SpaceTimeAStar, FieldMode::Lazy),
+        (Planner::CpSipp, FieldMode::Eager),
+    ] {
+        let out = plan_with(p, planner, mode).expect("valid problem");
         eprintln!(
-            "{name} {}: arrival {:?}, expanded {}, generated {}, field {:.2} ms ({} stamped, {} runs), search {:.2} ms",
+            "{name} {} {mode:?}: arrival {:?}, expanded {}, generated {}, field {:.2} ms ({} stamped, {} runs), search {:.2} ms",
             planner.name(),
             out.path.as_ref().map(|p| p.len() - 1),
             out.expanded,
@@ -147,6 +153,9 @@ fn query64(c: &mut Criterion) {
                 b.iter(|| plan(black_box(p), planner).expect("valid"))
             });
         }
+        group.bench_with_input(BenchmarkId::new("cp-sipp-eager", count), &p, |b, p| {
+            b.iter(|| plan_with(black_box(p), Planner::CpSipp, FieldMode::Eager).expect("valid"))
+        });
     }
     group.finish();
 }
@@ -161,6 +170,9 @@ fn berlin_bench(c: &mut Criterion) {
     });
     group.bench_function("st-astar/200", |b| {
         b.iter(|| plan(black_box(&p), Planner::SpaceTimeAStar).expect("valid"))
+    });
+    group.bench_function("cp-sipp-eager/200", |b| {
+        b.iter(|| plan_with(black_box(&p), Planner::CpSipp, FieldMode::Eager).expect("valid"))
     });
     group.finish();
 }

@@ -41,7 +41,7 @@ const ROOT: u32 = u32::MAX;
 /// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid.
 pub fn space_time_astar(
     problem: &Problem,
-    field: &ConfidenceField,
+    field: &ConfidenceField<'_>,
     bfs: &[u32],
     max_level: Option<usize>,
 ) -> SearchResult {

@@ -31,6 +31,7 @@
 use crate::grid::Grid;
 use crate::problem::{Problem, obstacle_clearance};
 use cpnav_conformal::Quantile;
+use std::cell::{Cell, OnceCell};
 use std::time::Instant;
 
 /// The code of a `(cell, t)` that is not admissible at any level the field was built for.
@@ -56,74 +57,133 @@ pub struct Interval {
     pub end: u32,
 }
 
-/// The discrete level of every `(cell, t)`, `1 <= t <= T`, for levels `l_f..=l_max`.
+/// How the field computes its per-cell runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FieldMode {
+    /// Per cell on first use, from a space-time bucket index of the obstacles: the cost follows
+    /// the cells a search touches (the default of [`crate::plan`]).
+    #[default]
+    Lazy,
+    /// Every cell at build time, by stamping the cells near each obstacle at each time.
+    Eager,
+}
+
+/// Cells per side of a bucket of the lazy obstacle index.
+const BUCKET: usize = 8;
+/// Time steps per block of the lazy obstacle index.
+const BLOCK: usize = 8;
+
+/// Obstacles by (time block, bucket): obstacle `i` is listed for a block and a bucket when its
+/// inflated disc may reach the bucket at some time of the block.
 #[derive(Debug, Clone)]
-pub struct ConfidenceField {
+struct ObstacleIndex {
+    buckets_x: usize,
+    buckets: usize,
+    offsets: Vec<u32>,
+    ids: Vec<u32>,
+}
+
+/// The discrete level of every `(cell, t)`, `1 <= t <= T`, for levels `l_f..=l_max`.
+///
+/// The per-cell runs are computed on first use in [`FieldMode::Lazy`] (interior caching:
+/// the field is not `Sync`), or all at build time in [`FieldMode::Eager`]; both give the same
+/// runs.
+#[derive(Debug)]
+pub struct ConfidenceField<'a> {
+    problem: &'a Problem,
     horizon: u32,
-    passable: Vec<bool>,
     free_code: u8,
     max_code: Option<usize>,
-    offsets: Vec<u32>,
-    runs: Vec<Run>,
-    stamped: u64,
+    /// `radii[col - 1][l - l_f]`
+    radii: Vec<Vec<f64>>,
+    cells: Vec<OnceCell<Box<[Run]>>>,
+    index: Option<ObstacleIndex>,
+    stamped: Cell<u64>,
+    runs_total: Cell<u64>,
+    lazy_ns: Cell<u64>,
     build_ms: f64,
 }
 
-impl ConfidenceField {
+impl<'a> ConfidenceField<'a> {
     /// Builds the field for the levels with index `<= max_level` (`None`: no level is
-    /// admissible, every `(cell, t >= 1)` is [`BLOCKED`]).
+    /// admissible, every `(cell, t >= 1)` is [`BLOCKED`]), eagerly.
     ///
     /// The problem must be valid ([`Problem::validate`]).
-    pub fn build(problem: &Problem, max_level: Option<usize>) -> Self {
+    pub fn build(problem: &'a Problem, max_level: Option<usize>) -> Self {
+        Self::build_with(problem, max_level, FieldMode::Eager)
+    }
+
+    /// Builds the field in the given mode.
+    pub fn build_with(problem: &'a Problem, max_level: Option<usize>, mode: FieldMode) -> Self {
         let clock = Instant::now();
         let grid = &problem.grid;
-        let horizon = problem.horizon as u32;
-        let passable: Vec<bool> = (0..grid.len()).map(|c| grid.cell_passable(c)).collect();
         let n = problem.scores.samples();
         let free = problem.levels.level_of(problem.form.obstacle_free(n));
         let max_level = max_level.filter(|&m| m < problem.levels.len());
         let mut field = Self {
-            horizon,
-            passable,
+            problem,
+            horizon: problem.horizon as u32,
             free_code: BLOCKED,
             max_code: max_level,
-            offsets: vec![0; grid.len() + 1],
-            runs: Vec::new(),
-            stamped: 0,
+            radii: Vec::new(),
+            cells: (0..grid.len()).map(|_| OnceCell::new()).collect(),
+            index: None,
+            stamped: Cell::new(0),
+            runs_total: Cell::new(0),
+            lazy_ns: Cell::new(0),
             build_ms: 0.0,
         };
-        let (Some(free), Some(lmax)) = (free, max_level) else {
-            field.build_ms = clock.elapsed().as_secs_f64() * 1e3;
-            return field;
-        };
-        if free > lmax {
-            field.build_ms = clock.elapsed().as_secs_f64() * 1e3;
-            return field;
+        if let (Some(free), Some(lmax)) = (free, max_level)
+            && free <= lmax
+        {
+            field.free_code = free as u8;
+            let k = problem.scores.horizons();
+            field.radii = (1..=k)
+                .map(|col| {
+                    (free..=lmax)
+                        .map(|l| {
+                            match problem
+                                .scores
+                                .radius(col, problem.levels.get(l), problem.form)
+                            {
+                                Quantile::Finite(r) => r,
+                                Quantile::Infinite => f64::INFINITY,
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+            match mode {
+                FieldMode::Eager => field.stamp_all(),
+                FieldMode::Lazy => field.index = Some(field.build_index()),
+            }
+        } else {
+            // nothing is admissible at t >= 1: every cell has no runs and the BLOCKED free code
+            for c in &field.cells {
+                let _ = c.set(Box::new([]));
+            }
         }
-        field.free_code = free as u8;
-        // radii per score column: radii[col - 1][l - free]
-        let k = problem.scores.horizons();
-        let radii: Vec<Vec<f64>> = (1..=k)
-            .map(|col| {
-                (free..=lmax)
-                    .map(|l| {
-                        match problem
-                            .scores
-                            .radius(col, problem.levels.get(l), problem.form)
-                        {
-                            Quantile::Finite(r) => r,
-                            Quantile::Infinite => f64::INFINITY,
-                        }
-                    })
-                    .collect()
-            })
-            .collect();
+        field.build_ms = clock.elapsed().as_secs_f64() * 1e3;
+        field
+    }
+
+    /// The radii of the levels `l_f..=l_max` at time `t >= 1`.
+    fn radii_at(&self, t: usize) -> &[f64] {
+        &self.radii[t.min(self.radii.len()) - 1]
+    }
+
+    /// Eager build: stamp the cells near every obstacle at every time (see the module docs).
+    fn stamp_all(&mut self) {
+        let problem = self.problem;
+        let grid = &problem.grid;
+        let free = self.free_code as usize;
         let mut builder = RunBuilder::new(grid.len());
         let mut best = vec![f64::INFINITY; grid.len()];
         let mut touched: Vec<u32> = Vec::new();
         let robot = problem.robot_radius;
+        let mut stamped = 0u64;
         for t in 1..=problem.horizon {
-            let r = &radii[t.min(k) - 1];
+            let r = self.radii_at(t);
             let r_free = r[0];
             for o in &problem.obstacles {
                 let p = o.position(t);
@@ -138,7 +198,7 @@ impl ConfidenceField {
                     }
                 });
             }
-            field.stamped += touched.len() as u64;
+            stamped += touched.len() as u64;
             for &cell in &touched {
                 let cell = cell as usize;
                 let d = best[cell] - robot;
@@ -155,10 +215,143 @@ impl ConfidenceField {
             touched.clear();
         }
         let (offsets, runs) = builder.finish();
-        field.offsets = offsets;
-        field.runs = runs;
-        field.build_ms = clock.elapsed().as_secs_f64() * 1e3;
-        field
+        for (cell, slot) in self.cells.iter().enumerate() {
+            let (a, b) = (offsets[cell] as usize, offsets[cell + 1] as usize);
+            let _ = slot.set(runs[a..b].into());
+        }
+        self.stamped.set(stamped);
+        self.runs_total.set(runs.len() as u64);
+    }
+
+    /// Lazy build: list each obstacle in the buckets its inflated disc may reach during each
+    /// time block (one-cell margin, so the lists are conservative under rounding).
+    fn build_index(&self) -> ObstacleIndex {
+        let problem = self.problem;
+        let grid = &problem.grid;
+        let horizon = problem.horizon;
+        let buckets_x = grid.width().div_ceil(BUCKET);
+        let buckets_y = grid.height().div_ceil(BUCKET);
+        let buckets = buckets_x * buckets_y;
+        let blocks = horizon.div_ceil(BLOCK);
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for b in 0..blocks {
+            let (t0, t1) = (1 + b * BLOCK, ((b + 1) * BLOCK).min(horizon));
+            let reach = (t0..=t1)
+                .map(|t| self.radii_at(t)[0])
+                .fold(f64::NEG_INFINITY, f64::max)
+                + problem.robot_radius
+                + 1.0;
+            for (i, o) in problem.obstacles.iter().enumerate() {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for t in t0..=t1 {
+                    let p = o.position(t);
+                    for a in 0..2 {
+                        lo[a] = lo[a].min(p[a]);
+                        hi[a] = hi[a].max(p[a]);
+                    }
+                }
+                let m = reach + o.radius;
+                let range = |lo: f64, hi: f64, cells: usize| -> Option<(usize, usize)> {
+                    let a = (lo - m).ceil().max(0.0);
+                    let z = (hi + m).floor().min(cells as f64 - 1.0);
+                    (a <= z).then(|| (a as usize / BUCKET, z as usize / BUCKET))
+                };
+                let (Some((bx0, bx1)), Some((by0, by1))) = (
+                    range(lo[0], hi[0], grid.width()),
+                    range(lo[1], hi[1], grid.height()),
+                ) else {
+                    continue;
+                };
+                for by in by0..=by1 {
+                    for bx in bx0..=bx1 {
+                        pairs.push(((b * buckets + by * buckets_x + bx) as u32, i as u32));
+                    }
+                }
+            }
+        }
+        let slots = blocks * buckets;
+        let mut offsets = vec![0u32; slots + 1];
+        for &(k, _) in &pairs {
+            offsets[k as usize + 1] += 1;
+        }
+        for i in 0..slots {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut ids = vec![0u32; pairs.len()];
+        for (k, i) in pairs {
+            let s = &mut fill[k as usize];
+            ids[*s as usize] = i;
+            *s += 1;
+        }
+        ObstacleIndex {
+            buckets_x,
+            buckets,
+            offsets,
+            ids,
+        }
+    }
+
+    /// Lazy evaluation of one cell's runs from the obstacle index.
+    fn compute_cell(&self, cell: usize) -> Box<[Run]> {
+        let Some(index) = &self.index else {
+            return Box::new([]);
+        };
+        if !self.passable(cell) {
+            return Box::new([]);
+        }
+        let clock = Instant::now();
+        let problem = self.problem;
+        let (x, y) = problem.grid.coords(cell);
+        let bucket = (y / BUCKET) * index.buckets_x + x / BUCKET;
+        let free = self.free_code as usize;
+        let robot = problem.robot_radius;
+        let mut runs: Vec<Run> = Vec::new();
+        let mut stamped = 0u64;
+        let horizon = problem.horizon;
+        for b in 0..horizon.div_ceil(BLOCK) {
+            let slot = b * index.buckets + bucket;
+            let ids = &index.ids[index.offsets[slot] as usize..index.offsets[slot + 1] as usize];
+            if ids.is_empty() {
+                continue;
+            }
+            let (t0, t1) = (1 + b * BLOCK, ((b + 1) * BLOCK).min(horizon));
+            stamped += (t1 + 1 - t0) as u64;
+            for t in t0..=t1 {
+                let mut m = f64::INFINITY;
+                for &i in ids {
+                    let o = &problem.obstacles[i as usize];
+                    let d = obstacle_clearance(x, y, o.position(t), o.radius);
+                    if d < m {
+                        m = d;
+                    }
+                }
+                let d = m - robot;
+                let r = self.radii_at(t);
+                if d >= r[0] {
+                    continue;
+                }
+                let code = r[1..]
+                    .iter()
+                    .position(|&ri| d >= ri)
+                    .map_or(BLOCKED, |i| (free + 1 + i) as u8);
+                let t = t as u32;
+                match runs.last_mut() {
+                    Some(last) if last.code == code && last.end + 1 == t => last.end = t,
+                    _ => runs.push(Run {
+                        start: t,
+                        end: t,
+                        code,
+                    }),
+                }
+            }
+        }
+        self.stamped.set(self.stamped.get() + stamped);
+        self.runs_total
+            .set(self.runs_total.get() + runs.len() as u64);
+        self.lazy_ns
+            .set(self.lazy_ns.get() + clock.elapsed().as_nanos() as u64);
+        runs.into_boxed_slice()
     }
 
     /// The horizon `T`.
@@ -177,15 +370,15 @@ impl ConfidenceField {
         self.max_code
     }
 
-    /// The runs of non-free codes of `cell`, time-sorted.
+    /// The runs of non-free codes of `cell`, time-sorted (computed on first use when lazy).
     pub fn runs(&self, cell: usize) -> &[Run] {
-        &self.runs[self.offsets[cell] as usize..self.offsets[cell + 1] as usize]
+        self.cells[cell].get_or_init(|| self.compute_cell(cell))
     }
 
     /// The level code of `(cell, t)`, `1 <= t <= T`: a level index in `l_f..=l_max`, or
     /// [`BLOCKED`] (impassable, below `l_max`, or `t` outside `1..=T`).
     pub fn code(&self, cell: usize, t: usize) -> u8 {
-        if t == 0 || t > self.horizon as usize || !self.passable[cell] {
+        if t == 0 || t > self.horizon as usize || !self.passable(cell) {
             return BLOCKED;
         }
         let runs = self.runs(cell);
@@ -203,35 +396,41 @@ impl ConfidenceField {
         c != BLOCKED && (c as usize) <= max_level
     }
 
-    /// How many `(cell, t)` pairs the build stamped (cells near an obstacle).
+    /// How many `(cell, t)` pairs were evaluated so far: cells near an obstacle (eager), or
+    /// the times of the touched cells that have an obstacle nearby (lazy).
     pub fn stamped(&self) -> u64 {
-        self.stamped
+        self.stamped.get()
     }
 
-    /// Number of runs stored.
+    /// Number of runs stored so far.
     pub fn run_count(&self) -> usize {
-        self.runs.len()
+        self.runs_total.get() as usize
     }
 
-    /// Wall time of the build in milliseconds.
+    /// Wall time of the build in milliseconds (the index only, when lazy).
     pub fn build_ms(&self) -> f64 {
         self.build_ms
     }
 
+    /// Milliseconds spent so far computing cells on first use (lazy mode).
+    pub fn lazy_ms(&self) -> f64 {
+        self.lazy_ns.get() as f64 * 1e-6
+    }
+
     /// Whether `cell` is passable.
     pub fn passable(&self, cell: usize) -> bool {
-        self.passable[cell]
+        self.problem.grid.cell_passable(cell)
     }
 
     /// Number of cells.
     pub fn cells(&self) -> usize {
-        self.passable.len()
+        self.cells.len()
     }
 
     /// Writes the safe intervals of `(cell, level)` into `out` (cleared first).
     pub fn safe_intervals_into(&self, cell: usize, level: usize, out: &mut Vec<Interval>) {
         out.clear();
-        if !self.passable[cell] || self.free_code == BLOCKED || level < self.free_code as usize {
+        if !self.passable(cell) || self.free_code == BLOCKED || level < self.free_code as usize {
             return;
         }
         let mut next = 1u32;
@@ -383,7 +582,7 @@ const NOT_BUILT: u32 = u32::MAX;
 
 impl IntervalCache {
     /// A cache for the levels `first_level..=last_level` of `field`.
-    pub fn new(field: &ConfidenceField, first_level: usize, last_level: usize) -> Self {
+    pub fn new(field: &ConfidenceField<'_>, first_level: usize, last_level: usize) -> Self {
         Self {
             levels: (last_level + 1).saturating_sub(first_level),
             first_level,
@@ -395,7 +594,7 @@ impl IntervalCache {
     }
 
     /// Builds the intervals of `cell` for every level of the cache, if not built yet.
-    pub fn ensure(&mut self, field: &ConfidenceField, cell: usize) {
+    pub fn ensure(&mut self, field: &ConfidenceField<'_>, cell: usize) {
         if self.slot[cell] == NOT_BUILT {
             self.slot[cell] = (self.level_offsets.len() / (self.levels + 1)) as u32;
             for l in 0..self.levels {
@@ -423,7 +622,7 @@ impl IntervalCache {
     }
 
     /// The safe intervals of `(cell, level)` (`level` in the cache's range), built on demand.
-    pub fn get(&mut self, field: &ConfidenceField, cell: usize, level: usize) -> &[Interval] {
+    pub fn get(&mut self, field: &ConfidenceField<'_>, cell: usize, level: usize) -> &[Interval] {
         self.ensure(field, cell);
         self.slice(cell, level)
     }
@@ -431,7 +630,7 @@ impl IntervalCache {
     /// The interval of `(cell, level)` that contains `t`, if any.
     pub fn find(
         &mut self,
-        field: &ConfidenceField,
+        field: &ConfidenceField<'_>,
         cell: usize,
         level: usize,
         t: u32,

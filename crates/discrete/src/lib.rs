@@ -72,9 +72,9 @@ mod static_search;
 
 pub use astar::space_time_astar;
 pub use error::{DiscreteError, Result};
-pub use field::{BLOCKED, ConfidenceField, Interval, IntervalCache, Run};
+pub use field::{BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, Run};
 pub use grid::{Connectivity, Grid, ScenEntry, is_passable_char, parse_scen, read_scen};
-pub use plan::{PlanOutput, Planner, plan};
+pub use plan::{PlanOutput, Planner, plan, plan_with};
 pub use problem::{
     DiscObstacle, GoalMode, MinConfidence, PathReport, Problem, StepReport, obstacle_clearance,
 };

@@ -6,7 +6,7 @@
 
 use crate::astar::space_time_astar;
 use crate::error::Result;
-use crate::field::ConfidenceField;
+use crate::field::{ConfidenceField, FieldMode};
 use crate::problem::{MinConfidence, PathReport, Problem};
 use crate::search::SearchResult;
 use crate::sipp::cp_sipp;
@@ -49,9 +49,10 @@ pub struct PlanOutput {
     pub generated: u64,
     /// Searches run (more than one under auto).
     pub searches: usize,
-    /// Milliseconds building the confidence field.
+    /// Milliseconds building the confidence field (lazy mode: the index plus the cells
+    /// computed on first use during the searches).
     pub field_ms: f64,
-    /// Milliseconds in the heuristic table and the searches.
+    /// Milliseconds in the heuristic table and the searches, less the lazy field work.
     pub search_ms: f64,
     /// Cells x times stamped by the field build.
     pub field_stamped: u64,
@@ -71,10 +72,10 @@ pub struct PlanOutput {
 /// use cpnav_discrete::{plan, Connectivity, DiscObstacle, GoalMode, Grid, MinConfidence, Planner, Problem};
 /// let scores = ScoreTable::from_rows(&[[0.1], [0.2], [0.3], [0.4], [0.5], [0.6], [0.7], [0.8], [0.9]])?;
 /// let problem = Problem {
-///     grid: Grid::open(6, 3)?,
+///     grid: Grid::open(6, 5)?,
 ///     connectivity: Connectivity::Eight,
-///     start: (0, 1),
-///     goal: (5, 1),
+///     start: (0, 2),
+///     goal: (5, 2),
 ///     robot_radius: 0.0,
 ///     horizon: 20,
 ///     scores: CalibratedScores::new(&scores),
@@ -83,7 +84,7 @@ pub struct PlanOutput {
 ///     gamma: 0.0,
 ///     goal_mode: GoalMode::Arrive,
 ///     // an obstacle parked in the middle row
-///     obstacles: vec![DiscObstacle { radius: 0.5, path: vec![[2.5, 1.0]] }],
+///     obstacles: vec![DiscObstacle { radius: 0.5, path: vec![[2.5, 2.0]] }],
 ///     form: ConfidenceForm::FiniteSample,
 /// };
 /// let out = plan(&problem, Planner::CpSipp)?;
@@ -94,14 +95,21 @@ pub struct PlanOutput {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn plan(problem: &Problem, planner: Planner) -> Result<PlanOutput> {
+    plan_with(problem, planner, FieldMode::Lazy)
+}
+
+/// [`plan`] with a choice of field mode (both give the same plan; they differ in speed).
+///
+/// # Errors
+/// As [`plan`].
+pub fn plan_with(problem: &Problem, planner: Planner, mode: FieldMode) -> Result<PlanOutput> {
     problem.validate()?;
     let levels = &problem.levels;
     let field_levels = match problem.min_confidence {
         MinConfidence::Value(_) => problem.fixed_max_level_index(),
         MinConfidence::Auto => Some(levels.len() - 1),
     };
-    let field = ConfidenceField::build(problem, field_levels);
-    let field_ms = field.build_ms();
+    let field = ConfidenceField::build_with(problem, field_levels, mode);
     let clock = Instant::now();
     let bfs = bfs_steps(&problem.grid, problem.goal_cell(), problem.connectivity);
     let search = |max_level: Option<usize>| match planner {
@@ -142,7 +150,8 @@ pub fn plan(problem: &Problem, planner: Planner) -> Result<PlanOutput> {
             }
         }
     };
-    let search_ms = clock.elapsed().as_secs_f64() * 1e3;
+    let field_ms = field.build_ms() + field.lazy_ms();
+    let search_ms = clock.elapsed().as_secs_f64() * 1e3 - field.lazy_ms();
     let report = best.path.as_ref().map(|p| problem.evaluate(p, c_min));
     Ok(PlanOutput {
         planner,

@@ -19,7 +19,7 @@ pub struct SearchResult {
 /// For goal mode "stay": the smallest `s` in `1..=T+1` such that the goal is admissible at
 /// level index `<= lmax` for every `t` in `s..=T`. A plan arriving at `k` may stop there iff
 /// `max(k, 1) >= s`.
-pub(crate) fn stay_from(field: &ConfidenceField, goal: usize, lmax: i64) -> u32 {
+pub(crate) fn stay_from(field: &ConfidenceField<'_>, goal: usize, lmax: i64) -> u32 {
     let horizon = field.horizon();
     let mut s = horizon + 1;
     while s > 1 {

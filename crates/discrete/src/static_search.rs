@@ -23,7 +23,7 @@ pub const UNREACHABLE: u32 = u32::MAX;
 /// let g = Grid::from_rows(&["...", ".@.", "..."], "<rows>")?;
 /// let goal = g.index(2, 2).unwrap();
 /// let d = bfs_steps(&g, goal, Connectivity::Eight);
-/// assert_eq!(d[g.index(0, 0).unwrap()], 3); // no diagonal past the corner of `@`
+/// assert_eq!(d[g.index(0, 0).unwrap()], 4); // no diagonal past the corners of `@`
 /// assert_eq!(d[g.index(1, 1).unwrap()], cpnav_discrete::UNREACHABLE);
 /// # Ok::<(), cpnav_discrete::DiscreteError>(())
 /// ```

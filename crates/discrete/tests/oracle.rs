@@ -6,7 +6,7 @@
 mod common;
 
 use common::Spec;
-use cpnav_discrete::{Planner, plan};
+use cpnav_discrete::{ConfidenceField, FieldMode, Interval, Planner, plan, plan_with};
 use proptest::prelude::*;
 
 fn point(w: usize, h: usize) -> impl Strategy<Value = [f64; 2]> {
@@ -131,4 +131,39 @@ fn check(spec: &Spec) -> Result<(), TestCaseError> {
         prop_assert!(close(report.violation_bound, total.min(1.0)));
     }
     Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// The field's level code of every `(cell, t)` and its safe intervals at every level agree
+    /// with a direct evaluation of the semantics.
+    #[test]
+    fn field_codes_and_safe_intervals_match_a_direct_evaluation(spec in spec(9, 6, 25)) {
+        let problem = spec.problem();
+        let mut levels = spec.levels.clone();
+        levels.sort_by(|a, b| b.total_cmp(a));
+        let m = levels.len();
+        for mode in [FieldMode::Eager, FieldMode::Lazy] {
+        let field = ConfidenceField::build_with(&problem, Some(m - 1), mode);
+        for y in 0..spec.height {
+            for x in 0..spec.width {
+                let cell = y * spec.width + x;
+                for (l, &c) in levels.iter().enumerate() {
+                    let mut want = Vec::new();
+                    for t in 1..=spec.horizon {
+                        let ok = spec.admissible(x, y, t, c);
+                        prop_assert_eq!(field.admissible(cell, t, l), ok, "({}, {}) t {} level {}", x, y, t, c);
+                        match (ok, want.last_mut()) {
+                            (true, Some(Interval { end, .. })) if *end + 1 == t as u32 => *end = t as u32,
+                            (true, _) => want.push(Interval { start: t as u32, end: t as u32 }),
+                            _ => {}
+                        }
+                    }
+                    prop_assert_eq!(field.safe_intervals(cell, l), want);
+                }
+            }
+        }
+        }
+    }
 }
