@@ -254,7 +254,7 @@ impl<'a> ConfidenceField<'a> {
                 let range = |lo: f64, hi: f64, cells: usize| -> Option<(usize, usize)> {
                     let a = (lo - m).ceil().max(0.0);
                     let z = (hi + m).floor().min(cells as f64 - 1.0);
-                    (a <= z).then(|| (a as usize / BUCKET, z as usize / BUCKET))
+                    (a <= z).then_some((a as usize / BUCKET, z as usize / BUCKET))
                 };
                 let (Some((bx0, bx1)), Some((by0, by1))) = (
                     range(lo[0], hi[0], grid.width()),
