@@ -123,6 +123,8 @@ fn berlin() -> Problem {
 }
 
 fn describe(name: &str, p: &Problem) {
+    let index = ConfidenceField::build_with(p, Some(2), FieldMode::Lazy);
+    eprintln!("{name} lazy index build: {:.2} ms", index.build_ms());
     for (planner, mode) in [
         (Planner::CpSipp, FieldMode::Lazy),
         (Planner::SpaceTimeAStar, FieldMode::Lazy),

@@ -69,7 +69,7 @@ pub enum FieldMode {
 }
 
 /// Cells per side of a bucket of the lazy obstacle index.
-const BUCKET: usize = 8;
+const BUCKET: usize = 4;
 /// Time steps per block of the lazy obstacle index.
 const BLOCK: usize = 8;
 

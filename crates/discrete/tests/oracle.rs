@@ -105,6 +105,9 @@ fn check(spec: &Spec) -> Result<(), TestCaseError> {
     }
 
     let sipp = plan(&problem, Planner::CpSipp).unwrap();
+    // the eager field gives the same plan as the lazy one
+    let eager = plan_with(&problem, Planner::CpSipp, FieldMode::Eager).unwrap();
+    prop_assert_eq!(&eager.path, &sipp.path);
     prop_assert_eq!(sipp.min_confidence, c_min);
     match (&sipp.path, earliest) {
         (None, None) => {}
