@@ -27,6 +27,8 @@ enum Command {
     Acp(cmd::acp::Args),
     /// Exchangeability gate: block-permutation KS test of calibration against new scores.
     Gate(cmd::gate::Args),
+    /// Time-aware grid planning with confidence: space-time A* or CP-SIPP on a scenario file.
+    Plan(cmd::plan::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -34,6 +36,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
         Command::Gate(args) => cmd::gate::run(args),
+        Command::Plan(args) => cmd::plan::run(args),
     }
 }
 

@@ -2,6 +2,7 @@
 
 pub mod acp;
 pub mod gate;
+pub mod plan;
 pub mod quantiles;
 
 use crate::error::CliError;
