@@ -4,6 +4,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::process::Command;
 
+mod repro_sipp;
+
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
 #[command(name = "xtask", about)]
@@ -16,6 +18,24 @@ struct Cli {
 enum Task {
     /// What CI runs: rustfmt check, clippy with warnings denied, the workspace tests.
     Ci,
+    /// Reproduce a figure of the paper under `results/`.
+    Repro {
+        #[command(subcommand)]
+        figure: Figure,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum Figure {
+    /// A CP-SIPP plan in four frames, obstacles inflated by the 95% quantile.
+    CpSipp {
+        /// The grid scenario.
+        #[arg(long, default_value = "datasets/scenarios/room-32-32-4.toml")]
+        scenario: std::path::PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results/cp-sipp")]
+        out: std::path::PathBuf,
+    },
 }
 
 fn cargo(args: &[&str]) -> Result<()> {
@@ -33,6 +53,9 @@ fn cargo(args: &[&str]) -> Result<()> {
 
 fn main() -> Result<()> {
     match Cli::parse().task {
+        Task::Repro {
+            figure: Figure::CpSipp { scenario, out },
+        } => repro_sipp::run(&scenario, &out),
         Task::Ci => {
             cargo(&["fmt", "--all", "--check"])?;
             cargo(&[
