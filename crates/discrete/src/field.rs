@@ -77,6 +77,7 @@ const BLOCK: usize = 8;
 /// inflated disc may reach the bucket at some time of the block.
 #[derive(Debug, Clone)]
 struct ObstacleIndex {
+    block: usize,
     buckets_x: usize,
     buckets: usize,
     offsets: Vec<u32>,
@@ -232,10 +233,12 @@ impl<'a> ConfidenceField<'a> {
         let buckets_x = grid.width().div_ceil(BUCKET);
         let buckets_y = grid.height().div_ceil(BUCKET);
         let buckets = buckets_x * buckets_y;
-        let blocks = horizon.div_ceil(BLOCK);
+        // longer blocks for very long horizons keep the index within ~4M slots
+        let block = BLOCK.max((horizon.saturating_mul(buckets)).div_ceil(1 << 22));
+        let blocks = horizon.div_ceil(block);
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         for b in 0..blocks {
-            let (t0, t1) = (1 + b * BLOCK, ((b + 1) * BLOCK).min(horizon));
+            let (t0, t1) = (1 + b * block, ((b + 1) * block).min(horizon));
             let reach = (t0..=t1)
                 .map(|t| self.radii_at(t)[0])
                 .fold(f64::NEG_INFINITY, f64::max)
@@ -285,6 +288,7 @@ impl<'a> ConfidenceField<'a> {
             *s += 1;
         }
         ObstacleIndex {
+            block,
             buckets_x,
             buckets,
             offsets,
@@ -309,13 +313,14 @@ impl<'a> ConfidenceField<'a> {
         let mut runs: Vec<Run> = Vec::new();
         let mut stamped = 0u64;
         let horizon = problem.horizon;
-        for b in 0..horizon.div_ceil(BLOCK) {
+        let block = index.block;
+        for b in 0..horizon.div_ceil(block) {
             let slot = b * index.buckets + bucket;
             let ids = &index.ids[index.offsets[slot] as usize..index.offsets[slot + 1] as usize];
             if ids.is_empty() {
                 continue;
             }
-            let (t0, t1) = (1 + b * BLOCK, ((b + 1) * BLOCK).min(horizon));
+            let (t0, t1) = (1 + b * block, ((b + 1) * block).min(horizon));
             stamped += (t1 + 1 - t0) as u64;
             for t in t0..=t1 {
                 let mut m = f64::INFINITY;

@@ -76,7 +76,8 @@ pub use field::{BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, Ru
 pub use grid::{Connectivity, Grid, ScenEntry, is_passable_char, parse_scen, read_scen};
 pub use plan::{PlanOutput, Planner, plan, plan_with};
 pub use problem::{
-    DiscObstacle, GoalMode, MinConfidence, PathReport, Problem, StepReport, obstacle_clearance,
+    DiscObstacle, GoalMode, MAX_HORIZON, MinConfidence, PathReport, Problem, StepReport,
+    obstacle_clearance,
 };
 pub use scenario::{load_scenario, parse_scenario};
 pub use search::SearchResult;

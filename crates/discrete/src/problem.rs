@@ -16,6 +16,9 @@ use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, union_bound};
 
+/// The largest supported horizon `T`.
+pub const MAX_HORIZON: usize = 10_000_000;
+
 /// A disc obstacle with a predicted centre trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiscObstacle {
@@ -155,8 +158,14 @@ impl Problem {
                 format!("{} levels, at most 250 are supported", self.levels.len()),
             );
         }
-        if self.horizon > u32::MAX as usize / 2 {
-            return bad("time.horizon", format!("{} is too large", self.horizon));
+        if self.horizon > MAX_HORIZON {
+            return bad(
+                "time.horizon",
+                format!(
+                    "{} is larger than the supported {MAX_HORIZON}",
+                    self.horizon
+                ),
+            );
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             if !(o.radius.is_finite() && o.radius >= 0.0) {
