@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong when building a planning problem from user input.
 ///
-/// "No path" is not an error: the planners return [`crate::Outcome::NoPath`].
+/// "No path" is not an error: the planners return a [`crate::SearchResult`] without a path.
 #[derive(Debug, thiserror::Error)]
 pub enum DiscreteError {
     /// A malformed map, scenario (`.scen`) or TOML file, with the place of the fault.
