@@ -68,8 +68,10 @@ pub enum FieldMode {
     Eager,
 }
 
-/// Cells per side of a bucket of the lazy obstacle index.
-const BUCKET: usize = 4;
+/// Smallest and largest cells per side of a bucket of the lazy obstacle index; in between, the
+/// bucket side follows the largest inflated obstacle reach.
+const BUCKET_MIN: usize = 4;
+const BUCKET_MAX: usize = 16;
 /// Time steps per block of the lazy obstacle index.
 const BLOCK: usize = 8;
 
@@ -77,6 +79,7 @@ const BLOCK: usize = 8;
 /// inflated disc may reach the bucket at some time of the block.
 #[derive(Debug, Clone)]
 struct ObstacleIndex {
+    bucket: usize,
     block: usize,
     buckets_x: usize,
     buckets: usize,
@@ -230,8 +233,16 @@ impl<'a> ConfidenceField<'a> {
         let problem = self.problem;
         let grid = &problem.grid;
         let horizon = problem.horizon;
-        let buckets_x = grid.width().div_ceil(BUCKET);
-        let buckets_y = grid.height().div_ceil(BUCKET);
+        let max_reach = self.radii.iter().map(|r| r[0]).fold(0.0, f64::max)
+            + problem.robot_radius
+            + problem
+                .obstacles
+                .iter()
+                .map(|o| o.radius)
+                .fold(0.0, f64::max);
+        let bucket = (max_reach.ceil() as usize).clamp(BUCKET_MIN, BUCKET_MAX);
+        let buckets_x = grid.width().div_ceil(bucket);
+        let buckets_y = grid.height().div_ceil(bucket);
         let buckets = buckets_x * buckets_y;
         // longer blocks for very long horizons keep the index within ~4M slots
         let block = BLOCK.max((horizon.saturating_mul(buckets)).div_ceil(1 << 22));
@@ -257,7 +268,7 @@ impl<'a> ConfidenceField<'a> {
                 let range = |lo: f64, hi: f64, cells: usize| -> Option<(usize, usize)> {
                     let a = (lo - m).ceil().max(0.0);
                     let z = (hi + m).floor().min(cells as f64 - 1.0);
-                    (a <= z).then_some((a as usize / BUCKET, z as usize / BUCKET))
+                    (a <= z).then_some((a as usize / bucket, z as usize / bucket))
                 };
                 let (Some((bx0, bx1)), Some((by0, by1))) = (
                     range(lo[0], hi[0], grid.width()),
@@ -288,6 +299,7 @@ impl<'a> ConfidenceField<'a> {
             *s += 1;
         }
         ObstacleIndex {
+            bucket,
             block,
             buckets_x,
             buckets,
@@ -307,7 +319,7 @@ impl<'a> ConfidenceField<'a> {
         let clock = Instant::now();
         let problem = self.problem;
         let (x, y) = problem.grid.coords(cell);
-        let bucket = (y / BUCKET) * index.buckets_x + x / BUCKET;
+        let bucket = (y / index.bucket) * index.buckets_x + x / index.bucket;
         let free = self.free_code as usize;
         let robot = problem.robot_radius;
         let mut runs: Vec<Run> = Vec::new();
