@@ -4,6 +4,7 @@ mod ci;
 mod coverage;
 mod meta;
 mod repro;
+mod repro_sipp;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};

@@ -14,6 +14,15 @@ pub struct Args {
 
 #[derive(Debug, clap::Subcommand)]
 enum Figure {
+    /// A CP-SIPP plan in four frames, obstacles inflated by the 95% quantile (paper Fig. 1).
+    CpSipp {
+        /// The grid scenario.
+        #[arg(long, default_value = "datasets/scenarios/room-32-32-4.toml")]
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results/cp-sipp")]
+        out: PathBuf,
+    },
     /// The conformal quantile table across horizons and confidence levels (paper Sec. 4.1).
     QuantileTable {
         /// Scores CSV (rows: calibration samples, columns: horizons).
@@ -37,6 +46,10 @@ enum Figure {
 /// Runs the task.
 pub fn run(args: Args) -> Result<()> {
     match args.figure {
+        Figure::CpSipp { scenario, out } => {
+            let root = workspace_root();
+            crate::repro_sipp::run(&root.join(scenario), &root.join(out))
+        }
         Figure::QuantileTable {
             scores,
             dt,
