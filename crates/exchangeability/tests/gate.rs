@@ -184,3 +184,23 @@ fn invalid_configurations_are_errors() {
     };
     assert_eq!(hand_built.run(&[1.0], &[2.0]), Err(E::ZeroBlock));
 }
+
+#[test]
+fn decisions_serialize_with_a_state_tag() {
+    let undecided = GateDecision::Undecided {
+        collected: 2,
+        needed: 5,
+    };
+    assert_eq!(
+        serde_json::to_string(&undecided).unwrap(),
+        r#"{"state":"undecided","collected":2,"needed":5}"#
+    );
+    let outcome = BlockPermutationTest::new(1, 9, 0)
+        .unwrap()
+        .run(&[1.0, 2.0], &[1.0, 2.0])
+        .unwrap();
+    assert_eq!(
+        serde_json::to_string(&GateDecision::Exchangeable(outcome)).unwrap(),
+        r#"{"state":"exchangeable","ks":0.0,"p_value":1.0,"n_calibration":2,"n_new":2}"#
+    );
+}

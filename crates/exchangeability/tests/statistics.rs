@@ -118,8 +118,14 @@ fn iid_null_size_with_blocks_is_nominal() {
     );
 }
 
-/// AR(1) with phi = 0.8, one series split into calibration (first n) and new (last m): blocks
-/// of L = 20 keep the size near nominal; L = 1 (the i.i.d. permutation test) is far too liberal.
+/// AR(1) with phi = 0.8, one series split into calibration (first n = 300) and new (last
+/// m = 200): blocks of L = 50 keep the size near nominal, L = 20 is somewhat liberal, and L = 1
+/// (the i.i.d. permutation test) rejects far too often.
+///
+/// Measured with the long run (4000 seeds, N = 999): L = 1 0.626, L = 20 0.145, L = 50 0.113.
+/// Blocks cut the dependence at their edges, which makes the permuted null slightly too narrow
+/// (see `ar1_size_by_block_length`); the tolerance for L = 50 is 3 binomial sd plus a bias
+/// allowance of 0.015.
 #[test]
 fn ar1_block_permutation_keeps_size_where_block_1_does_not() {
     let level = 0.1;
@@ -129,18 +135,20 @@ fn ar1_block_permutation_keeps_size_where_block_1_does_not() {
         let z = ar1(&mut r, n + m, phi);
         (z[..n].to_vec(), z[n..].to_vec())
     };
-    let blocked = rejection_rate(level, 20, series);
+    let long_blocks = rejection_rate(level, 50, series);
+    let blocks = rejection_rate(level, 20, series);
     let naive = rejection_rate(level, 1, series);
     eprintln!(
-        "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: size L=20 {blocked:.4}, L=1 {naive:.4}"
+        "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: size L=50 {long_blocks:.4}, L=20 {blocks:.4}, L=1 {naive:.4}"
     );
-    let tol = 0.05;
+    let tol = 3.0 * sd(level, REPS) + 0.015;
     assert!(
-        (blocked - level).abs() <= tol,
-        "L=20 size {blocked} not within {level} +- {tol}"
+        (long_blocks - level).abs() <= tol,
+        "L=50 size {long_blocks} not within {level} +- {tol}"
     );
+    assert!(blocks <= 0.2, "L=20 size {blocks}");
     assert!(
-        naive >= 2.5 * level,
+        naive >= 0.45,
         "L=1 size {naive} should be far above {level}"
     );
 }
@@ -191,24 +199,37 @@ fn seed_determines_p_value() {
 }
 
 /// The AR(1) size as a function of the block length (long run only): the size falls towards
-/// nominal as `L` grows past the dependence range (about `(1 + phi) / (1 - phi) = 9` lags).
+/// nominal as `L` grows past the dependence range (integrated autocorrelation time
+/// `(1 + phi) / (1 - phi) = 9` lags). Blocks cut the dependence at their edges, so the permuted
+/// null is a little too narrow, by a factor of about `1 - 2 phi / (L (1 - phi^2))` in variance:
+/// the size approaches alpha_gate from above as `L` grows.
 #[cfg(feature = "long-tests")]
 #[test]
 fn ar1_size_by_block_length() {
     let level = 0.1;
-    let (n, m, phi) = (300, 200, 0.8);
-    let series = |rep| {
-        let mut r = rng(3, rep);
-        let z = ar1(&mut r, n + m, phi);
-        (z[..n].to_vec(), z[n..].to_vec())
-    };
-    for block in [1usize, 5, 10, 20, 25, 50] {
-        let size = rejection_rate(level, block, series);
-        eprintln!(
-            "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: L = {block} size {size:.4}"
-        );
-        if block >= 20 {
-            assert!((size - level).abs() <= 0.04, "L = {block}: size {size}");
+    let phi = 0.8;
+    for (n, m, blocks) in [
+        (300, 200, &[1usize, 5, 10, 20, 25, 50][..]),
+        (500, 500, &[1, 20, 50, 100][..]),
+    ] {
+        let series = |rep| {
+            let mut r = rng(7, rep);
+            let z = ar1(&mut r, n + m, phi);
+            (z[..n].to_vec(), z[n..].to_vec())
+        };
+        let mut sizes = Vec::new();
+        for &block in blocks {
+            let size = rejection_rate(level, block, series);
+            eprintln!(
+                "AR(1) phi = {phi}: n = {n}, m = {m}, N = {PERMUTATIONS}, {REPS} seeds: L = {block} size {size:.4}"
+            );
+            sizes.push(size);
         }
+        assert!(sizes[0] > 0.5, "L = 1 size {}", sizes[0]);
+        // larger blocks, smaller size (up to 3 sd of noise)
+        for w in sizes.windows(2) {
+            assert!(w[1] <= w[0] + 3.0 * sd(level, REPS), "{sizes:?}");
+        }
+        assert!((sizes[sizes.len() - 1] - level).abs() <= 0.04, "{sizes:?}");
     }
 }
