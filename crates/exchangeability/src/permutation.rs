@@ -21,6 +21,12 @@ use rand::{RngExt, SeedableRng};
 ///
 /// Same seed, same p-value, bit for bit: the shuffle draws `u32` indices from the seeded stream
 /// and every `D* >= D` comparison is between exact integer numerators over `n m`.
+///
+/// The Fisher-Yates pass of each permutation starts from the identity order and fixes positions
+/// from the last one downwards (swap position `i` with a uniform `j` in `0..=i`); it stops as
+/// soon as the fixed positions hold at least `m` values. The draws it skips could only reorder
+/// the blocks of the permuted calibration sample, which leaves that sample's multiset, and so
+/// `D*`, unchanged; the new sample has exactly the distribution of a full shuffle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct BlockPermutationTest {
     /// Block length `L >= 1` (the paper's `B`).
@@ -159,8 +165,7 @@ impl BlockPermutationTest {
         for _ in 0..self.permutations {
             order.clear();
             order.extend(0..blocks as u32);
-            shuffle(&mut order, &mut rng);
-            if pooled.permuted(&order, self.block, &mut counts) >= observed {
+            if pooled.permuted(&mut order, &mut rng, self.block, &mut counts) >= observed {
                 exceedances += 1;
             }
         }
@@ -172,12 +177,25 @@ impl BlockPermutationTest {
     }
 }
 
-/// Fisher-Yates: for `i = k-1 .. 1`, swap `order[i]` with `order[j]`, `j` uniform in `0..=i`.
-/// `i` fits in `u32` because the pooled size is at most [`crate::MAX_POOLED`].
-pub(crate) fn shuffle(order: &mut [u32], rng: &mut ChaCha8Rng) {
+/// Fisher-Yates from the end: for `i = k-1 .. 1`, swap `order[i]` with `order[j]`, `j`
+/// uniform in `0..=i`, stopping once `order[i..]` holds at least `tail` values (`len` gives the
+/// number of values of a block). With `tail` = everything it is the full shuffle. `i` fits in
+/// `u32` because the pooled size is at most [`crate::MAX_POOLED`].
+#[cfg(test)]
+pub(crate) fn shuffle_tail(
+    order: &mut [u32],
+    rng: &mut ChaCha8Rng,
+    len: impl Fn(u32) -> usize,
+    tail: usize,
+) {
+    let mut covered = 0usize;
     for i in (1..order.len()).rev() {
         let j = rng.random_range(0..=i as u32) as usize;
         order.swap(i, j);
+        covered += len(order[i]);
+        if covered >= tail {
+            return;
+        }
     }
 }
 
@@ -246,22 +264,38 @@ impl Pooled {
         self.numerator(counts)
     }
 
-    /// The numerator of `D*` for the block order `order`: the new sample is the last `m`
-    /// values of the concatenated blocks.
-    fn permuted(&self, order: &[u32], block: usize, counts: &mut [u32]) -> u64 {
+    /// The numerator of `D*` for one permutation: runs `shuffle_tail` on `order` (the
+    /// identity) with tail `m`, counting the ranks of the last `m` values of the concatenated
+    /// blocks as each position is fixed (the same draws, fused into one pass).
+    fn permuted(
+        &self,
+        order: &mut [u32],
+        rng: &mut ChaCha8Rng,
+        block: usize,
+        counts: &mut [u32],
+    ) -> u64 {
         let total = self.total();
         let mut remaining = self.m;
-        for &b in order.iter().rev() {
+        let mut take_from = |b: u32, remaining: &mut usize| {
             let start = b as usize * block;
             let end = (start + block).min(total);
-            let take = (end - start).min(remaining);
+            let take = (end - start).min(*remaining);
             for &r in &self.ranks[end - take..end] {
                 counts[r as usize] += 1;
             }
-            remaining -= take;
+            *remaining -= take;
+        };
+        for i in (1..order.len()).rev() {
+            let j = rng.random_range(0..=i as u32) as usize;
+            order.swap(i, j);
+            take_from(order[i], &mut remaining);
             if remaining == 0 {
                 break;
             }
+        }
+        if remaining > 0 {
+            // every position down to 1 is fixed and still short: position 0 is in the tail
+            take_from(order[0], &mut remaining);
         }
         self.numerator(counts)
     }
@@ -281,7 +315,8 @@ mod tests {
         let mut exceedances = 0;
         for _ in 0..test.permutations {
             let mut order: Vec<u32> = (0..blocks.len() as u32).collect();
-            shuffle(&mut order, &mut rng);
+            let len = |b: u32| blocks[b as usize].len();
+            shuffle_tail(&mut order, &mut rng, len, new.len());
             let zs: Vec<f64> = order
                 .iter()
                 .flat_map(|&b| blocks[b as usize].iter().copied())
@@ -317,6 +352,10 @@ mod tests {
         }
     }
 
+    fn shuffle(order: &mut [u32], rng: &mut ChaCha8Rng) {
+        shuffle_tail(order, rng, |_| 1, usize::MAX);
+    }
+
     #[test]
     fn shuffle_is_a_permutation() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -325,6 +364,23 @@ mod tests {
             shuffle(&mut order, &mut rng);
             order.sort_unstable();
             assert_eq!(order, (0..k).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn stopped_shuffle_has_the_tail_of_the_full_shuffle() {
+        // blocks of 3 values, the last of 2; the tail must hold m = 7 values: two blocks
+        // hold at most 6, three at least 8, so exactly 3 positions get fixed
+        let len = |b: u32| if b == 9 { 2 } else { 3 };
+        for seed in 0..50 {
+            let mut full: Vec<u32> = (0..10).collect();
+            let mut stopped = full.clone();
+            shuffle(&mut full, &mut ChaCha8Rng::seed_from_u64(seed));
+            shuffle_tail(&mut stopped, &mut ChaCha8Rng::seed_from_u64(seed), len, 7);
+            let fixed = 3;
+            assert_eq!(full[10 - fixed..], stopped[10 - fixed..], "seed {seed}");
+            let covered: usize = stopped[10 - fixed..].iter().map(|&b| len(b)).sum();
+            assert!(covered >= 7);
         }
     }
 
