@@ -122,6 +122,28 @@ fn shifted_scores_are_rejected_and_comments_are_allowed() {
     assert_eq!(v["reject"], true, "{v}");
     assert_eq!(v["p_value"].as_f64().unwrap(), 1.0 / 500.0);
     assert_eq!(v["n_calibration"], 200);
+    // `reject` is p < level, strictly: p = 1/500 = 0.002 is not rejected at level 0.002
+    for (level, reject) in [("0.002", false), ("0.0021", true)] {
+        let opts = [
+            "--block",
+            "5",
+            "--permutations",
+            "499",
+            "--seed",
+            "17",
+            "--level",
+            level,
+            "--json",
+        ];
+        let v = json_of(
+            &gate(&cal, &new, &opts)
+                .assert()
+                .success()
+                .get_output()
+                .stdout,
+        );
+        assert_eq!(v["reject"], reject, "level {level}: {v}");
+    }
     // the same distribution (disjoint stretches of one Weyl sequence) is not rejected
     let same = write(dir.path(), "same.csv", &scores_csv(&weyl(100, 700, 0.0)));
     let v = json_of(
