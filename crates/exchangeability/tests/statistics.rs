@@ -122,7 +122,8 @@ fn iid_null_size_with_blocks_is_nominal() {
 /// m = 200): blocks of L = 50 keep the size near nominal, L = 20 is somewhat liberal, and L = 1
 /// (the i.i.d. permutation test) rejects far too often.
 ///
-/// Measured with the long run (4000 seeds, N = 999): L = 1 0.626, L = 20 0.145, L = 50 0.113.
+/// Measured with the long run (4000 seeds, N = 999): L = 1 0.6245, L = 20 0.142, L = 50 0.114;
+/// the short run (400 seeds, N = 199): 0.6425, 0.125, 0.090.
 /// Blocks cut the dependence at their edges, which makes the permuted null slightly too narrow
 /// (see `ar1_size_by_block_length`); the tolerance for L = 50 is 3 binomial sd plus a bias
 /// allowance of 0.015.
