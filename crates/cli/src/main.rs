@@ -25,12 +25,15 @@ enum Command {
     Quantiles(cmd::quantiles::Args),
     /// Calibration-free adaptive CP (the paper's lambda update) on a score stream.
     Acp(cmd::acp::Args),
+    /// Receding-horizon ACP-RRT (or the baseline RRT) among moving obstacles.
+    Rrt(cmd::rrt::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
+        Command::Rrt(args) => cmd::rrt::run(args),
     }
 }
 

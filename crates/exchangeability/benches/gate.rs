@@ -24,7 +24,10 @@ fn bench(c: &mut Criterion) {
     let (cal_t, new_t) = (round(&cal), round(&new));
     let test = BlockPermutationTest::new(20, 999, 42).expect("valid");
     c.bench_function("gate/N=999 n=m=500 L=20, 20 distinct values", |b| {
-        b.iter(|| test.run(black_box(&cal_t), black_box(&new_t)).expect("valid"))
+        b.iter(|| {
+            test.run(black_box(&cal_t), black_box(&new_t))
+                .expect("valid")
+        })
     });
     c.bench_function("ks_distance/n=m=500 (sort + merge)", |b| {
         b.iter(|| ks_distance(black_box(&cal), black_box(&new)).expect("valid"))

@@ -130,7 +130,11 @@ impl BlockPermutationTest {
     /// # Errors
     /// The validation errors of [`BlockPermutationTest::new`]; an empty sample; a NaN or
     /// infinite score (naming the sample and 0-based index); too many scores.
-    pub fn run(&self, calibration: &[f64], new: &[f64]) -> Result<TestOutcome, ExchangeabilityError> {
+    pub fn run(
+        &self,
+        calibration: &[f64],
+        new: &[f64],
+    ) -> Result<TestOutcome, ExchangeabilityError> {
         self.run_exact(calibration, new).map(|o| o.outcome())
     }
 

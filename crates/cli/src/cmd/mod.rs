@@ -2,6 +2,7 @@
 
 pub mod acp;
 pub mod quantiles;
+pub mod rrt;
 
 use crate::error::CliError;
 use cpnav_conformal::Miscoverage;

@@ -1,0 +1,103 @@
+//! # cpnav-sampling
+//!
+//! ACP-RRT, the sampling-based local planner of Liang et al., *Time-aware Motion Planning in
+//! Dynamic Environments with Conformal Prediction* (L4DC 2026), Sec. 3.2, with the baseline
+//! reactive RRT of its Sec. 4.2.
+//!
+//! ## The pieces
+//!
+//! - **World and robot** ([`World`], [`Footprint`], [`Robot`]): rectangular bounds, static
+//!   obstacles as parry2d shapes (discs, boxes, convex polygons), a disc or polygon robot
+//!   (a polygon can come from a URDF's collision geometry, [`footprint_from_urdf_file`])
+//!   with maximum speed `v_max`.
+//! - **Moving obstacles** ([`MovingObstacle`]): scripted, noisy constant velocity with an
+//!   optional distribution [`Shift`] (more noise, sudden turns), or replayed ETH/UCY tracks;
+//!   a predictor ([`ObstaclePredictor`], [`ConstantVelocity`]) forecasts them every step.
+//! - **Conformal state** ([`ConformalState`], Sec. 3.2.1): calibrated radii from the
+//!   calibration scores until the exchangeability gate ([`ScoreGate`], backed by
+//!   `cpnav-exchangeability`) rejects, then calibration-free ACP, one
+//!   [`cpnav_conformal::AdaptiveCp`] per horizon and confidence level:
+//!   ```text
+//!   lambda_{t+1} = clamp(lambda_t exp(kappa (e_t - a))),   radius = lambda_t * base_scale * k
+//!   ```
+//! - **ACP-RRT** ([`plan`], Algorithm 1): a space-time-confidence tree `(x, t, c)` with
+//!   `t_new = t_near + |x_new - x_near| / v_max` and the schedule ([`ConfidenceSchedule`])
+//!   ```text
+//!   c(t) = c_end + (c_start - c_end) (1 - t / H)
+//!   ```
+//!   every motion checked exactly against the predicted obstacles inflated by the conformal
+//!   radius of its horizon ([`motion_is_valid`]).
+//! - **Receding horizon** ([`run_closed_loop`]): plan over `H`, execute one step, observe,
+//!   score, update, replan; [`PlannerKind::Rrt`] is the baseline that plans on the raw
+//!   predictions and checks confidence only afterwards.
+//! - **Scenario files** ([`load_scenario`], `docs/rrt-scenario.md`).
+//!
+//! ## Example
+//! ```
+//! use cpnav_sampling::*;
+//! let world = World::new(Bounds::new([0.0, 0.0], [10.0, 10.0])?, vec![])?;
+//! let footprint = Footprint::disc(0.3)?;
+//! // one obstacle predicted to stand at (5, 5); conformal radius 0.5 at every horizon
+//! let obstacle = PredictedObstacle { radius: 0.5, positions: vec![[5.0, 5.0]; 21] };
+//! let radii = vec![0.5; 20];
+//! let problem = Problem {
+//!     world: &world, footprint: &footprint, v_max: 1.0, start: [1.0, 5.0],
+//!     goal: Goal { center: [9.0, 5.0], radius: 0.5 },
+//!     obstacles: std::slice::from_ref(&obstacle), radii: &radii,
+//!     schedule: ConfidenceSchedule::new(0.95, 0.8, 20.0)?,
+//! };
+//! let mut rng = rng_from_seed(7);
+//! let result = plan(&problem, &RrtConfig::default(), &mut IterationBudget(5000), &mut rng);
+//! assert_eq!(result.status, PlanStatus::ReachedGoal);
+//! // every node keeps 0.3 + 0.5 + 0.5 away from the obstacle centre
+//! for n in result.path_nodes() {
+//!     assert!(distance(n.x, [5.0, 5.0]) > 1.3);
+//! }
+//! # Ok::<(), SamplingError>(())
+//! ```
+
+mod calibration;
+mod closed_loop;
+mod error;
+mod gate;
+mod obstacles;
+mod predict;
+mod robot;
+mod rrt;
+mod scenario;
+mod schedule;
+mod termination;
+mod uncertainty;
+mod world;
+
+pub use calibration::simulate_calibration;
+pub use closed_loop::{
+    GateReport, GateSettings, PlannerKind, PlannerSettings, RunOptions, RunReport, Scenario,
+    StepRecord, TimingReport, run_closed_loop, run_closed_loop_with_gate, scenario_gate,
+    simulate_obstacles,
+};
+pub use error::{Result, SamplingError};
+pub use gate::{exchangeability_gate, status_of};
+pub use obstacles::{MovingObstacle, ObstacleMotion, Shift, TrueTrajectory, read_track};
+pub use predict::{ConstantVelocity, ObstaclePredictor};
+pub use robot::{CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file};
+pub use rrt::{
+    ESCAPE_HEADINGS, Goal, Node, Plan, PlanStatus, PredictedObstacle, Problem, RrtConfig,
+    escape_step, motion_avoids_predictions, motion_is_kinematic, motion_is_valid, plan,
+};
+pub use scenario::{load_scenario, parse_scenario};
+pub use schedule::ConfidenceSchedule;
+pub use termination::{Either, IterationBudget, Termination, WallTime};
+pub use uncertainty::{
+    AcpConfig, ConformalState, CpMode, GateStatus, MiscoverageReport, ScoreGate,
+};
+pub use world::{
+    Bounds, StaticObstacle, StaticShape, World, convex_polygon, distance, lerp,
+    point_segment_distance,
+};
+
+/// The planner's random generator (ChaCha8) from a seed; closed loops derive one stream per
+/// purpose from the run seed.
+pub fn rng_from_seed(seed: u64) -> rand::rngs::ChaCha8Rng {
+    closed_loop::rng_for(seed, 0)
+}

@@ -1,0 +1,511 @@
+//! The RRT scenario file (TOML), documented in `docs/rrt-scenario.md`.
+//!
+//! [`load_scenario`] reads and validates a file into a [`Scenario`]; every error names the
+//! file and the key at fault. Relative paths (scores, URDF, tracks) are relative to the
+//! scenario file.
+
+use crate::calibration::simulate_calibration;
+use crate::closed_loop::{GateSettings, PlannerSettings, Scenario};
+use crate::error::{Result, SamplingError};
+use crate::obstacles::{MovingObstacle, ObstacleMotion, Shift, read_track};
+use crate::predict::ConstantVelocity;
+use crate::robot::{Footprint, Robot, footprint_from_urdf_file};
+use crate::rrt::{Goal, RrtConfig};
+use crate::schedule::ConfidenceSchedule;
+use crate::uncertainty::AcpConfig;
+use crate::world::{Bounds, StaticShape, World};
+use cpnav_conformal::{Miscoverage, Point2, ScoreTable};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    world: RawWorld,
+    robot: RawRobot,
+    goal: RawGoal,
+    planner: RawPlanner,
+    confidence: RawConfidence,
+    conformal: RawConformal,
+    #[serde(default)]
+    acp: Option<RawAcp>,
+    #[serde(default)]
+    gate: Option<RawGate>,
+    #[serde(default)]
+    history: Option<usize>,
+    #[serde(default, rename = "obstacle")]
+    obstacles: Vec<RawObstacle>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    bounds: [Point2; 2],
+    #[serde(default, rename = "static")]
+    statics: Vec<RawStatic>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, tag = "shape", rename_all = "kebab-case")]
+enum RawStatic {
+    Disc {
+        center: Point2,
+        radius: f64,
+    },
+    Box {
+        center: Point2,
+        half_extents: [f64; 2],
+        #[serde(default)]
+        angle_deg: f64,
+    },
+    Polygon {
+        points: Vec<Point2>,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    start: Point2,
+    v_max: f64,
+    #[serde(default)]
+    radius: Option<f64>,
+    #[serde(default)]
+    footprint: Option<Vec<Point2>>,
+    #[serde(default)]
+    urdf: Option<PathBuf>,
+    #[serde(default)]
+    base_link: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGoal {
+    center: Point2,
+    radius: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlanner {
+    horizon: usize,
+    iterations: usize,
+    max_steps: usize,
+    #[serde(default)]
+    step: Option<f64>,
+    #[serde(default)]
+    goal_bias: Option<f64>,
+    #[serde(default)]
+    posthoc_retries: Option<usize>,
+    #[serde(default)]
+    time_limit_ms: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfidence {
+    start: f64,
+    end: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConformal {
+    miscoverage: f64,
+    #[serde(default)]
+    scores: Option<PathBuf>,
+    #[serde(default)]
+    simulate: Option<RawSimulate>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSimulate {
+    samples: usize,
+    seed: u64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAcp {
+    #[serde(default)]
+    levels: Option<Vec<f64>>,
+    #[serde(default)]
+    kappa: Option<f64>,
+    #[serde(default)]
+    base_scale: Option<f64>,
+    #[serde(default)]
+    lambda0: Option<f64>,
+    #[serde(default)]
+    lambda_min: Option<f64>,
+    #[serde(default)]
+    lambda_max: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGate {
+    #[serde(default = "yes")]
+    enabled: bool,
+    #[serde(default = "one")]
+    horizon: usize,
+    warmup: usize,
+    level: f64,
+    block: usize,
+    permutations: usize,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> usize {
+    1
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShift {
+    step: i64,
+    noise: f64,
+    #[serde(default)]
+    turn_probability: f64,
+    #[serde(default)]
+    turn_deg: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, tag = "motion", rename_all = "kebab-case")]
+enum RawMotion {
+    Scripted {
+        path: Vec<Point2>,
+    },
+    NoisyVelocity {
+        start: Point2,
+        velocity: Point2,
+        noise: f64,
+        #[serde(default)]
+        shift: Option<RawShift>,
+    },
+    Replay {
+        tracks: PathBuf,
+        ped: i64,
+        frame_start: i64,
+        #[serde(default)]
+        scale: Option<f64>,
+        #[serde(default)]
+        offset: Option<Point2>,
+    },
+}
+
+#[derive(Deserialize)]
+struct RawObstacle {
+    radius: f64,
+    #[serde(flatten)]
+    motion: RawMotion,
+}
+
+/// Parses scenario text; `file` names the source in errors and anchors relative paths.
+///
+/// # Errors
+/// [`SamplingError::Scenario`] for TOML syntax, unknown or missing keys and bad values (the
+/// message names the key); errors reading referenced files.
+pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
+    let err = |reason: String| SamplingError::Scenario {
+        file: file.to_path_buf(),
+        reason,
+    };
+    let raw: RawScenario = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+        let msg = e.message().replace('\n', " ");
+        match line {
+            Some(l) => err(format!("line {l}: {msg}")),
+            None => err(msg),
+        }
+    })?;
+    let base = file.parent().unwrap_or(Path::new("."));
+    let rel = |p: &Path| {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            base.join(p)
+        }
+    };
+    let wrap = |e: SamplingError| match e {
+        SamplingError::Scenario { .. }
+        | SamplingError::Tracks { .. }
+        | SamplingError::Urdf { .. } => e,
+        SamplingError::Conformal(cpnav_conformal::ConformalError::Csv { .. })
+        | SamplingError::Conformal(cpnav_conformal::ConformalError::Io { .. }) => e,
+        other => err(other.to_string()),
+    };
+
+    let bounds = Bounds::new(raw.world.bounds[0], raw.world.bounds[1]).map_err(wrap)?;
+    let statics = raw
+        .world
+        .statics
+        .into_iter()
+        .map(|s| match s {
+            RawStatic::Disc { center, radius } => StaticShape::Disc { center, radius },
+            RawStatic::Box {
+                center,
+                half_extents,
+                angle_deg,
+            } => StaticShape::Box {
+                center,
+                half_extents,
+                angle: angle_deg.to_radians(),
+            },
+            RawStatic::Polygon { points } => StaticShape::Polygon { points },
+        })
+        .collect();
+    let world = World::new(bounds, statics).map_err(|e| match e {
+        SamplingError::BadParameter {
+            name,
+            value,
+            reason,
+        } => err(format!("world.{name} = {value}: {reason}")),
+        SamplingError::BadShape { name, reason } => err(format!("world.{name}: {reason}")),
+        other => err(other.to_string()),
+    })?;
+
+    let footprint = match (raw.robot.radius, raw.robot.footprint, raw.robot.urdf) {
+        (Some(r), None, None) => Footprint::disc(r).map_err(wrap)?,
+        (None, Some(points), None) => Footprint::polygon(&points).map_err(wrap)?,
+        (None, None, Some(urdf)) => {
+            footprint_from_urdf_file(&rel(&urdf), raw.robot.base_link.as_deref()).map_err(wrap)?
+        }
+        _ => {
+            return Err(err(
+                "robot: give exactly one of robot.radius, robot.footprint, robot.urdf".into(),
+            ));
+        }
+    };
+    let robot = Robot::new(footprint, raw.robot.v_max).map_err(wrap)?;
+    if !(raw.robot.start[0].is_finite() && raw.robot.start[1].is_finite()) {
+        return Err(err("robot.start: coordinates must be finite".into()));
+    }
+    if !world.placement_is_free(&robot.footprint, raw.robot.start) {
+        return Err(err(format!(
+            "robot.start = {:?}: the robot leaves the bounds or touches a static obstacle",
+            raw.robot.start
+        )));
+    }
+    let goal_ok = raw.goal.radius.is_finite()
+        && raw.goal.radius > 0.0
+        && raw.goal.center[0].is_finite()
+        && raw.goal.center[1].is_finite();
+    if !goal_ok {
+        return Err(err(
+            "goal: center must be finite and radius finite and > 0".into()
+        ));
+    }
+    let goal = Goal {
+        center: raw.goal.center,
+        radius: raw.goal.radius,
+    };
+
+    let p = raw.planner;
+    if p.horizon == 0 || p.horizon > 10_000 {
+        return Err(err(format!(
+            "planner.horizon = {}: must be in 1..=10000",
+            p.horizon
+        )));
+    }
+    if p.iterations == 0 || p.iterations > 10_000_000 {
+        return Err(err(format!(
+            "planner.iterations = {}: must be in 1..=10000000",
+            p.iterations
+        )));
+    }
+    if p.max_steps == 0 || p.max_steps > 1_000_000 {
+        return Err(err(format!(
+            "planner.max_steps = {}: must be in 1..=1000000",
+            p.max_steps
+        )));
+    }
+    let rrt = RrtConfig {
+        step: p.step.unwrap_or(RrtConfig::default().step),
+        goal_bias: p.goal_bias.unwrap_or(RrtConfig::default().goal_bias),
+    };
+    if !(rrt.step.is_finite() && rrt.step > 0.0) {
+        return Err(err(format!(
+            "planner.step = {}: must be finite and > 0",
+            rrt.step
+        )));
+    }
+    if !(0.0..=1.0).contains(&rrt.goal_bias) {
+        return Err(err(format!(
+            "planner.goal_bias = {}: must be in [0, 1]",
+            rrt.goal_bias
+        )));
+    }
+    if let Some(ms) = p.time_limit_ms
+        && !(ms.is_finite() && ms > 0.0)
+    {
+        return Err(err(format!(
+            "planner.time_limit_ms = {ms}: must be finite and > 0"
+        )));
+    }
+    let planner = PlannerSettings {
+        horizon: p.horizon,
+        iterations: p.iterations,
+        time_limit_ms: p.time_limit_ms,
+        rrt,
+        posthoc_retries: p.posthoc_retries.unwrap_or(3),
+    };
+    let schedule =
+        ConfidenceSchedule::new(raw.confidence.start, raw.confidence.end, p.horizon as f64)
+            .map_err(wrap)?;
+
+    let history = raw.history.unwrap_or(8);
+    if history > 10_000 {
+        return Err(err(format!("history = {history}: must be <= 10000")));
+    }
+    if raw.obstacles.is_empty() {
+        return Err(err("obstacle: need at least one [[obstacle]]".into()));
+    }
+    let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+    for (i, o) in raw.obstacles.into_iter().enumerate() {
+        let name = format!("obstacle[{i}]");
+        let motion = match o.motion {
+            RawMotion::Scripted { path } => ObstacleMotion::Scripted { path },
+            RawMotion::NoisyVelocity {
+                start,
+                velocity,
+                noise,
+                shift,
+            } => ObstacleMotion::NoisyVelocity {
+                start,
+                velocity,
+                noise,
+                shift: shift.map(|s| Shift {
+                    step: s.step,
+                    noise: s.noise,
+                    turn_probability: s.turn_probability,
+                    turn_deg: s.turn_deg,
+                }),
+            },
+            RawMotion::Replay {
+                tracks,
+                ped,
+                frame_start,
+                scale,
+                offset,
+            } => {
+                let scale = scale.unwrap_or(1.0);
+                let offset = offset.unwrap_or([0.0, 0.0]);
+                if !(scale.is_finite() && scale > 0.0) {
+                    return Err(err(format!(
+                        "{name}.scale = {scale}: must be finite and > 0"
+                    )));
+                }
+                let (positions, history_len) =
+                    read_track(&rel(&tracks), ped, frame_start, history, scale, offset)?;
+                ObstacleMotion::Replay {
+                    positions,
+                    history_len,
+                }
+            }
+        };
+        let obstacle = MovingObstacle {
+            radius: o.radius,
+            motion,
+        };
+        obstacle.validate(&name).map_err(wrap)?;
+        obstacles.push(obstacle);
+    }
+
+    let c = raw.conformal;
+    let miscoverage =
+        Miscoverage::new(c.miscoverage).map_err(|e| err(format!("conformal.miscoverage: {e}")))?;
+    let calibration = match (c.scores, c.simulate) {
+        (Some(path), None) => ScoreTable::read_csv(rel(&path))?,
+        (None, Some(sim)) => {
+            if sim.samples == 0 || sim.samples > 100_000 {
+                return Err(err(format!(
+                    "conformal.simulate.samples = {}: must be in 1..=100000",
+                    sim.samples
+                )));
+            }
+            simulate_calibration(
+                &obstacles,
+                world.bounds(),
+                history,
+                p.horizon,
+                sim.samples,
+                &ConstantVelocity,
+                sim.seed,
+            )
+            .map_err(wrap)?
+        }
+        _ => {
+            return Err(err(
+                "conformal: give exactly one of conformal.scores, [conformal.simulate]".into(),
+            ));
+        }
+    };
+    let defaults = AcpConfig::default();
+    let acp = match raw.acp {
+        None => defaults,
+        Some(a) => AcpConfig {
+            levels: a.levels.unwrap_or(defaults.levels),
+            kappa: a.kappa.unwrap_or(defaults.kappa),
+            base_scale: a.base_scale.unwrap_or(defaults.base_scale),
+            lambda0: a.lambda0.unwrap_or(defaults.lambda0),
+            lambda_min: a.lambda_min.unwrap_or(defaults.lambda_min),
+            lambda_max: a.lambda_max.unwrap_or(defaults.lambda_max),
+        },
+    };
+    // validate ACP settings now, so that bad values are input errors
+    crate::uncertainty::ConformalState::new(&calibration, p.horizon, miscoverage, &acp, None)
+        .map_err(|e| err(format!("acp: {e}")))?;
+    let gate = match raw.gate {
+        Some(g) if g.enabled => {
+            if !(1..=p.horizon).contains(&g.horizon) {
+                return Err(err(format!(
+                    "gate.horizon = {}: must be in 1..={}",
+                    g.horizon, p.horizon
+                )));
+            }
+            cpnav_exchangeability::GateConfig::new(g.warmup, g.level, g.block, g.permutations, 0)
+                .map_err(|e| err(format!("gate: {e}")))?;
+            Some(GateSettings {
+                horizon: g.horizon,
+                warmup: g.warmup,
+                level: g.level,
+                block: g.block,
+                permutations: g.permutations,
+            })
+        }
+        _ => None,
+    };
+    Ok(Scenario {
+        world,
+        robot,
+        start: raw.robot.start,
+        goal,
+        obstacles,
+        history,
+        max_steps: p.max_steps,
+        planner,
+        schedule,
+        calibration,
+        miscoverage,
+        acp,
+        gate,
+    })
+}
+
+/// Reads and parses a scenario file.
+///
+/// # Errors
+/// As [`parse_scenario`], plus an unreadable file.
+pub fn load_scenario(path: &Path) -> Result<Scenario> {
+    let text = std::fs::read_to_string(path).map_err(|e| SamplingError::Scenario {
+        file: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    parse_scenario(&text, path)
+}
