@@ -4,6 +4,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::process::Command;
 
+mod rrt_eval;
+
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
 #[command(name = "xtask", about)]
@@ -16,6 +18,8 @@ struct Cli {
 enum Task {
     /// What CI runs: rustfmt check, clippy with warnings denied, the workspace tests.
     Ci,
+    /// ACP-RRT vs baseline RRT over many seeds, and coverage under shift (results/rrt-eval.json).
+    RrtEval(rrt_eval::Args),
 }
 
 fn cargo(args: &[&str]) -> Result<()> {
@@ -45,5 +49,6 @@ fn main() -> Result<()> {
             ])?;
             cargo(&["test", "--workspace"])
         }
+        Task::RrtEval(args) => rrt_eval::run(args),
     }
 }

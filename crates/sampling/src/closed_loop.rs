@@ -136,6 +136,9 @@ pub struct StepRecord {
     pub scheduled_next_confidence: f64,
     /// Baseline: replans caused by the post-hoc check.
     pub posthoc_replans: usize,
+    /// ACP-RRT: the factor applied to the conformal radii (1 normally; less when no motion
+    /// was valid and the planner fell back, see [`FALLBACK_SCALES`]).
+    pub inflation_scale: f64,
     /// Smallest clearance to the true obstacles during the executed step.
     pub clearance: f64,
     /// Whether the executed step touched a true obstacle.
@@ -213,6 +216,11 @@ pub(crate) fn rng_for(seed: u64, stream: u64) -> ChaCha8Rng {
     s[16..24].copy_from_slice(b"cpnavrrt");
     ChaCha8Rng::from_seed(s)
 }
+
+/// ACP-RRT's fallback when no motion is valid: the conformal radii are scaled by these
+/// factors in turn (the last, 0, plans on the raw predictions) until a motion is valid; if
+/// none is, the best-effort escape step of [`crate::escape_step`] is taken.
+pub const FALLBACK_SCALES: [f64; 3] = [0.5, 0.25, 0.0];
 
 const STREAM_TRUTH: u64 = 1;
 const STREAM_PLANNER: u64 = 2;
@@ -437,6 +445,23 @@ pub fn run_closed_loop_with_gate(
         };
         let mut p = plan(&problem, &scenario.planner.rrt, budget().as_mut(), &mut rng);
         let mut attempts = 0;
+        let mut inflation_scale = 1.0;
+        if kind == PlannerKind::AcpRrt && p.status == PlanStatus::NoMotion {
+            // graceful degradation: shrink the conformal inflation until some motion is valid
+            for scale in FALLBACK_SCALES {
+                let shrunk: Vec<f64> = radii.iter().map(|r| r * scale).collect();
+                let relaxed = Problem {
+                    radii: &shrunk,
+                    ..problem
+                };
+                let q = plan(&relaxed, &scenario.planner.rrt, budget().as_mut(), &mut rng);
+                if q.status != PlanStatus::NoMotion {
+                    p = q;
+                    inflation_scale = scale;
+                    break;
+                }
+            }
+        }
         if kind == PlannerKind::Rrt {
             let mut m = margin(&p);
             while m < 0.0 && attempts < scenario.planner.posthoc_retries {
@@ -493,6 +518,7 @@ pub fn run_closed_loop_with_gate(
             next_step_confidence: next_conf,
             scheduled_next_confidence: scenario.schedule.at(1.0),
             posthoc_replans: attempts,
+            inflation_scale,
             clearance: step_clear,
             collision: hit,
             replan_ms: options.timings.then_some(replan_ms),
@@ -539,4 +565,47 @@ pub fn run_closed_loop_with_gate(
         replan_time,
         log,
     })
+}
+
+/// Runs only the prediction / observation / conformal-update loop for `steps` steps (no
+/// robot): the long-run coverage experiment. Uses the scenario's gate (seeded by `seed`).
+///
+/// # Errors
+/// As [`run_closed_loop`].
+pub fn run_conformal_stream(
+    scenario: &Scenario,
+    seed: u64,
+    steps: usize,
+    predictor: &dyn ObstaclePredictor,
+) -> Result<(MiscoverageReport, GateReport)> {
+    let h = scenario.planner.horizon;
+    let mut long = scenario.clone();
+    long.max_steps = steps;
+    let truth = simulate_obstacles(&long, seed);
+    let gate = scenario_gate(scenario, seed)?;
+    let mut state = ConformalState::new(
+        &scenario.calibration,
+        h,
+        scenario.miscoverage,
+        &scenario.acp,
+        gate,
+    )?;
+    for t in 0..steps as i64 {
+        let raw: Vec<Vec<Point2>> = truth
+            .iter()
+            .map(|tr| predictor.predict(tr.history_until(t), h))
+            .collect();
+        state.record_predictions(t, raw)?;
+        let now: Vec<Point2> = truth.iter().map(|tr| tr.at(t + 1)).collect();
+        state.observe(t + 1, &now)?;
+    }
+    Ok((
+        state.miscoverage(),
+        GateReport {
+            horizon: scenario.gate.map_or(0, |g| g.horizon),
+            status: state.gate_status(),
+            decided_at: state.gate_decided_at(),
+            switched_at: state.switched_at(),
+        },
+    ))
 }
