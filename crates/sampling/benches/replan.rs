@@ -1,2 +1,72 @@
-//! Placeholder replaced below.
-fn main() {}
+//! One ACP-RRT replan on the paper's setup (H = 50, three moving obstacles): predict the
+//! obstacles, compute the 50 conformal radii at the scheduled confidences, grow the tree with
+//! the scenario's iteration budget (1500). Target: median <= 5 ms.
+
+use cpnav_sampling::{
+    ConformalState, ConstantVelocity, IterationBudget, ObstaclePredictor, PlanStatus,
+    PredictedObstacle, Problem, load_scenario, plan, rng_from_seed, simulate_obstacles,
+};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::Path;
+
+fn replan(c: &mut Criterion) {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
+    let scenario = load_scenario(&path).expect("scenario");
+    let h = scenario.planner.horizon;
+    let truth = simulate_obstacles(&scenario, 1);
+    let state = ConformalState::new(
+        &scenario.calibration,
+        h,
+        scenario.miscoverage,
+        &scenario.acp,
+        None,
+    )
+    .expect("state");
+    let t = 0;
+    let mut group = c.benchmark_group("replan");
+    group.bench_function("acp_rrt_h50_3obstacles", |b| {
+        let mut seed = 0u64;
+        b.iter(|| {
+            seed += 1;
+            let predicted: Vec<PredictedObstacle> = scenario
+                .obstacles
+                .iter()
+                .zip(&truth)
+                .map(|(o, tr)| {
+                    let mut positions = vec![tr.at(t)];
+                    positions.extend(ConstantVelocity.predict(tr.history_until(t), h));
+                    PredictedObstacle {
+                        radius: o.radius,
+                        positions,
+                    }
+                })
+                .collect();
+            let radii: Vec<f64> = (1..=h)
+                .map(|k| state.radius(k, scenario.schedule.at((k - 1) as f64)))
+                .collect();
+            let problem = Problem {
+                world: &scenario.world,
+                footprint: &scenario.robot.footprint,
+                v_max: scenario.robot.v_max,
+                start: scenario.start,
+                goal: scenario.goal,
+                obstacles: &predicted,
+                radii: &radii,
+                schedule: scenario.schedule,
+            };
+            let result = plan(
+                &problem,
+                &scenario.planner.rrt,
+                &mut IterationBudget(scenario.planner.iterations),
+                &mut rng_from_seed(seed),
+            );
+            black_box(result.status == PlanStatus::ReachedGoal)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, replan);
+criterion_main!(benches);

@@ -64,5 +64,5 @@ fn meshes_missing_links_and_empty_geometry_are_errors() {
     let robot = urdf_rs::read_from_string(empty).expect("parse");
     assert!(footprint_from_urdf(&robot, None).is_err());
     assert!(footprint_from_urdf_file(Path::new("/nonexistent.urdf"), None).is_err());
-    assert!(matches!(Footprint::disc(f64::NAN), Err(_)));
+    assert!(Footprint::disc(f64::NAN).is_err());
 }
