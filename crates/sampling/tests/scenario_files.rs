@@ -1,0 +1,154 @@
+//! Scenario files: replayed tracks, scores files, the URDF scenario, and errors naming keys.
+
+use cpnav_sampling::{
+    ConstantVelocity, ObstacleMotion, PlannerKind, RunOptions, SamplingError, load_scenario,
+    parse_scenario, read_track, run_closed_loop,
+};
+use std::path::Path;
+
+const TRACKS: &str = "# frame ped x y\n0 1 1.0 1.0\n10 1 1.5 1.0\n20 1 2.0 1.0\n20 2 9.0 9.0\n30 1 2.5 1.0\n40 1 3.0 1.2\n";
+
+const SCENARIO: &str = r#"
+history = 2
+[world]
+bounds = [[0.0, 0.0], [10.0, 10.0]]
+[robot]
+start = [1.0, 5.0]
+radius = 0.2
+v_max = 0.5
+[goal]
+center = [9.0, 5.0]
+radius = 0.5
+[planner]
+horizon = 10
+iterations = 300
+max_steps = 40
+[confidence]
+start = 0.9
+end = 0.8
+[conformal]
+miscoverage = 0.2
+scores = "scores.csv"
+[[obstacle]]
+radius = 0.3
+motion = "replay"
+tracks = "tracks.txt"
+ped = 1
+frame_start = 20
+scale = 2.0
+offset = [0.0, 2.0]
+"#;
+
+#[test]
+fn replayed_track_and_scores_file_run() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(dir.path().join("tracks.txt"), TRACKS).expect("write");
+    let mut csv = String::from("h1,h2,h3\n");
+    for j in 0..30 {
+        let x = 0.01 * j as f64;
+        csv.push_str(&format!("{x},{},{}\n", 2.0 * x, 3.0 * x));
+    }
+    std::fs::write(dir.path().join("scores.csv"), csv).expect("write");
+    let path = dir.path().join("s.toml");
+    std::fs::write(&path, SCENARIO).expect("write");
+    let s = load_scenario(&path).expect("scenario");
+    match &s.obstacles[0].motion {
+        ObstacleMotion::Replay {
+            positions,
+            history_len,
+        } => {
+            // frames 0 and 10 are the history, then 20, 30, 40 (x scaled by 2, y by 2 plus 2)
+            assert_eq!(*history_len, 2);
+            assert_eq!(
+                positions,
+                &vec![[2.0, 4.0], [3.0, 4.0], [4.0, 4.0], [5.0, 4.0], [6.0, 4.4]]
+            );
+        }
+        other => panic!("not a replay: {other:?}"),
+    }
+    let r = run_closed_loop(
+        &s,
+        PlannerKind::AcpRrt,
+        1,
+        &ConstantVelocity,
+        RunOptions { timings: false },
+    )
+    .expect("run");
+    assert!(r.steps > 0);
+    let (track, before) =
+        read_track(&dir.path().join("tracks.txt"), 1, 20, 8, 1.0, [0.0, 0.0]).expect("track");
+    assert_eq!((track.len(), before), (5, 2));
+    assert!(read_track(&dir.path().join("tracks.txt"), 7, 20, 8, 1.0, [0.0, 0.0]).is_err());
+}
+
+#[test]
+fn replay_cannot_be_simulated_for_calibration_and_errors_name_keys() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(dir.path().join("tracks.txt"), TRACKS).expect("write");
+    let text = SCENARIO.replace(
+        "scores = \"scores.csv\"",
+        "[conformal.simulate]\nsamples = 10\nseed = 1",
+    );
+    let err =
+        parse_scenario(&text, &dir.path().join("s.toml")).expect_err("replay is not simulable");
+    assert!(err.to_string().contains("obstacle"), "{err}");
+    let bad = SCENARIO.replace(
+        "tracks = \"tracks.txt\"",
+        "tracks = \"tracks.txt\"\nspeed = 2",
+    );
+    let err = parse_scenario(&bad, &dir.path().join("s.toml")).expect_err("unknown key");
+    assert!(matches!(err, SamplingError::Scenario { .. }), "{err}");
+    let bad_tracks = "0 1 1.0\n";
+    std::fs::write(dir.path().join("tracks.txt"), bad_tracks).expect("write");
+    let err = parse_scenario(SCENARIO, &dir.path().join("s.toml")).expect_err("bad tracks");
+    assert!(err.to_string().contains("line 1"), "{err}");
+}
+
+#[test]
+fn urdf_scenario_loads_a_polygon_robot() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-urdf.toml");
+    let mut s = load_scenario(&path).expect("scenario");
+    assert_eq!(s.robot.footprint.vertices().map(|v| v.len()), Some(5));
+    s.planner.iterations = 200;
+    s.max_steps = 5;
+    let r = run_closed_loop(
+        &s,
+        PlannerKind::AcpRrt,
+        2,
+        &ConstantVelocity,
+        RunOptions { timings: false },
+    )
+    .expect("run");
+    assert_eq!(r.steps, 5);
+}
+
+/// The paper comparison over many seeds (`cargo test --features long-tests`).
+#[cfg(feature = "long-tests")]
+#[test]
+fn acp_rrt_collides_less_than_the_baseline_over_100_seeds() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
+    let s = load_scenario(&path).expect("scenario");
+    let rate = |kind| {
+        (0..100u64)
+            .filter(|&seed| {
+                run_closed_loop(
+                    &s,
+                    kind,
+                    seed,
+                    &ConstantVelocity,
+                    RunOptions { timings: false },
+                )
+                .expect("run")
+                .collisions
+                    > 0
+            })
+            .count()
+    };
+    let (acp, rrt) = (rate(PlannerKind::AcpRrt), rate(PlannerKind::Rrt));
+    assert!(
+        acp < rrt,
+        "ACP-RRT {acp} vs RRT {rrt} collisions in 100 seeds"
+    );
+}
