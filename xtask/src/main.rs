@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::Command;
 
 mod rrt_eval;
+mod rrt_figure;
 
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
@@ -20,6 +21,8 @@ enum Task {
     Ci,
     /// ACP-RRT vs baseline RRT over many seeds, and coverage under shift (results/rrt-eval.json).
     RrtEval(rrt_eval::Args),
+    /// The ACP-RRT figures (tree frames, confidence curves) for one seed, under results/.
+    RrtFigure(rrt_figure::Args),
 }
 
 fn cargo(args: &[&str]) -> Result<()> {
@@ -50,5 +53,6 @@ fn main() -> Result<()> {
             cargo(&["test", "--workspace"])
         }
         Task::RrtEval(args) => rrt_eval::run(args),
+        Task::RrtFigure(args) => rrt_figure::run(args),
     }
 }

@@ -206,6 +206,9 @@ pub struct RunReport {
     pub replan_time: Option<TimingReport>,
     /// The step log.
     pub log: Vec<StepRecord>,
+    /// Per-step planning state (only with [`RunOptions::snapshots`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub snapshots: Vec<Snapshot>,
 }
 
 /// RNG stream names: each random purpose gets its own stream of the run seed.
@@ -279,12 +282,37 @@ pub fn simulate_obstacles(scenario: &Scenario, seed: u64) -> Vec<TrueTrajectory>
 pub struct RunOptions {
     /// Measure and report replan times.
     pub timings: bool,
+    /// Keep every step's tree, predictions and radii in [`RunReport::snapshots`] (for
+    /// figures; large).
+    pub snapshots: bool,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        Self { timings: true }
+        Self {
+            timings: true,
+            snapshots: false,
+        }
     }
+}
+
+/// One step's planning state, for figures.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Snapshot {
+    /// The step.
+    pub t: i64,
+    /// The robot's position.
+    pub robot: Point2,
+    /// The tree (arena).
+    pub nodes: Vec<crate::rrt::Node>,
+    /// Arena indices of the chosen path.
+    pub path: Vec<usize>,
+    /// Predicted centres, `[obstacle][k]` for `k = 0..=H`.
+    pub predicted: Vec<Vec<Point2>>,
+    /// Obstacle radii.
+    pub obstacle_radii: Vec<f64>,
+    /// Conformal radii used, `[k - 1]` (zeros for the baseline).
+    pub radii: Vec<f64>,
 }
 
 /// The clearance between the footprint moving from `ra` to `rb` and an obstacle disc
@@ -387,6 +415,7 @@ pub fn run_closed_loop_with_gate(
     let mut min_clearance = f64::INFINITY;
     let mut min_static = f64::INFINITY;
     let mut path_length = 0.0;
+    let mut snapshots = Vec::new();
     let mut t: i64 = 0;
     while !reached && (t as usize) < scenario.max_steps {
         // predict
@@ -523,6 +552,17 @@ pub fn run_closed_loop_with_gate(
             collision: hit,
             replan_ms: options.timings.then_some(replan_ms),
         });
+        if options.snapshots {
+            snapshots.push(Snapshot {
+                t,
+                robot: x,
+                nodes: p.nodes.clone(),
+                path: p.path.clone(),
+                predicted: predicted.iter().map(|o| o.positions.clone()).collect(),
+                obstacle_radii: predicted.iter().map(|o| o.radius).collect(),
+                radii: radii.clone(),
+            });
+        }
         x = next;
         t += 1;
         min_static = min_static.min(scenario.world.static_clearance(fp, x));
@@ -564,6 +604,7 @@ pub fn run_closed_loop_with_gate(
         },
         replan_time,
         log,
+        snapshots,
     })
 }
 

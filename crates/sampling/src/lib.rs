@@ -73,7 +73,7 @@ mod world;
 pub use calibration::simulate_calibration;
 pub use closed_loop::{
     FALLBACK_SCALES, GateReport, GateSettings, PlannerKind, PlannerSettings, RunOptions, RunReport,
-    Scenario, StepRecord, TimingReport, run_closed_loop, run_closed_loop_with_gate,
+    Scenario, Snapshot, StepRecord, TimingReport, run_closed_loop, run_closed_loop_with_gate,
     run_conformal_stream, scenario_gate, simulate_obstacles,
 };
 pub use error::{Result, SamplingError};

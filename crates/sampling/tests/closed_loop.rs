@@ -17,7 +17,10 @@ fn scenario() -> cpnav_sampling::Scenario {
 #[test]
 fn acp_rrt_closed_loop_smoke() {
     let s = scenario();
-    let options = RunOptions { timings: false };
+    let options = RunOptions {
+        timings: false,
+        ..RunOptions::default()
+    };
     let r = run_closed_loop(&s, PlannerKind::AcpRrt, 3, &ConstantVelocity, options).expect("run");
     assert!(r.reached, "did not reach the goal in {} steps", r.steps);
     assert_eq!(r.log.len(), r.steps);
@@ -44,7 +47,10 @@ fn acp_rrt_closed_loop_smoke() {
 #[test]
 fn same_seed_same_report() {
     let s = scenario();
-    let options = RunOptions { timings: false };
+    let options = RunOptions {
+        timings: false,
+        ..RunOptions::default()
+    };
     for kind in [PlannerKind::AcpRrt, PlannerKind::Rrt] {
         let a = run_closed_loop(&s, kind, 11, &ConstantVelocity, options).expect("run");
         let b = run_closed_loop(&s, kind, 11, &ConstantVelocity, options).expect("run");
@@ -65,7 +71,10 @@ fn baseline_uses_no_gate_and_no_inflation() {
         PlannerKind::Rrt,
         3,
         &ConstantVelocity,
-        RunOptions { timings: false },
+        RunOptions {
+            timings: false,
+            ..RunOptions::default()
+        },
     )
     .expect("run");
     assert_eq!(r.gate.switched_at, None);

@@ -71,7 +71,10 @@ fn replayed_track_and_scores_file_run() {
         PlannerKind::AcpRrt,
         1,
         &ConstantVelocity,
-        RunOptions { timings: false },
+        RunOptions {
+            timings: false,
+            ..RunOptions::default()
+        },
     )
     .expect("run");
     assert!(r.steps > 0);
@@ -117,7 +120,10 @@ fn urdf_scenario_loads_a_polygon_robot() {
         PlannerKind::AcpRrt,
         2,
         &ConstantVelocity,
-        RunOptions { timings: false },
+        RunOptions {
+            timings: false,
+            ..RunOptions::default()
+        },
     )
     .expect("run");
     assert_eq!(r.steps, 5);
@@ -138,7 +144,10 @@ fn acp_rrt_collides_less_than_the_baseline_over_100_seeds() {
                     kind,
                     seed,
                     &ConstantVelocity,
-                    RunOptions { timings: false },
+                    RunOptions {
+                        timings: false,
+                        ..RunOptions::default()
+                    },
                 )
                 .expect("run")
                 .collisions

@@ -53,6 +53,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     let options = RunOptions {
         timings: !args.no_timings,
+        ..RunOptions::default()
     };
     let mut report = run_closed_loop(&scenario, kind, args.seed, &ConstantVelocity, options)
         .map_err(|e| match e {
