@@ -10,6 +10,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::process::Command;
 
+mod rrt_eval;
+mod rrt_figure;
+
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
 #[command(name = "xtask", about)]
@@ -26,6 +29,10 @@ enum Task {
     Coverage(coverage::Args),
     /// Reproduces a figure of the paper under `results/`.
     Repro(repro::Args),
+    /// ACP-RRT vs baseline RRT over many seeds, and coverage under shift (results/rrt-eval.json).
+    RrtEval(rrt_eval::Args),
+    /// The ACP-RRT figures (tree frames, confidence curves) for one seed, under results/.
+    RrtFigure(rrt_figure::Args),
 }
 
 /// Runs `cargo` with `args`, failing on a non-zero exit.
@@ -47,5 +54,7 @@ fn main() -> Result<()> {
         Task::Ci => ci::run(),
         Task::Coverage(args) => coverage::run(args),
         Task::Repro(args) => repro::run(args),
+        Task::RrtEval(args) => rrt_eval::run(args),
+        Task::RrtFigure(args) => rrt_figure::run(args),
     }
 }

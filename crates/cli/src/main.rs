@@ -29,6 +29,8 @@ enum Command {
     Gate(cmd::gate::Args),
     /// Time-aware grid planning with confidence: space-time A* or CP-SIPP on a scenario file.
     Plan(cmd::plan::Args),
+    /// Receding-horizon ACP-RRT (or the baseline RRT) among moving obstacles.
+    Rrt(cmd::rrt::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -37,6 +39,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Acp(args) => cmd::acp::run(args),
         Command::Gate(args) => cmd::gate::run(args),
         Command::Plan(args) => cmd::plan::run(args),
+        Command::Rrt(args) => cmd::rrt::run(args),
     }
 }
 

@@ -4,6 +4,7 @@ pub mod acp;
 pub mod gate;
 pub mod plan;
 pub mod quantiles;
+pub mod rrt;
 
 use crate::error::CliError;
 use cpnav_conformal::Miscoverage;
