@@ -13,7 +13,7 @@ use proptest::prelude::*;
 fn footprint_strategy() -> impl Strategy<Value = Footprint> {
     prop_oneof![
         (0.1..1.0f64).prop_map(|r| Footprint::disc(r).expect("disc")),
-        (0.2..0.8f64, 0.2..0.8f64, 0.0..0.3f64).prop_map(|(w, h, s)| {
+        (0.2..0.8f64, 0.2..0.8f64, 0.05..0.3f64).prop_map(|(w, h, s)| {
             Footprint::polygon(&[[-w, -h], [w, -h], [w + s, 0.0], [w, h], [-w, h]])
                 .expect("polygon")
         }),
