@@ -54,8 +54,11 @@ pub struct PredictedObstacle {
 
 impl PredictedObstacle {
     /// Predicted centre at a real time `t` ahead (straight lines between steps, held after
-    /// the last).
+    /// the last; NaN without positions, which every check treats as a collision).
     pub fn at(&self, t: f64) -> Point2 {
+        if self.positions.is_empty() {
+            return [f64::NAN; 2];
+        }
         let last = self.positions.len() - 1;
         let t = t.clamp(0.0, last as f64);
         let k = (t.floor() as usize).min(last.saturating_sub(1));
@@ -215,7 +218,9 @@ pub fn motion_avoids_predictions(
             let (oa, ob) = (o.at(s), o.at(e));
             let rel_a = [oa[0] - ra[0], oa[1] - ra[1]];
             let rel_b = [ob[0] - rb[0], ob[1] - rb[1]];
-            if problem.footprint.separation_to_segment(rel_a, rel_b) <= o.radius + inflation {
+            let separation = problem.footprint.separation_to_segment(rel_a, rel_b);
+            // NaN (a missing or non-finite prediction) counts as a collision
+            if separation.is_nan() || separation <= o.radius + inflation {
                 return false;
             }
         }

@@ -170,3 +170,34 @@ fn kinematic_check_rejects_backward_and_too_fast_motions() {
         0.5
     ));
 }
+
+#[test]
+fn missing_or_nan_predictions_are_never_accepted() {
+    let world = World::new(Bounds::new([0.0, 0.0], [10.0, 10.0]).unwrap(), vec![]).unwrap();
+    let fp = Footprint::disc(0.2).unwrap();
+    let radii = vec![0.0; 4];
+    for positions in [vec![], vec![[f64::NAN, 1.0]; 5]] {
+        let obstacles = [PredictedObstacle {
+            radius: 0.1,
+            positions,
+        }];
+        let problem = Problem {
+            world: &world,
+            footprint: &fp,
+            v_max: 1.0,
+            start: [1.0, 1.0],
+            goal: Goal {
+                center: [9.0, 9.0],
+                radius: 0.5,
+            },
+            obstacles: &obstacles,
+            radii: &radii,
+            schedule: ConfidenceSchedule::new(0.9, 0.8, 4.0).unwrap(),
+        };
+        assert!(!motion_avoids_predictions(
+            &problem,
+            ([1.0, 1.0], 0.0),
+            ([2.0, 1.0], 1.0)
+        ));
+    }
+}
