@@ -4,6 +4,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::process::Command;
 
+mod predict_report;
+mod train_predictor;
+
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
 #[command(name = "xtask", about)]
@@ -16,6 +19,10 @@ struct Cli {
 enum Task {
     /// What CI runs: rustfmt check, clippy with warnings denied, the workspace tests.
     Ci,
+    /// Train the five leave-one-scene-out Seq2Seq LSTMs into datasets/models/.
+    TrainPredictor(train_predictor::Args),
+    /// ADE/FDE table, split-CP coverage within and across scenes, inference time.
+    PredictReport(predict_report::Args),
 }
 
 fn cargo(args: &[&str]) -> Result<()> {
@@ -45,5 +52,7 @@ fn main() -> Result<()> {
             ])?;
             cargo(&["test", "--workspace"])
         }
+        Task::TrainPredictor(args) => train_predictor::run(args),
+        Task::PredictReport(args) => predict_report::run(args),
     }
 }

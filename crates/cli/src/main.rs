@@ -25,12 +25,21 @@ enum Command {
     Quantiles(cmd::quantiles::Args),
     /// Calibration-free adaptive CP (the paper's lambda update) on a score stream.
     Acp(cmd::acp::Args),
+    /// Tracks + a predictor (or a predictions CSV) -> a calibration scores file.
+    Calibrate(cmd::calibrate::Args),
+    /// Per-horizon coverage of calibration quantiles on test scores.
+    Coverage(cmd::coverage::Args),
+    /// ADE/FDE of a trajectory predictor on a tracks file.
+    PredictEval(cmd::predict_eval::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
+        Command::Coverage(args) => cmd::coverage::run(args),
+        Command::PredictEval(args) => cmd::predict_eval::run(args),
     }
 }
 

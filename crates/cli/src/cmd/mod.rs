@@ -1,6 +1,9 @@
 //! One module per subcommand.
 
 pub mod acp;
+pub mod calibrate;
+pub mod coverage;
+pub mod predict_eval;
 pub mod quantiles;
 
 use crate::error::CliError;

@@ -1,0 +1,160 @@
+//! External predictions: the Trajectron++ CSV `frame,ped,horizon,x,y`.
+//!
+//! At frame `frame` (the present), a predictor said that pedestrian `ped` will be at `(x, y)` at
+//! frame `frame + 10 * horizon`, `horizon >= 1`. One header row, `#` comments; columns are found
+//! by name (`frame`, `ped`, `horizon`, `x`, `y`), in any order.
+
+use crate::error::{PredictError, Result};
+use crate::tracks::parse_id;
+use cpnav_conformal::Point2;
+use std::collections::HashMap;
+use std::io::Read;
+use std::path::Path;
+
+/// Predictions made elsewhere, keyed by `(frame, ped)`.
+#[derive(Debug, Clone, Default)]
+pub struct ExternalPredictions {
+    // index h - 1 holds the prediction for horizon h
+    paths: HashMap<(i64, i64), Vec<Option<Point2>>>,
+    rows: usize,
+}
+
+impl ExternalPredictions {
+    /// Reads a predictions CSV.
+    ///
+    /// # Errors
+    /// [`PredictError::Io`] if it cannot be read; [`PredictError::Parse`] naming the line of a
+    /// malformed row (a value that does not parse, NaN, a non-integral frame, ped or horizon, a
+    /// horizon < 1, a repeated `(frame, ped, horizon)`), or a missing column.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path).map_err(|source| PredictError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_reader(file, path)
+    }
+
+    /// Parses predictions from a reader; `label` names it in errors.
+    ///
+    /// # Errors
+    /// As [`ExternalPredictions::read`].
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_predict::ExternalPredictions;
+    /// let text = "frame,ped,horizon,x,y\n10,1,1,0.5,0\n10,1,2,1.0,0\n";
+    /// let p = ExternalPredictions::from_reader(text.as_bytes(), "mem")?;
+    /// assert_eq!(p.get(10, 1, 2), Some(vec![[0.5, 0.0], [1.0, 0.0]]));
+    /// assert_eq!(p.get(10, 1, 3), None);
+    /// # Ok::<(), cpnav_predict::PredictError>(())
+    /// ```
+    pub fn from_reader<R: Read>(reader: R, label: impl AsRef<Path>) -> Result<Self> {
+        let label = label.as_ref();
+        let csv = cpnav_conformal::read_numeric_csv(reader, label, |_| true, "").map_err(
+            |e| match e {
+                cpnav_conformal::ConformalError::Csv {
+                    file,
+                    line,
+                    column,
+                    message,
+                } => PredictError::parse(file, line, format!("column {column}: {message}")),
+                other => PredictError::Conformal(other),
+            },
+        )?;
+        let find = |name: &str| {
+            csv.header
+                .iter()
+                .position(|h| h.eq_ignore_ascii_case(name))
+                .ok_or_else(|| {
+                    PredictError::parse(
+                        label,
+                        csv.header_line,
+                        format!("no column {name:?} (need frame,ped,horizon,x,y)"),
+                    )
+                })
+        };
+        let (cf, cp, ch, cx, cy) = (find("frame")?, find("ped")?, find("horizon")?, find("x")?, find("y")?);
+        let mut out = ExternalPredictions::default();
+        for (row, &line) in csv.rows.iter().zip(&csv.lines) {
+            let id = |c: usize, what: &str| {
+                parse_id(&row[c].to_string())
+                    .map_err(|m| PredictError::parse(label, line, format!("{what}: {m}")))
+            };
+            let frame = id(cf, "frame")?;
+            let ped = id(cp, "ped")?;
+            let horizon = id(ch, "horizon")?;
+            if !(1..=10_000).contains(&horizon) {
+                return Err(PredictError::parse(
+                    label,
+                    line,
+                    format!("horizon {horizon} is not in 1..=10000"),
+                ));
+            }
+            let h = horizon as usize;
+            let path = out.paths.entry((frame, ped)).or_default();
+            if path.len() < h {
+                path.resize(h, None);
+            }
+            if path[h - 1].replace([row[cx], row[cy]]).is_some() {
+                return Err(PredictError::parse(
+                    label,
+                    line,
+                    format!("frame {frame}, ped {ped}, horizon {horizon} appears twice"),
+                ));
+            }
+            out.rows += 1;
+        }
+        Ok(out)
+    }
+
+    /// The predicted positions of `ped` made at `frame` for horizons `1..=horizon`, if all exist.
+    pub fn get(&self, frame: i64, ped: i64, horizon: usize) -> Option<Vec<Point2>> {
+        let path = self.paths.get(&(frame, ped))?;
+        path.get(..horizon)?.iter().copied().collect()
+    }
+
+    /// Number of prediction rows read.
+    pub fn len(&self) -> usize {
+        self.rows
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.rows == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line_of(text: &str) -> u64 {
+        match ExternalPredictions::from_reader(text.as_bytes(), "p.csv").unwrap_err() {
+            PredictError::Parse { line, .. } => line,
+            other => panic!("unexpected {other}"),
+        }
+    }
+
+    #[test]
+    fn malformed_rows_are_named() {
+        let head = "frame,ped,horizon,x,y\n10,1,1,0,0\n";
+        assert_eq!(line_of(&format!("{head}10,1,2,abc,0\n")), 3);
+        assert_eq!(line_of(&format!("{head}10,1,2,NaN,0\n")), 3);
+        assert_eq!(line_of(&format!("{head}10,1,0,1,0\n")), 3);
+        assert_eq!(line_of(&format!("{head}10,1,1.5,1,0\n")), 3);
+        assert_eq!(line_of(&format!("{head}10,1,1,1,0\n")), 3);
+        assert_eq!(line_of(&format!("{head}10,1,2,1\n")), 3);
+        assert_eq!(line_of("frame,ped,x,y\n10,1,0,0\n"), 1);
+    }
+
+    #[test]
+    fn columns_by_name_and_gaps() {
+        let text = "# c\nped,frame,x,y,horizon\n1,10,0.5,0,1\n1,10,1.5,0,3\n";
+        let p = ExternalPredictions::from_reader(text.as_bytes(), "m").unwrap();
+        assert_eq!(p.len(), 2);
+        assert_eq!(p.get(10, 1, 1), Some(vec![[0.5, 0.0]]));
+        assert_eq!(p.get(10, 1, 3), None);
+        assert_eq!(p.get(20, 1, 1), None);
+    }
+}

@@ -1,0 +1,128 @@
+//! `cargo xtask train-predictor`: trains the five leave-one-scene-out Seq2Seq LSTMs and writes
+//! `datasets/models/lstm-<scene>.safetensors` (the scene is the held-out one) plus
+//! `results/train-predictor.json` (timings and losses).
+
+use anyhow::{Context, Result};
+use cpnav_predict::lstm::{Architecture, TrainConfig, train};
+use cpnav_predict::{SampleSpec, Scene, Tracks, eth_ucy_dir, models_dir, samples};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::time::Instant;
+
+/// Options of `train-predictor`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Adam steps per split.
+    #[arg(long, default_value_t = 3000)]
+    steps: usize,
+    /// Samples per step.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// LSTM hidden size.
+    #[arg(long, default_value_t = 64)]
+    hidden: usize,
+    /// Embedding size.
+    #[arg(long, default_value_t = 32)]
+    embed: usize,
+    /// Initial learning rate (cosine decay to 1e-4).
+    #[arg(long, default_value_t = 3e-3)]
+    learning_rate: f64,
+    /// Seed (each split uses seed + its index).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Only these held-out scenes (eth, hotel, univ, zara1, zara2); all by default.
+    #[arg(long, value_delimiter = ',')]
+    scenes: Vec<String>,
+    /// Output folder of the models.
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+}
+
+/// Samples of several ETH/UCY files.
+pub fn samples_of(files: &[&str], spec: SampleSpec) -> Result<Vec<cpnav_predict::Sample>> {
+    let mut all = Vec::new();
+    for f in files {
+        let path = eth_ucy_dir().join(f);
+        let tracks = Tracks::read(&path).with_context(|| format!("reading {}", path.display()))?;
+        all.extend(samples(&tracks, spec));
+    }
+    Ok(all)
+}
+
+/// Runs the task.
+pub fn run(args: Args) -> Result<()> {
+    let scenes: Vec<Scene> = if args.scenes.is_empty() {
+        Scene::ALL.to_vec()
+    } else {
+        args.scenes
+            .iter()
+            .map(|s| Scene::from_name(s).with_context(|| format!("unknown scene {s}")))
+            .collect::<Result<_>>()?
+    };
+    let out_dir = args.out.clone().unwrap_or_else(models_dir);
+    std::fs::create_dir_all(&out_dir)?;
+    let spec = SampleSpec::default();
+    let mut report = Vec::new();
+    let total = Instant::now();
+    for scene in scenes {
+        let index = Scene::ALL.iter().position(|&s| s == scene).unwrap_or(0) as u64;
+        let train_files = scene.training_files();
+        let data = samples_of(&train_files, spec)?;
+        let config = TrainConfig {
+            architecture: Architecture {
+                hidden: args.hidden,
+                embed: args.embed,
+            },
+            steps: args.steps,
+            batch: args.batch,
+            learning_rate: args.learning_rate,
+            seed: args.seed + index,
+            ..TrainConfig::default()
+        };
+        let bar = ProgressBar::new(args.steps as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>6} [{elapsed_precise}] {bar:40} {pos}/{len} steps, loss {msg} (ETA {eta})",
+            )?,
+        );
+        bar.set_prefix(scene.to_string());
+        let t0 = Instant::now();
+        let mut losses = Vec::new();
+        let mut model = train(&data, &config, |step, loss| {
+            if loss.is_finite() {
+                losses.push((step, loss));
+                bar.set_message(format!("{loss:.4} m^2"));
+            }
+            bar.inc(1);
+        })?;
+        let seconds = t0.elapsed().as_secs_f64();
+        bar.finish();
+        model.set_info("held_out", scene.name());
+        model.set_info("training_files", train_files.join(","));
+        let path = out_dir.join(scene.model_file_name());
+        model.save(&path)?;
+        eprintln!(
+            "{scene}: {} training samples, {} parameters, {seconds:.1} s -> {}",
+            data.len(),
+            model.num_params(),
+            path.display()
+        );
+        report.push(serde_json::json!({
+            "held_out": scene.name(),
+            "training_files": train_files,
+            "training_samples": data.len(),
+            "parameters": model.num_params(),
+            "config": config,
+            "train_seconds": seconds,
+            "ms_per_step": 1e3 * seconds / args.steps as f64,
+            "loss_m2": losses,
+            "model": path,
+        }));
+    }
+    let out = serde_json::json!({
+        "task": "train-predictor",
+        "meta": crate::predict_report::metadata(),
+        "total_seconds": total.elapsed().as_secs_f64(),
+        "splits": report,
+    });
+    crate::predict_report::write_result("train-predictor.json", &out)
+}
