@@ -6,7 +6,9 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../datasets").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../datasets")
+        .join(rel)
 }
 
 fn cpnav() -> Command {
@@ -15,7 +17,11 @@ fn cpnav() -> Command {
 
 fn json_of(out: &[u8]) -> serde_json::Value {
     let text = std::str::from_utf8(out).expect("utf-8");
-    assert_eq!(text.trim().lines().count(), 1, "exactly one JSON line: {text}");
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "exactly one JSON line: {text}"
+    );
     serde_json::from_str(text).expect("JSON")
 }
 
@@ -23,7 +29,13 @@ fn read_scores(path: &Path) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap();
-    assert_eq!(header, (1..=12).map(|h| format!("h{h}")).collect::<Vec<_>>().join(","));
+    assert_eq!(
+        header,
+        (1..=12)
+            .map(|h| format!("h{h}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
     lines
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect()
@@ -34,7 +46,10 @@ fn cv_oracle(tracks: &Path, start: i64, end: i64) -> Vec<(i64, Vec<f64>)> {
     let mut pos: HashMap<(i64, i64), (f64, f64)> = HashMap::new();
     let mut frames: Vec<i64> = Vec::new();
     for line in std::fs::read_to_string(tracks).unwrap().lines() {
-        let v: Vec<f64> = line.split_whitespace().map(|x| x.parse().unwrap()).collect();
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
         let (f, p) = (v[0] as i64, v[1] as i64);
         pos.insert((p, f), (v[2], v[3]));
         frames.push(f);
@@ -75,7 +90,16 @@ fn calibrate_cv_matches_an_independent_oracle() {
     let out = dir.path().join("s.csv");
     let tracks = data("eth-ucy/biwi_hotel.txt");
     let a = cpnav()
-        .args(["calibrate", "--predictor", "cv", "--frame-start", "1000", "--frame-end", "3000", "--json"])
+        .args([
+            "calibrate",
+            "--predictor",
+            "cv",
+            "--frame-start",
+            "1000",
+            "--frame-end",
+            "3000",
+            "--json",
+        ])
         .arg("--tracks")
         .arg(&tracks)
         .arg("--out")
@@ -98,7 +122,15 @@ fn calibrate_cv_matches_an_independent_oracle() {
     // every other qualifying frame
     let out2 = dir.path().join("s2.csv");
     let a = cpnav()
-        .args(["calibrate", "--predictor", "cv", "--frame-start", "1000", "--frame-end", "3000"])
+        .args([
+            "calibrate",
+            "--predictor",
+            "cv",
+            "--frame-start",
+            "1000",
+            "--frame-end",
+            "3000",
+        ])
         .args(["--frame-stride", "2", "--json"])
         .arg("--tracks")
         .arg(&tracks)
@@ -150,14 +182,22 @@ fn calibrate_and_coverage_on_disjoint_frames_of_eth_with_trajectron() {
             .success();
         let j = json_of(&out.get_output().stdout);
         assert_eq!(j["n_calibration"], n);
-        let cov: Vec<f64> = j["coverage"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let cov: Vec<f64> = j["coverage"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         assert_eq!(cov.len(), 12);
         assert_eq!(j["quantiles"].as_array().unwrap().len(), 12);
         let target = 1.0 - a.parse::<f64>().unwrap();
         let mean = cov.iter().sum::<f64>() / 12.0;
         // interleaved frames of one scene are close to exchangeable: coverage near 1 - a
         assert!((mean - target).abs() < 0.05, "a = {a}: {cov:?}");
-        assert!(cov.iter().all(|c| (c - target).abs() < 0.1), "a = {a}: {cov:?}");
+        assert!(
+            cov.iter().all(|c| (c - target).abs() < 0.1),
+            "a = {a}: {cov:?}"
+        );
     }
 }
 
@@ -199,21 +239,96 @@ fn bad_input_exits_2_naming_the_fault() {
     let out = out.to_str().unwrap();
     let eth = data("eth-ucy/biwi_eth.txt");
     let eth = eth.to_str().unwrap();
-    fails_with(&["calibrate", "--tracks", bad, "--predictor", "cv", "--out", out], "line 2");
-    fails_with(&["calibrate", "--tracks", eth, "--predictor", "kalman", "--out", out], "--predictor");
-    fails_with(&["calibrate", "--tracks", eth, "--out", out], "--predictor");
-    fails_with(&["calibrate", "--tracks", "/nonexistent.txt", "--predictor", "cv", "--out", out], "nonexistent");
     fails_with(
-        &["calibrate", "--tracks", eth, "--predictor", "cv", "--frame-start", "99999999", "--out", out],
+        &[
+            "calibrate",
+            "--tracks",
+            bad,
+            "--predictor",
+            "cv",
+            "--out",
+            out,
+        ],
+        "line 2",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            eth,
+            "--predictor",
+            "kalman",
+            "--out",
+            out,
+        ],
+        "--predictor",
+    );
+    fails_with(&["calibrate", "--tracks", eth, "--out", out], "--predictor");
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            "/nonexistent.txt",
+            "--predictor",
+            "cv",
+            "--out",
+            out,
+        ],
+        "nonexistent",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            eth,
+            "--predictor",
+            "cv",
+            "--frame-start",
+            "99999999",
+            "--out",
+            out,
+        ],
         "no frame",
     );
-    fails_with(&["calibrate", "--tracks", eth, "--predictor", "cv", "--frame-stride", "0", "--out", out], "stride");
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            eth,
+            "--predictor",
+            "cv",
+            "--frame-stride",
+            "0",
+            "--out",
+            out,
+        ],
+        "stride",
+    );
     let extra = data("eth-ucy/uni_examples.txt");
-    fails_with(&["calibrate", "--tracks", extra.to_str().unwrap(), "--predictor", "lstm", "--out", out], "lstm");
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            extra.to_str().unwrap(),
+            "--predictor",
+            "lstm",
+            "--out",
+            out,
+        ],
+        "lstm",
+    );
     let badp = dir.path().join("p.csv");
     std::fs::write(&badp, "frame,ped,horizon,x,y\n10,1,1,0,0\n10,1,2,NaN,0\n").unwrap();
     fails_with(
-        &["calibrate", "--tracks", eth, "--predictions", badp.to_str().unwrap(), "--out", out],
+        &[
+            "calibrate",
+            "--tracks",
+            eth,
+            "--predictions",
+            badp.to_str().unwrap(),
+            "--out",
+            out,
+        ],
         "line 3",
     );
     let s1 = dir.path().join("s1.csv");
@@ -221,7 +336,38 @@ fn bad_input_exits_2_naming_the_fault() {
     let s2 = dir.path().join("s2.csv");
     std::fs::write(&s2, "h1\n0.1\n").unwrap();
     let (s1, s2) = (s1.to_str().unwrap(), s2.to_str().unwrap());
-    fails_with(&["coverage", "--calibration", s1, "--test", s2, "--miscoverage", "0.1"], "horizons");
-    fails_with(&["coverage", "--calibration", s1, "--test", s1, "--miscoverage", "1.5"], "--miscoverage");
-    fails_with(&["predict-eval", "--tracks", eth, "--predictor", "lstm:/nonexistent.safetensors"], "nonexistent");
+    fails_with(
+        &[
+            "coverage",
+            "--calibration",
+            s1,
+            "--test",
+            s2,
+            "--miscoverage",
+            "0.1",
+        ],
+        "horizons",
+    );
+    fails_with(
+        &[
+            "coverage",
+            "--calibration",
+            s1,
+            "--test",
+            s1,
+            "--miscoverage",
+            "1.5",
+        ],
+        "--miscoverage",
+    );
+    fails_with(
+        &[
+            "predict-eval",
+            "--tracks",
+            eth,
+            "--predictor",
+            "lstm:/nonexistent.safetensors",
+        ],
+        "nonexistent",
+    );
 }

@@ -10,9 +10,9 @@ use cpnav_predict::{
     SampleSpec, Scene, Tracks, calibration_scores, coverage, datasets_dir, eth_ucy_dir, evaluate,
     models_dir,
 };
+use rand::SeedableRng;
 use rand::rngs::ChaCha8Rng;
 use rand::seq::SliceRandom;
-use rand::SeedableRng;
 use serde_json::{Value, json};
 use std::time::Instant;
 
@@ -34,7 +34,9 @@ pub fn metadata() -> Value {
         .output()
         .ok()
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
-    let host = std::fs::read_to_string("/etc/hostname").map(|s| s.trim().to_string()).ok();
+    let host = std::fs::read_to_string("/etc/hostname")
+        .map(|s| s.trim().to_string())
+        .ok();
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
@@ -64,14 +66,22 @@ fn tracks_of(scene: Scene) -> Result<Vec<Tracks>> {
 fn scene_rows(tracks: &[Tracks], p: &dyn Predictor) -> Result<Vec<Vec<f64>>> {
     let mut rows = Vec::new();
     for t in tracks {
-        let src = PredictionSource::Model { predictor: p, observe: 8 };
+        let src = PredictionSource::Model {
+            predictor: p,
+            observe: 8,
+        };
         rows.extend(calibration_scores(t, src, 12, 10, FrameSelection::default())?.rows);
     }
     Ok(rows)
 }
 
 fn cov(cal: &[Vec<f64>], test: &[Vec<f64>], a: Miscoverage) -> Result<Vec<f64>> {
-    Ok(coverage(&ScoreTable::from_rows(cal)?, &ScoreTable::from_rows(test)?, a)?.coverage)
+    Ok(coverage(
+        &ScoreTable::from_rows(cal)?,
+        &ScoreTable::from_rows(test)?,
+        a,
+    )?
+    .coverage)
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -132,8 +142,11 @@ pub fn run(args: Args) -> Result<()> {
         let test = crate::train_predictor::samples_of(scene.test_files(), spec)?;
         let model_path = models_dir().join(scene.model_file_name());
         let lstm = LstmPredictor::load(&model_path)?;
-        let predictors: [(&str, &dyn Predictor); 3] =
-            [("cv", &ConstantVelocity), ("linear", &LinearFit), ("lstm", &lstm)];
+        let predictors: [(&str, &dyn Predictor); 3] = [
+            ("cv", &ConstantVelocity),
+            ("linear", &LinearFit),
+            ("lstm", &lstm),
+        ];
         let mut row = serde_json::Map::new();
         row.insert("scene".into(), json!(scene.name()));
         row.insert("samples".into(), json!(test.len()));
@@ -169,7 +182,14 @@ pub fn run(args: Args) -> Result<()> {
         models.push(lstm);
     }
     // averages
-    let avg = |pred: &str, key: &str| mean(&ade_table.iter().map(|r| r[pred][key].as_f64().unwrap_or(f64::NAN)).collect::<Vec<_>>());
+    let avg = |pred: &str, key: &str| {
+        mean(
+            &ade_table
+                .iter()
+                .map(|r| r[pred][key].as_f64().unwrap_or(f64::NAN))
+                .collect::<Vec<_>>(),
+        )
+    };
     let average = json!({
         "cv": {"ade": avg("cv", "ade"), "fde": avg("cv", "fde")},
         "linear": {"ade": avg("linear", "ade"), "fde": avg("linear", "fde")},
@@ -178,16 +198,16 @@ pub fn run(args: Args) -> Result<()> {
     // drift: calibrate on scene X, test on scene Y. CV: same predictor everywhere. LSTM: the
     // model that held out Y, calibrated on X's frames with it.
     let mut drift = Vec::new();
-    for a_text in ["0.05", "0.1"] {
-        let a: Miscoverage = a_text.parse()?;
-        for (xi, x) in Scene::ALL.into_iter().enumerate() {
-            for (yi, y) in Scene::ALL.into_iter().enumerate() {
-                if xi == yi {
-                    continue;
-                }
+    for (xi, x) in Scene::ALL.into_iter().enumerate() {
+        let x_tracks = tracks_of(x)?;
+        for (yi, y) in Scene::ALL.into_iter().enumerate() {
+            if xi == yi {
+                continue;
+            }
+            let cal_lstm = scene_rows(&x_tracks, &models[yi])?;
+            for a_text in ["0.05", "0.1"] {
+                let a: Miscoverage = a_text.parse()?;
                 let c_cv = cov(&cv_rows[xi], &cv_rows[yi], a)?;
-                let x_tracks = tracks_of(x)?;
-                let cal_lstm = scene_rows(&x_tracks, &models[yi])?;
                 let c_lstm = cov(&cal_lstm, &lstm_rows[yi], a)?;
                 drift.push(json!({
                     "miscoverage": a.value(), "calibration": x.name(), "test": y.name(),
@@ -200,7 +220,14 @@ pub fn run(args: Args) -> Result<()> {
     // the external Trajectron++ predictions on ETH
     let eth = Tracks::read(eth_ucy_dir().join("biwi_eth.txt"))?;
     let ext = ExternalPredictions::read(datasets_dir().join("trajectron/biwi_eth.csv"))?;
-    let trows = calibration_scores(&eth, PredictionSource::External(&ext), 12, 10, FrameSelection::default())?.rows;
+    let trows = calibration_scores(
+        &eth,
+        PredictionSource::External(&ext),
+        12,
+        10,
+        FrameSelection::default(),
+    )?
+    .rows;
     let trajectron = json!({"frames": trows.len(), "coverage": within_scene(&trows, &args, 999)?});
     let out = json!({
         "task": "predict-report",

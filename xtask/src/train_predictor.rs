@@ -79,11 +79,9 @@ pub fn run(args: Args) -> Result<()> {
             ..TrainConfig::default()
         };
         let bar = ProgressBar::new(args.steps as u64);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix:>6} [{elapsed_precise}] {bar:40} {pos}/{len} steps, loss {msg} (ETA {eta})",
-            )?,
-        );
+        bar.set_style(ProgressStyle::with_template(
+            "{prefix:>6} [{elapsed_precise}] {bar:40} {pos}/{len} steps, loss {msg} (ETA {eta})",
+        )?);
         bar.set_prefix(scene.to_string());
         let t0 = Instant::now();
         let mut losses = Vec::new();

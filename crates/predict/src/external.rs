@@ -51,17 +51,18 @@ impl ExternalPredictions {
     /// ```
     pub fn from_reader<R: Read>(reader: R, label: impl AsRef<Path>) -> Result<Self> {
         let label = label.as_ref();
-        let csv = cpnav_conformal::read_numeric_csv(reader, label, |_| true, "").map_err(
-            |e| match e {
-                cpnav_conformal::ConformalError::Csv {
-                    file,
-                    line,
-                    column,
-                    message,
-                } => PredictError::parse(file, line, format!("column {column}: {message}")),
-                other => PredictError::Conformal(other),
-            },
-        )?;
+        let csv =
+            cpnav_conformal::read_numeric_csv(reader, label, |_| true, "").map_err(
+                |e| match e {
+                    cpnav_conformal::ConformalError::Csv {
+                        file,
+                        line,
+                        column,
+                        message,
+                    } => PredictError::parse(file, line, format!("column {column}: {message}")),
+                    other => PredictError::Conformal(other),
+                },
+            )?;
         let find = |name: &str| {
             csv.header
                 .iter()
@@ -74,7 +75,13 @@ impl ExternalPredictions {
                     )
                 })
         };
-        let (cf, cp, ch, cx, cy) = (find("frame")?, find("ped")?, find("horizon")?, find("x")?, find("y")?);
+        let (cf, cp, ch, cx, cy) = (
+            find("frame")?,
+            find("ped")?,
+            find("horizon")?,
+            find("x")?,
+            find("y")?,
+        );
         let mut out = ExternalPredictions::default();
         for (row, &line) in csv.rows.iter().zip(&csv.lines) {
             let id = |c: usize, what: &str| {

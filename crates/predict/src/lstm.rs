@@ -48,15 +48,26 @@ impl Cell {
         // forget gate bias +1 (Jozefowicz et al. 2015)
         bias[hidden..2 * hidden].iter_mut().for_each(|b| *b += 1.0);
         Cell {
-            input: linear(uniform(rng, d_input * 4 * hidden, k), [d_input, 4 * hidden], Some(bias), device),
-            recurrent: linear(uniform(rng, hidden * 4 * hidden, k), [hidden, 4 * hidden], None, device),
+            input: linear(
+                uniform(rng, d_input * 4 * hidden, k),
+                [d_input, 4 * hidden],
+                Some(bias),
+                device,
+            ),
+            recurrent: linear(
+                uniform(rng, hidden * 4 * hidden, k),
+                [hidden, 4 * hidden],
+                None,
+                device,
+            ),
         }
     }
 
     fn step(&self, x: Tensor<2>, h: Tensor<2>, c: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let gates = self.input.forward(x) + self.recurrent.forward(h);
         let mut g = gates.chunk(4, 1).into_iter();
-        let (Some(i), Some(f), Some(cand), Some(o)) = (g.next(), g.next(), g.next(), g.next()) else {
+        let (Some(i), Some(f), Some(cand), Some(o)) = (g.next(), g.next(), g.next(), g.next())
+        else {
             unreachable!("chunk(4) of a 4H-wide tensor gives four parts")
         };
         let c = sigmoid(f) * c + sigmoid(i) * cand.tanh();
@@ -80,13 +91,28 @@ impl Seq2Seq {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (e, h) = (arch.embed, arch.hidden);
         let k2 = 1.0 / 2.0f64.sqrt();
-        let encoder_embed = linear(uniform(&mut rng, 2 * e, k2), [2, e], Some(uniform(&mut rng, e, k2)), device);
+        let encoder_embed = linear(
+            uniform(&mut rng, 2 * e, k2),
+            [2, e],
+            Some(uniform(&mut rng, e, k2)),
+            device,
+        );
         let encoder = Cell::new(e, h, &mut rng, device);
-        let decoder_embed = linear(uniform(&mut rng, 2 * e, k2), [2, e], Some(uniform(&mut rng, e, k2)), device);
+        let decoder_embed = linear(
+            uniform(&mut rng, 2 * e, k2),
+            [2, e],
+            Some(uniform(&mut rng, e, k2)),
+            device,
+        );
         let decoder = Cell::new(e, h, &mut rng, device);
         // a small head: the untrained model is close to constant velocity
         let kh = 0.01 / (h as f64).sqrt();
-        let head = linear(uniform(&mut rng, h * 2, kh), [h, 2], Some(vec![0.0; 2]), device);
+        let head = linear(
+            uniform(&mut rng, h * 2, kh),
+            [h, 2],
+            Some(vec![0.0; 2]),
+            device,
+        );
         Seq2Seq {
             encoder_embed,
             encoder,
@@ -136,7 +162,8 @@ fn linear(weight: Vec<f32>, shape: [usize; 2], bias: Option<Vec<f32>>, device: &
     let d_out = shape[1];
     Linear {
         weight: Param::from_tensor(Tensor::from_data(TensorData::new(weight, shape), device)),
-        bias: bias.map(|b| Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device))),
+        bias: bias
+            .map(|b| Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device))),
     }
 }
 
@@ -151,7 +178,10 @@ pub struct Architecture {
 
 impl Default for Architecture {
     fn default() -> Self {
-        Architecture { hidden: 64, embed: 32 }
+        Architecture {
+            hidden: 64,
+            embed: 32,
+        }
     }
 }
 
@@ -234,30 +264,59 @@ fn batch_data(samples: &[&Sample], rotations: &[f64]) -> (Vec<f32>, Vec<f32>) {
 /// # Errors
 /// [`PredictError::Options`] for no samples, fewer than 2 observed positions, uneven samples, a
 /// zero batch or step count, or a loss that becomes non-finite.
-pub fn train(samples: &[Sample], config: &TrainConfig, mut progress: impl FnMut(usize, f64)) -> Result<LstmPredictor> {
-    let first = samples.first().ok_or_else(|| PredictError::Options("no training samples".into()))?;
+pub fn train(
+    samples: &[Sample],
+    config: &TrainConfig,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<LstmPredictor> {
+    let first = samples
+        .first()
+        .ok_or_else(|| PredictError::Options("no training samples".into()))?;
     let (n_obs, k) = (first.observed.len(), first.future.len());
     if n_obs < 2 || k == 0 {
-        return Err(PredictError::Options("training needs >= 2 observed and >= 1 future positions".into()));
+        return Err(PredictError::Options(
+            "training needs >= 2 observed and >= 1 future positions".into(),
+        ));
     }
-    if samples.iter().any(|s| s.observed.len() != n_obs || s.future.len() != k) {
-        return Err(PredictError::Options("training samples have different lengths".into()));
+    if samples
+        .iter()
+        .any(|s| s.observed.len() != n_obs || s.future.len() != k)
+    {
+        return Err(PredictError::Options(
+            "training samples have different lengths".into(),
+        ));
     }
-    if config.batch == 0 || config.steps == 0 || config.architecture.hidden == 0 || config.architecture.embed == 0 {
-        return Err(PredictError::Options("batch, steps, hidden and embed must be >= 1".into()));
+    if config.batch == 0
+        || config.steps == 0
+        || config.architecture.hidden == 0
+        || config.architecture.embed == 0
+    {
+        return Err(PredictError::Options(
+            "batch, steps, hidden and embed must be >= 1".into(),
+        ));
     }
     let device = Device::flex().autodiff();
     let mut model = Seq2Seq::new(config.architecture, config.seed, &device);
     let mut optim = AdamConfig::new()
         .with_epsilon(1e-8)
-        .with_grad_clipping(Some(burn::grad_clipping::GradientClippingConfig::Norm(config.gradient_clip)))
+        .with_grad_clipping(Some(burn::grad_clipping::GradientClippingConfig::Norm(
+            config.gradient_clip,
+        )))
         .init();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_ba7c);
     let b = config.batch;
     for step in 0..config.steps {
-        let picked: Vec<&Sample> = (0..b).map(|_| &samples[rng.random_range(0..samples.len())]).collect();
+        let picked: Vec<&Sample> = (0..b)
+            .map(|_| &samples[rng.random_range(0..samples.len())])
+            .collect();
         let rotations: Vec<f64> = (0..b)
-            .map(|_| if config.rotate { rng.random_range(0.0..std::f64::consts::TAU) } else { 0.0 })
+            .map(|_| {
+                if config.rotate {
+                    rng.random_range(0.0..std::f64::consts::TAU)
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let (disp, target) = batch_data(&picked, &rotations);
         let disp = Tensor::<3>::from_data(TensorData::new(disp, [b, n_obs - 1, 2]), &device);
@@ -265,23 +324,33 @@ pub fn train(samples: &[Sample], config: &TrainConfig, mut progress: impl FnMut(
         let pred = model.forward(disp, k);
         let loss = (pred - target).powi_scalar(2).mean();
         let report = step % 25 == 0 || step + 1 == config.steps;
-        let loss_value = if report { f64::from(loss.clone().into_scalar::<f32>()) } else { f64::NAN };
+        let loss_value = if report {
+            f64::from(loss.clone().into_scalar::<f32>())
+        } else {
+            f64::NAN
+        };
         if report && !loss_value.is_finite() {
-            return Err(PredictError::Options(format!("training loss became {loss_value} at step {step}")));
+            return Err(PredictError::Options(format!(
+                "training loss became {loss_value} at step {step}"
+            )));
         }
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         let frac = step as f64 / (config.steps.max(2) - 1) as f64;
         let lr = config.final_learning_rate
-            + 0.5 * (config.learning_rate - config.final_learning_rate) * (1.0 + (std::f64::consts::PI * frac).cos());
+            + 0.5
+                * (config.learning_rate - config.final_learning_rate)
+                * (1.0 + (std::f64::consts::PI * frac).cos());
         model = optim.step(lr, model, grads);
         progress(step, loss_value);
     }
     let mut info = ModelInfo::default();
     let cfg = serde_json::to_string(config).map_err(|e| PredictError::Options(e.to_string()))?;
     info.entries.insert("cpnav.train_config".into(), cfg);
-    info.entries.insert("cpnav.observe".into(), n_obs.to_string());
+    info.entries
+        .insert("cpnav.observe".into(), n_obs.to_string());
     info.entries.insert("cpnav.horizon".into(), k.to_string());
-    info.entries.insert("cpnav.training_samples".into(), samples.len().to_string());
+    info.entries
+        .insert("cpnav.training_samples".into(), samples.len().to_string());
     let plain = Device::flex();
     Ok(LstmPredictor {
         model: model.valid().to_device(&plain),
@@ -322,7 +391,9 @@ impl LstmPredictor {
 
     /// Adds a `cpnav.<key>` metadata entry (saved with the weights).
     pub fn set_info(&mut self, key: &str, value: impl Into<String>) {
-        self.info.entries.insert(format!("cpnav.{key}"), value.into());
+        self.info
+            .entries
+            .insert(format!("cpnav.{key}"), value.into());
     }
 
     /// Number of trainable parameters.
@@ -349,7 +420,9 @@ impl LstmPredictor {
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
         let mut store = self.store(SafetensorsStore::from_file(path.to_path_buf()).overwrite(true));
-        self.model.save_into(&mut store).map_err(|e| model_error(path, e))
+        self.model
+            .save_into(&mut store)
+            .map_err(|e| model_error(path, e))
     }
 
     /// The safetensors bytes of the weights and metadata.
@@ -359,7 +432,9 @@ impl LstmPredictor {
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let mem = Path::new("<memory>");
         let mut store = self.store(SafetensorsStore::from_bytes(None));
-        self.model.save_into(&mut store).map_err(|e| model_error(mem, e))?;
+        self.model
+            .save_into(&mut store)
+            .map_err(|e| model_error(mem, e))?;
         store.get_bytes().map_err(|e| model_error(mem, e))
     }
 
@@ -389,7 +464,9 @@ impl LstmPredictor {
             meta.get(k)
                 .and_then(|v| v.parse::<usize>().ok())
                 .filter(|&v| (1..=4096).contains(&v))
-                .ok_or_else(|| model_error(&label, format!("metadata {k} missing or not in 1..=4096")))
+                .ok_or_else(|| {
+                    model_error(&label, format!("metadata {k} missing or not in 1..=4096"))
+                })
         };
         let architecture = Architecture {
             hidden: get("cpnav.hidden")?,
@@ -398,7 +475,9 @@ impl LstmPredictor {
         let device = Device::flex();
         let mut model = Seq2Seq::new(architecture, 0, &device);
         let mut store = SafetensorsStore::from_bytes(Some(bytes));
-        let result = model.load_from(&mut store).map_err(|e| model_error(&label, e))?;
+        let result = model
+            .load_from(&mut store)
+            .map_err(|e| model_error(&label, e))?;
         if !result.is_success() || !result.missing.is_empty() || !result.unused.is_empty() {
             return Err(model_error(
                 &label,
@@ -411,7 +490,9 @@ impl LstmPredictor {
         let info = ModelInfo {
             entries: meta
                 .into_iter()
-                .filter(|(k, _)| k.starts_with("cpnav.") && k != "cpnav.hidden" && k != "cpnav.embed")
+                .filter(|(k, _)| {
+                    k.starts_with("cpnav.") && k != "cpnav.hidden" && k != "cpnav.embed"
+                })
                 .collect(),
         };
         Ok(LstmPredictor {
@@ -422,7 +503,11 @@ impl LstmPredictor {
         })
     }
 
-    fn predict_same_length(&self, observed: &[&Vec<Point2>], horizon: usize) -> Result<Vec<Vec<Point2>>> {
+    fn predict_same_length(
+        &self,
+        observed: &[&Vec<Point2>],
+        horizon: usize,
+    ) -> Result<Vec<Vec<Point2>>> {
         let b = observed.len();
         let n = observed[0].len();
         let mut disp = Vec::with_capacity(b * (n - 1) * 2);
@@ -444,7 +529,10 @@ impl LstmPredictor {
                 (0..horizon)
                     .map(|t| {
                         let j = (i * horizon + t) * 2;
-                        [last[0] + f64::from(flat[j]), last[1] + f64::from(flat[j + 1])]
+                        [
+                            last[0] + f64::from(flat[j]),
+                            last[1] + f64::from(flat[j + 1]),
+                        ]
                     })
                     .collect()
             })
@@ -458,12 +546,13 @@ fn read_metadata(bytes: &[u8]) -> std::result::Result<HashMap<String, String>, S
         .get(..8)
         .and_then(|s| s.try_into().ok())
         .ok_or("not a safetensors file (shorter than 8 bytes)")?;
-    let len = usize::try_from(u64::from_le_bytes(len_bytes)).map_err(|_| "header length overflows")?;
+    let len =
+        usize::try_from(u64::from_le_bytes(len_bytes)).map_err(|_| "header length overflows")?;
     let header = bytes
         .get(8..8usize.saturating_add(len))
         .ok_or("not a safetensors file (truncated header)")?;
-    let value: serde_json::Value =
-        serde_json::from_slice(header).map_err(|e| format!("not a safetensors file: header is not JSON ({e})"))?;
+    let value: serde_json::Value = serde_json::from_slice(header)
+        .map_err(|e| format!("not a safetensors file: header is not JSON ({e})"))?;
     let meta = value
         .get("__metadata__")
         .and_then(serde_json::Value::as_object)
@@ -477,7 +566,8 @@ fn read_metadata(bytes: &[u8]) -> std::result::Result<HashMap<String, String>, S
 impl Predictor for LstmPredictor {
     fn predict(&self, observed: &[Point2], horizon: usize) -> Result<Vec<Point2>> {
         let mut out = self.predict_batch(&[observed.to_vec()], horizon)?;
-        out.pop().ok_or_else(|| PredictError::BadOutput("empty batch".into()))
+        out.pop()
+            .ok_or_else(|| PredictError::BadOutput("empty batch".into()))
     }
 
     fn predict_batch(&self, observed: &[Vec<Point2>], horizon: usize) -> Result<Vec<Vec<Point2>>> {
@@ -527,7 +617,13 @@ mod tests {
 
     #[test]
     fn untrained_model_is_near_constant_velocity() {
-        let m = LstmPredictor::untrained(Architecture { hidden: 8, embed: 4 }, 1);
+        let m = LstmPredictor::untrained(
+            Architecture {
+                hidden: 8,
+                embed: 4,
+            },
+            1,
+        );
         let s = &arc_samples()[0];
         let a = m.predict(&s.observed, 12).unwrap();
         let b = ConstantVelocity.predict(&s.observed, 12).unwrap();
@@ -541,7 +637,10 @@ mod tests {
     fn overfits_a_tiny_set_and_round_trips_bit_exactly() {
         let s = arc_samples();
         let config = TrainConfig {
-            architecture: Architecture { hidden: 16, embed: 8 },
+            architecture: Architecture {
+                hidden: 16,
+                embed: 8,
+            },
             steps: 150,
             batch: 8,
             learning_rate: 1e-2,
@@ -551,7 +650,12 @@ mod tests {
             ..TrainConfig::default()
         };
         let mut losses = Vec::new();
-        let m = train(&s, &config, |_, l| if l.is_finite() { losses.push(l) }).unwrap();
+        let m = train(&s, &config, |_, l| {
+            if l.is_finite() {
+                losses.push(l)
+            }
+        })
+        .unwrap();
         let cv = crate::pipeline::evaluate(&s, &ConstantVelocity).unwrap();
         let lstm = crate::pipeline::evaluate(&s, &m).unwrap();
         assert!(lstm.ade < 0.5 * cv.ade, "lstm {} cv {}", lstm.ade, cv.ade);
@@ -568,14 +672,25 @@ mod tests {
         let back = LstmPredictor::load(&file).unwrap();
         assert_eq!(back.architecture(), m.architecture());
         assert_eq!(back.to_bytes().unwrap(), m.to_bytes().unwrap());
-        assert_eq!(back.info().entries.get("cpnav.observe").map(String::as_str), Some("8"));
+        assert_eq!(
+            back.info().entries.get("cpnav.observe").map(String::as_str),
+            Some("8")
+        );
         let obs: Vec<Vec<Point2>> = s.iter().map(|x| x.observed.clone()).collect();
         let p1 = m.predict_batch(&obs, 12).unwrap();
         let p2 = back.predict_batch(&obs, 12).unwrap();
-        let bits = |p: &Vec<Vec<Point2>>| p.iter().flatten().flat_map(|q| [q[0].to_bits(), q[1].to_bits()]).collect::<Vec<_>>();
+        let bits = |p: &Vec<Vec<Point2>>| {
+            p.iter()
+                .flatten()
+                .flat_map(|q| [q[0].to_bits(), q[1].to_bits()])
+                .collect::<Vec<_>>()
+        };
         assert_eq!(bits(&p1), bits(&p2));
         std::fs::write(dir.join("bad.safetensors"), b"not a model").unwrap();
-        assert!(matches!(LstmPredictor::load(dir.join("bad.safetensors")), Err(PredictError::Model { .. })));
+        assert!(matches!(
+            LstmPredictor::load(dir.join("bad.safetensors")),
+            Err(PredictError::Model { .. })
+        ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -21,7 +21,9 @@ use crate::error::{PredictError, Result};
 use crate::external::ExternalPredictions;
 use crate::predictor::{Predictor, check_output};
 use crate::tracks::{FRAME_STEP, Tracks};
-use cpnav_conformal::{CalibratedScores, Miscoverage, Point2, Quantile, ScoreTable, nonconformity_score};
+use cpnav_conformal::{
+    CalibratedScores, Miscoverage, Point2, Quantile, ScoreTable, nonconformity_score,
+};
 
 /// How many positions are observed and predicted, and the frame-id step between them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -251,7 +253,10 @@ pub fn calibration_scores(
         pedestrians: Vec::new(),
     };
     let mut qualifying = 0usize;
-    let frames: Vec<i64> = tracks.frames().filter(|f| (start..=end).contains(f)).collect();
+    let frames: Vec<i64> = tracks
+        .frames()
+        .filter(|f| (start..=end).contains(f))
+        .collect();
     for frame in frames {
         if let Some((row, peds)) = frame_scores(tracks, frame, source, horizon, frame_step)? {
             if qualifying % selection.stride == 0 {
@@ -293,7 +298,11 @@ pub struct Coverage {
 /// assert_eq!(c.coverage, vec![0.25]);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn coverage(calibration: &ScoreTable, test: &ScoreTable, miscoverage: Miscoverage) -> Result<Coverage> {
+pub fn coverage(
+    calibration: &ScoreTable,
+    test: &ScoreTable,
+    miscoverage: Miscoverage,
+) -> Result<Coverage> {
     if calibration.horizons() != test.horizons() {
         return Err(PredictError::Options(format!(
             "calibration has {} horizons, test has {}",
@@ -340,7 +349,9 @@ pub fn evaluate(samples: &[Sample], predictor: &dyn Predictor) -> Result<Displac
         .map(|s| s.future.len())
         .ok_or_else(|| PredictError::Options("no samples to evaluate".into()))?;
     if k == 0 || samples.iter().any(|s| s.future.len() != k) {
-        return Err(PredictError::Options("samples have different horizons".into()));
+        return Err(PredictError::Options(
+            "samples have different horizons".into(),
+        ));
     }
     let mut per_horizon = vec![0.0; k];
     for chunk in samples.chunks(512) {
@@ -388,7 +399,10 @@ mod tests {
             let l = obs[obs.len() - 1];
             vec![[l[0], l[1] + 1.0]; k]
         };
-        let src = PredictionSource::Model { predictor: &off, observe: 2 };
+        let src = PredictionSource::Model {
+            predictor: &off,
+            observe: 2,
+        };
         let c = calibration_scores(&t, src, 2, 10, FrameSelection::default()).unwrap();
         // ped 1 qualifies at frames 10..=180
         assert_eq!(c.frames.first(), Some(&10));
@@ -399,12 +413,25 @@ mod tests {
         assert_eq!(c.pedestrians[j], 2);
         assert!((c.rows[j][1] - 1.0f64.hypot(1.0)).abs() < 1e-12);
         // stride and range
-        let sel = FrameSelection { start: Some(35), end: Some(100), stride: 3 };
+        let sel = FrameSelection {
+            start: Some(35),
+            end: Some(100),
+            stride: 3,
+        };
         let c = calibration_scores(&t, src, 2, 10, sel).unwrap();
         assert_eq!(c.frames, vec![40, 70, 100]);
         assert!(calibration_scores(&t, src, 2, 10, FrameSelection { stride: 0, ..sel }).is_err());
-        let empty = FrameSelection { start: Some(500), end: None, stride: 1 };
-        assert!(calibration_scores(&t, src, 2, 10, empty).unwrap().table().is_err());
+        let empty = FrameSelection {
+            start: Some(500),
+            end: None,
+            stride: 1,
+        };
+        assert!(
+            calibration_scores(&t, src, 2, 10, empty)
+                .unwrap()
+                .table()
+                .is_err()
+        );
     }
 
     #[test]
@@ -412,7 +439,14 @@ mod tests {
         let t = toy();
         let csv = "frame,ped,horizon,x,y\n100,1,1,5.5,0\n100,1,2,6.0,2\n100,2,1,3,3\n";
         let ext = ExternalPredictions::from_reader(csv.as_bytes(), "p").unwrap();
-        let c = calibration_scores(&t, PredictionSource::External(&ext), 2, 10, FrameSelection::default()).unwrap();
+        let c = calibration_scores(
+            &t,
+            PredictionSource::External(&ext),
+            2,
+            10,
+            FrameSelection::default(),
+        )
+        .unwrap();
         // only ped 1 at frame 100 has both horizons
         assert_eq!(c.frames, vec![100]);
         assert_eq!(c.rows, vec![vec![0.0, 2.0]]);
@@ -420,7 +454,14 @@ mod tests {
 
     #[test]
     fn evaluate_cv_on_a_straight_walk_is_exact() {
-        let s = samples(&toy(), SampleSpec { observe: 8, horizon: 12, frame_step: 10 });
+        let s = samples(
+            &toy(),
+            SampleSpec {
+                observe: 8,
+                horizon: 12,
+                frame_step: 10,
+            },
+        );
         assert_eq!(s.len(), 21 - 19);
         let e = evaluate(&s, &ConstantVelocity).unwrap();
         assert!(e.ade < 1e-12 && e.fde < 1e-12);

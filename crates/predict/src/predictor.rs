@@ -59,8 +59,13 @@ pub fn check_input(observed: &[Point2], min_len: usize, horizon: usize) -> Resul
             observed.len()
         )));
     }
-    if let Some(p) = observed.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
-        return Err(PredictError::BadInput(format!("observed position {p:?} is not finite")));
+    if let Some(p) = observed
+        .iter()
+        .find(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(PredictError::BadInput(format!(
+            "observed position {p:?} is not finite"
+        )));
     }
     Ok(())
 }
@@ -76,8 +81,13 @@ pub fn check_output(predicted: &[Point2], horizon: usize) -> Result<()> {
             predicted.len()
         )));
     }
-    if let Some(p) = predicted.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
-        return Err(PredictError::BadOutput(format!("predicted position {p:?} is not finite")));
+    if let Some(p) = predicted
+        .iter()
+        .find(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(PredictError::BadOutput(format!(
+            "predicted position {p:?} is not finite"
+        )));
     }
     Ok(())
 }
@@ -203,10 +213,21 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         assert!(ConstantVelocity.predict(&[[0.0, 0.0]], 3).is_err());
-        assert!(ConstantVelocity.predict(&[[0.0, 0.0], [1.0, 0.0]], 0).is_err());
+        assert!(
+            ConstantVelocity
+                .predict(&[[0.0, 0.0], [1.0, 0.0]], 0)
+                .is_err()
+        );
         assert!(LinearFit.predict(&[], 3).is_err());
-        assert!(LinearFit.predict(&[[f64::NAN, 0.0], [1.0, 0.0]], 3).is_err());
-        assert_eq!(LinearFit.predict(&[[1.0, 2.0]], 2).unwrap(), vec![[1.0, 2.0]; 2]);
+        assert!(
+            LinearFit
+                .predict(&[[f64::NAN, 0.0], [1.0, 0.0]], 3)
+                .is_err()
+        );
+        assert_eq!(
+            LinearFit.predict(&[[1.0, 2.0]], 2).unwrap(),
+            vec![[1.0, 2.0]; 2]
+        );
     }
 
     #[test]
@@ -214,11 +235,20 @@ mod tests {
         let stay = |obs: &[Point2], k: usize| vec![obs[obs.len() - 1]; k];
         assert_eq!(stay.predict(&[[1.0, 1.0]], 2).unwrap(), vec![[1.0, 1.0]; 2]);
         let short = |_: &[Point2], _: usize| vec![[0.0, 0.0]];
-        assert!(matches!(short.predict(&[[1.0, 1.0]], 2), Err(PredictError::BadOutput(_))));
+        assert!(matches!(
+            short.predict(&[[1.0, 1.0]], 2),
+            Err(PredictError::BadOutput(_))
+        ));
         let nan = |_: &[Point2], k: usize| vec![[f64::NAN, 0.0]; k];
         assert!(nan.predict(&[[1.0, 1.0]], 2).is_err());
         let batch = ConstantVelocity
-            .predict_batch(&[line([0.0, 0.0], [1.0, 0.0], 3), line([0.0, 0.0], [0.0, 1.0], 3)], 1)
+            .predict_batch(
+                &[
+                    line([0.0, 0.0], [1.0, 0.0], 3),
+                    line([0.0, 0.0], [0.0, 1.0], 3),
+                ],
+                1,
+            )
             .unwrap();
         assert_eq!(batch, vec![vec![[3.0, 0.0]], vec![[0.0, 3.0]]]);
     }

@@ -35,7 +35,13 @@ pub const EXTRA_TRAINING_FILES: [&str; 2] = ["uni_examples.txt", "crowds_zara03.
 
 impl Scene {
     /// All five, in the order of the literature's tables.
-    pub const ALL: [Scene; 5] = [Scene::Eth, Scene::Hotel, Scene::Univ, Scene::Zara1, Scene::Zara2];
+    pub const ALL: [Scene; 5] = [
+        Scene::Eth,
+        Scene::Hotel,
+        Scene::Univ,
+        Scene::Zara1,
+        Scene::Zara2,
+    ];
 
     /// Lower-case name (`eth`, `hotel`, `univ`, `zara1`, `zara2`).
     pub fn name(self) -> &'static str {

@@ -56,7 +56,11 @@ impl Tracks {
         if !(r.position[0].is_finite() && r.position[1].is_finite()) {
             return Err(format!("position {:?} is not finite", r.position));
         }
-        if self.positions.insert((r.ped, r.frame), r.position).is_some() {
+        if self
+            .positions
+            .insert((r.ped, r.frame), r.position)
+            .is_some()
+        {
             return Err(format!(
                 "pedestrian {} appears twice in frame {}",
                 r.ped, r.frame
@@ -118,10 +122,14 @@ impl Tracks {
                     format!("{} columns, expected 4 (frame ped x y)", cols.len()),
                 ));
             }
-            let frame = parse_id(cols[0]).map_err(|m| PredictError::parse(&label, n, format!("frame: {m}")))?;
-            let ped = parse_id(cols[1]).map_err(|m| PredictError::parse(&label, n, format!("ped: {m}")))?;
-            let x = parse_coord(cols[2]).map_err(|m| PredictError::parse(&label, n, format!("x: {m}")))?;
-            let y = parse_coord(cols[3]).map_err(|m| PredictError::parse(&label, n, format!("y: {m}")))?;
+            let frame = parse_id(cols[0])
+                .map_err(|m| PredictError::parse(&label, n, format!("frame: {m}")))?;
+            let ped = parse_id(cols[1])
+                .map_err(|m| PredictError::parse(&label, n, format!("ped: {m}")))?;
+            let x = parse_coord(cols[2])
+                .map_err(|m| PredictError::parse(&label, n, format!("x: {m}")))?;
+            let y = parse_coord(cols[3])
+                .map_err(|m| PredictError::parse(&label, n, format!("y: {m}")))?;
             tracks
                 .insert(TrackRow {
                     frame,
@@ -196,7 +204,10 @@ pub(crate) fn parse_id(s: &str) -> std::result::Result<i64, String> {
     if !v.is_finite() || v.fract() != 0.0 || v.abs() > 9.0e15 {
         return Err(format!("{s:?} is not an integer id"));
     }
-    #[expect(clippy::cast_possible_truncation, reason = "checked integral and within 2^53")]
+    #[expect(
+        clippy::cast_possible_truncation,
+        reason = "checked integral and within 2^53"
+    )]
     Ok(v as i64)
 }
 
@@ -232,7 +243,9 @@ mod tests {
         let (line, msg) = err_line(&format!("{good}10 1.0 0 1\n"));
         assert_eq!(line, 2);
         assert!(msg.contains("twice"), "{msg}");
-        let e = Tracks::from_reader("1 2 3\n".as_bytes(), "t.txt").unwrap_err().to_string();
+        let e = Tracks::from_reader("1 2 3\n".as_bytes(), "t.txt")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("t.txt") && e.contains("line 1"), "{e}");
     }
 
@@ -244,7 +257,10 @@ mod tests {
         )
         .unwrap();
         assert_eq!(t.len(), 5);
-        assert_eq!(t.history(1, 800, 3, 10), Some(vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]));
+        assert_eq!(
+            t.history(1, 800, 3, 10),
+            Some(vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+        );
         assert_eq!(t.history(1, 800, 4, 10), None);
         assert_eq!(t.future(1, 790, 2, 10), Some(vec![[2.0, 0.0], [3.0, 0.0]]));
         assert_eq!(t.future(2, 800, 1, 10), None);

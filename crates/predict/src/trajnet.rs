@@ -113,13 +113,19 @@ impl TrajNet {
 }
 
 fn int_field(v: &serde_json::Value, name: &str) -> std::result::Result<i64, String> {
-    let f = v.get(name).ok_or_else(|| format!("missing field {name:?}"))?;
+    let f = v
+        .get(name)
+        .ok_or_else(|| format!("missing field {name:?}"))?;
     if let Some(i) = f.as_i64() {
         return Ok(i);
     }
     match f.as_f64() {
-        Some(x) if x.fract() == 0.0 && x.abs() < 9.0e15 => {
-            #[expect(clippy::cast_possible_truncation, reason = "checked integral and within 2^53")]
+        Some(x) if x.fract() == 0.0 && x.abs() < 9.0e15 =>
+        {
+            #[expect(
+                clippy::cast_possible_truncation,
+                reason = "checked integral and within 2^53"
+            )]
             Ok(x as i64)
         }
         _ => Err(format!("field {name:?} = {f} is not an integer")),
@@ -127,7 +133,9 @@ fn int_field(v: &serde_json::Value, name: &str) -> std::result::Result<i64, Stri
 }
 
 fn float_field(v: &serde_json::Value, name: &str) -> std::result::Result<f64, String> {
-    let f = v.get(name).ok_or_else(|| format!("missing field {name:?}"))?;
+    let f = v
+        .get(name)
+        .ok_or_else(|| format!("missing field {name:?}"))?;
     f.as_f64()
         .filter(|x| x.is_finite())
         .ok_or_else(|| format!("field {name:?} = {f} is not a finite number"))
@@ -151,15 +159,24 @@ mod tests {
         assert_eq!(line_of(&format!("{good}not json\n")), 2);
         assert_eq!(line_of(&format!("{good}\n{{\"other\": 1}}\n")), 3);
         assert_eq!(
-            line_of(&format!("{good}{{\"track\": {{\"f\": 0.5, \"p\": 1, \"x\": 0, \"y\": 0}}}}\n")),
+            line_of(&format!(
+                "{good}{{\"track\": {{\"f\": 0.5, \"p\": 1, \"x\": 0, \"y\": 0}}}}\n"
+            )),
             2
         );
         assert_eq!(
-            line_of(&format!("{good}{{\"track\": {{\"f\": 0, \"p\": 1, \"x\": \"a\", \"y\": 0}}}}\n")),
+            line_of(&format!(
+                "{good}{{\"track\": {{\"f\": 0, \"p\": 1, \"x\": \"a\", \"y\": 0}}}}\n"
+            )),
             2
         );
         // repeated (frame, ped) is reported at its own line
-        assert_eq!(line_of(&format!("{good}{{\"scene\": {{\"id\": 0, \"p\": 1, \"s\": 0, \"e\": 1}}}}\n{good}")), 3);
+        assert_eq!(
+            line_of(&format!(
+                "{good}{{\"scene\": {{\"id\": 0, \"p\": 1, \"s\": 0, \"e\": 1}}}}\n{good}"
+            )),
+            3
+        );
         assert_eq!(line_of("{\"scene\": {\"id\": 0, \"p\": 1, \"s\": 0}}\n"), 1);
     }
 }
