@@ -438,6 +438,17 @@ impl LstmPredictor {
         store.get_bytes().map_err(|e| model_error(mem, e))
     }
 
+    /// Every weight tensor by its path in the network (`encoder.input.weight`, ...), as
+    /// stored: the comparison key for bit-exact round trips (the file's header order is not
+    /// fixed, so compare these, not the bytes).
+    ///
+    /// # Errors
+    /// [`PredictError::Model`].
+    pub fn parameters(&self) -> Result<std::collections::BTreeMap<String, Vec<f32>>> {
+        let bytes = self.to_bytes()?;
+        tensors_of(&bytes).map_err(|m| model_error(Path::new("<memory>"), m))
+    }
+
     /// Loads a model saved by [`LstmPredictor::save`].
     ///
     /// # Errors
@@ -540,8 +551,8 @@ impl LstmPredictor {
     }
 }
 
-/// Reads the `__metadata__` map of a safetensors header.
-fn read_metadata(bytes: &[u8]) -> std::result::Result<HashMap<String, String>, String> {
+/// The header length and JSON of a safetensors file.
+fn header_of(bytes: &[u8]) -> std::result::Result<(usize, serde_json::Value), String> {
     let len_bytes: [u8; 8] = bytes
         .get(..8)
         .and_then(|s| s.try_into().ok())
@@ -551,8 +562,45 @@ fn read_metadata(bytes: &[u8]) -> std::result::Result<HashMap<String, String>, S
     let header = bytes
         .get(8..8usize.saturating_add(len))
         .ok_or("not a safetensors file (truncated header)")?;
-    let value: serde_json::Value = serde_json::from_slice(header)
+    let value = serde_json::from_slice(header)
         .map_err(|e| format!("not a safetensors file: header is not JSON ({e})"))?;
+    Ok((len, value))
+}
+
+/// The F32 tensors of a safetensors file by name.
+fn tensors_of(
+    bytes: &[u8],
+) -> std::result::Result<std::collections::BTreeMap<String, Vec<f32>>, String> {
+    let (len, header) = header_of(bytes)?;
+    let data = &bytes[8 + len..];
+    let map = header.as_object().ok_or("header is not an object")?;
+    let mut out = std::collections::BTreeMap::new();
+    for (name, t) in map.iter().filter(|(k, _)| k.as_str() != "__metadata__") {
+        let off = t
+            .get("data_offsets")
+            .and_then(serde_json::Value::as_array)
+            .and_then(|a| {
+                Some((
+                    usize::try_from(a.first()?.as_u64()?).ok()?,
+                    usize::try_from(a.get(1)?.as_u64()?).ok()?,
+                ))
+            })
+            .ok_or_else(|| format!("tensor {name}: no data_offsets"))?;
+        let raw = data
+            .get(off.0..off.1)
+            .ok_or_else(|| format!("tensor {name}: offsets out of range"))?;
+        let v = raw
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        out.insert(name.clone(), v);
+    }
+    Ok(out)
+}
+
+/// Reads the `__metadata__` map of a safetensors header.
+fn read_metadata(bytes: &[u8]) -> std::result::Result<HashMap<String, String>, String> {
+    let (_, value) = header_of(bytes)?;
     let meta = value
         .get("__metadata__")
         .and_then(serde_json::Value::as_object)
@@ -663,7 +711,19 @@ mod tests {
 
         // same seed, same model
         let again = train(&s, &config, |_, _| ()).unwrap();
-        assert_eq!(m.to_bytes().unwrap(), again.to_bytes().unwrap());
+        let obs: Vec<Vec<Point2>> = s.iter().map(|x| x.observed.clone()).collect();
+        let bits = |p: &Vec<Vec<Point2>>| {
+            p.iter()
+                .flatten()
+                .flat_map(|q| [q[0].to_bits(), q[1].to_bits()])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            bits(&m.predict_batch(&obs, 12).unwrap()),
+            bits(&again.predict_batch(&obs, 12).unwrap()),
+            "training is deterministic"
+        );
+        assert!(m.parameters().unwrap() == again.parameters().unwrap());
 
         let dir = std::env::temp_dir().join(format!("cpnav-lstm-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -671,20 +731,23 @@ mod tests {
         m.save(&file).unwrap();
         let back = LstmPredictor::load(&file).unwrap();
         assert_eq!(back.architecture(), m.architecture());
-        assert_eq!(back.to_bytes().unwrap(), m.to_bytes().unwrap());
+        let (pa, pb) = (m.parameters().unwrap(), back.parameters().unwrap());
+        assert_eq!(pa.len(), 12);
+        let weight_bits = |p: &std::collections::BTreeMap<String, Vec<f32>>| {
+            p.iter()
+                .map(|(k, v)| (k.clone(), v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()))
+                .collect::<Vec<_>>()
+        };
+        assert!(
+            weight_bits(&pa) == weight_bits(&pb),
+            "weights differ after the round trip"
+        );
         assert_eq!(
             back.info().entries.get("cpnav.observe").map(String::as_str),
             Some("8")
         );
-        let obs: Vec<Vec<Point2>> = s.iter().map(|x| x.observed.clone()).collect();
         let p1 = m.predict_batch(&obs, 12).unwrap();
         let p2 = back.predict_batch(&obs, 12).unwrap();
-        let bits = |p: &Vec<Vec<Point2>>| {
-            p.iter()
-                .flatten()
-                .flat_map(|q| [q[0].to_bits(), q[1].to_bits()])
-                .collect::<Vec<_>>()
-        };
         assert_eq!(bits(&p1), bits(&p2));
         std::fs::write(dir.join("bad.safetensors"), b"not a model").unwrap();
         assert!(matches!(

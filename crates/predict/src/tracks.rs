@@ -204,10 +204,6 @@ pub(crate) fn parse_id(s: &str) -> std::result::Result<i64, String> {
     if !v.is_finite() || v.fract() != 0.0 || v.abs() > 9.0e15 {
         return Err(format!("{s:?} is not an integer id"));
     }
-    #[expect(
-        clippy::cast_possible_truncation,
-        reason = "checked integral and within 2^53"
-    )]
     Ok(v as i64)
 }
 

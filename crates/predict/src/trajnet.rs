@@ -120,14 +120,7 @@ fn int_field(v: &serde_json::Value, name: &str) -> std::result::Result<i64, Stri
         return Ok(i);
     }
     match f.as_f64() {
-        Some(x) if x.fract() == 0.0 && x.abs() < 9.0e15 =>
-        {
-            #[expect(
-                clippy::cast_possible_truncation,
-                reason = "checked integral and within 2^53"
-            )]
-            Ok(x as i64)
-        }
+        Some(x) if x.fract() == 0.0 && x.abs() < 9.0e15 => Ok(x as i64),
         _ => Err(format!("field {name:?} = {f} is not an integer")),
     }
 }
