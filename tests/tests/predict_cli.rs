@@ -11,8 +11,28 @@ fn data(rel: &str) -> PathBuf {
         .join(rel)
 }
 
+/// The `cpnav` binary next to this test's `deps/` folder (this package cannot depend on a
+/// binary-only package, so `CARGO_BIN_EXE_cpnav` is not set); built on demand.
 fn cpnav() -> Command {
-    Command::cargo_bin("cpnav").expect("the cpnav binary")
+    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    let bin = BIN.get_or_init(|| {
+        let exe = std::env::current_exe().expect("test executable");
+        let dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("target profile folder");
+        let bin = dir.join(format!("cpnav{}", std::env::consts::EXE_SUFFIX));
+        if !bin.exists() {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let status = std::process::Command::new(cargo)
+                .args(["build", "-p", "cpnav"])
+                .status()
+                .expect("cargo build -p cpnav");
+            assert!(status.success(), "cargo build -p cpnav failed");
+        }
+        bin
+    });
+    Command::new(bin)
 }
 
 fn json_of(out: &[u8]) -> serde_json::Value {
