@@ -10,8 +10,10 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::process::Command;
 
+mod predict_report;
 mod rrt_eval;
 mod rrt_figure;
+mod train_predictor;
 
 /// cpnav's task runner.
 #[derive(Debug, Parser)]
@@ -33,6 +35,10 @@ enum Task {
     RrtEval(rrt_eval::Args),
     /// The ACP-RRT figures (tree frames, confidence curves) for one seed, under results/.
     RrtFigure(rrt_figure::Args),
+    /// Train the five leave-one-scene-out Seq2Seq LSTMs into datasets/models/.
+    TrainPredictor(train_predictor::Args),
+    /// ADE/FDE table, split-CP coverage within and across scenes, inference time.
+    PredictReport(predict_report::Args),
 }
 
 /// Runs `cargo` with `args`, failing on a non-zero exit.
@@ -56,5 +62,7 @@ fn main() -> Result<()> {
         Task::Repro(args) => repro::run(args),
         Task::RrtEval(args) => rrt_eval::run(args),
         Task::RrtFigure(args) => rrt_figure::run(args),
+        Task::TrainPredictor(args) => train_predictor::run(args),
+        Task::PredictReport(args) => predict_report::run(args),
     }
 }

@@ -31,6 +31,12 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Receding-horizon ACP-RRT (or the baseline RRT) among moving obstacles.
     Rrt(cmd::rrt::Args),
+    /// Tracks + a predictor (or a predictions CSV) -> a calibration scores file.
+    Calibrate(cmd::calibrate::Args),
+    /// Per-horizon coverage of calibration quantiles on test scores.
+    Coverage(cmd::coverage::Args),
+    /// ADE/FDE of a trajectory predictor on a tracks file.
+    PredictEval(cmd::predict_eval::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -40,6 +46,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Gate(args) => cmd::gate::run(args),
         Command::Plan(args) => cmd::plan::run(args),
         Command::Rrt(args) => cmd::rrt::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
+        Command::Coverage(args) => cmd::coverage::run(args),
+        Command::PredictEval(args) => cmd::predict_eval::run(args),
     }
 }
 

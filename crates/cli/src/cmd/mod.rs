@@ -1,8 +1,11 @@
 //! One module per subcommand.
 
 pub mod acp;
+pub mod calibrate;
+pub mod coverage;
 pub mod gate;
 pub mod plan;
+pub mod predict_eval;
 pub mod quantiles;
 pub mod rrt;
 
