@@ -259,7 +259,7 @@ pub fn calibration_scores(
         .collect();
     for frame in frames {
         if let Some((row, peds)) = frame_scores(tracks, frame, source, horizon, frame_step)? {
-            if qualifying % selection.stride == 0 {
+            if qualifying.is_multiple_of(selection.stride) {
                 out.frames.push(frame);
                 out.rows.push(row);
                 out.pedestrians.push(peds);

@@ -197,6 +197,7 @@ mod tests {
             let tm = (n - 1.0) / 2.0;
             let stt: f64 = (0..obs.len()).map(|t| (t as f64 - tm).powi(2)).sum();
             let p = LinearFit.predict(&obs, k).unwrap();
+            #[expect(clippy::needless_range_loop, reason = "d is the coordinate of several arrays")]
             for d in 0..2 {
                 let ym = obs.iter().map(|p| p[d]).sum::<f64>() / n;
                 let sty: f64 = obs.iter().enumerate().map(|(t, p)| (t as f64 - tm) * (p[d] - ym)).sum();
