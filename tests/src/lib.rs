@@ -15,17 +15,24 @@ use std::sync::OnceLock;
 pub fn cpnav_path() -> PathBuf {
     static PATH: OnceLock<PathBuf> = OnceLock::new();
     PATH.get_or_init(|| {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .args(["build", "--quiet", "-p", "cpnav", "--bin", "cpnav"])
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .status()
-            .expect("cargo runs");
-        assert!(status.success(), "cargo build -p cpnav failed");
         let exe = std::env::current_exe().expect("test binary path");
         // target/<profile>/deps/<test> -> target/<profile>/cpnav
         let dir = exe.parent().and_then(|d| d.parent()).expect("target dir");
-        dir.join(format!("cpnav{}", std::env::consts::EXE_SUFFIX))
+        let bin = dir.join(format!("cpnav{}", std::env::consts::EXE_SUFFIX));
+        // `cargo test --workspace` builds the binary (crates/cli has integration tests) with the
+        // workspace's unified features; rebuild only when a source is newer than the binary,
+        // as after `cargo test -p cpnav-integration` alone (a nested build with other features
+        // would recompile much of the dependency tree).
+        if is_stale(&bin) {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let status = Command::new(cargo)
+                .args(["build", "--quiet", "-p", "cpnav", "--bin", "cpnav"])
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .status()
+                .expect("cargo runs");
+            assert!(status.success(), "cargo build -p cpnav failed");
+        }
+        bin
     })
     .clone()
 }
@@ -41,4 +48,30 @@ pub fn workspace_root() -> PathBuf {
         .parent()
         .expect("tests/ has a parent")
         .to_path_buf()
+}
+
+/// Whether `bin` is missing or older than any `.rs` or `Cargo.toml` under `crates/`.
+fn is_stale(bin: &std::path::Path) -> bool {
+    fn newest(dir: &std::path::Path, acc: &mut std::time::SystemTime) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                newest(&path, acc);
+            } else if (path.extension().is_some_and(|e| e == "rs")
+                || path.file_name().is_some_and(|n| n == "Cargo.toml"))
+                && let Ok(m) = entry.metadata().and_then(|m| m.modified())
+            {
+                *acc = (*acc).max(m);
+            }
+        }
+    }
+    let Ok(built) = std::fs::metadata(bin).and_then(|m| m.modified()) else {
+        return true;
+    };
+    let mut latest = std::time::UNIX_EPOCH;
+    newest(&workspace_root().join("crates"), &mut latest);
+    latest > built
 }
