@@ -65,3 +65,11 @@ impl PredictError {
 
 /// Result alias of this crate.
 pub type Result<T, E = PredictError> = std::result::Result<T, E>;
+
+/// Opens `path` for reading, naming it in the error.
+pub(crate) fn open(path: &std::path::Path) -> Result<std::fs::File> {
+    std::fs::File::open(path).map_err(|source| PredictError::Io {
+        file: path.to_path_buf(),
+        source,
+    })
+}

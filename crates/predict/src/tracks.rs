@@ -81,11 +81,7 @@ impl Tracks {
     /// malformed row.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path).map_err(|source| PredictError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_reader(file, path)
+        Self::from_reader(crate::error::open(path)?, path)
     }
 
     /// Parses tracks from a reader; `label` names it in errors. Blank lines and `#` comments

@@ -44,11 +44,7 @@ impl TrajNet {
     /// neither a scene nor a track, lacks a field or has a non-finite coordinate.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path).map_err(|source| PredictError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_reader(file, path)
+        Self::from_reader(crate::error::open(path)?, path)
     }
 
     /// Parses ndjson from a reader; `label` names it in errors. Blank lines are skipped.
