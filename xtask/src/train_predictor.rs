@@ -1,11 +1,20 @@
 //! `cargo xtask train-predictor`: trains the five leave-one-scene-out Seq2Seq LSTMs and writes
-//! `datasets/models/lstm-<scene>.safetensors` (the scene is the held-out one) plus
-//! `results/train-predictor.json` (timings and losses).
+//! `crates/predict/models/lstm-<scene>.safetensors` (the scene is the held-out one; the
+//! faer predictor compiles these in) plus `results/train-predictor.json` (timings and losses).
+//!
+//! Training needs burn, which only the `train` feature builds (`cargo xtask` itself stays
+//! lean): without it the task re-runs itself as
+//! `cargo run --release -p xtask --features train -- train-predictor ...`.
 
 use anyhow::{Context, Result};
+#[cfg(feature = "train")]
 use cpnav_predict::lstm::{Architecture, TrainConfig, train};
-use cpnav_predict::{SampleSpec, Scene, Tracks, eth_ucy_dir, models_dir, samples};
+use cpnav_predict::{SampleSpec, Tracks, eth_ucy_dir, samples};
+#[cfg(feature = "train")]
+use cpnav_predict::{Scene, models_dir};
+#[cfg(feature = "train")]
 use indicatif::{ProgressBar, ProgressStyle};
+#[cfg(feature = "train")]
 use std::time::Instant;
 
 /// Options of `train-predictor`.
@@ -48,7 +57,27 @@ pub fn samples_of(files: &[&str], spec: SampleSpec) -> Result<Vec<cpnav_predict:
     Ok(all)
 }
 
+/// Runs the task: re-runs `cargo xtask` with the `train` feature unless it has it.
+#[cfg(not(feature = "train"))]
+pub fn run(_args: Args) -> Result<()> {
+    let mut cmd: Vec<String> = [
+        "run",
+        "--release",
+        "-p",
+        "xtask",
+        "--features",
+        "train",
+        "--",
+    ]
+    .map(String::from)
+    .to_vec();
+    cmd.extend(std::env::args().skip(1));
+    let refs: Vec<&str> = cmd.iter().map(String::as_str).collect();
+    crate::cargo(&refs)
+}
+
 /// Runs the task.
+#[cfg(feature = "train")]
 pub fn run(args: Args) -> Result<()> {
     let scenes: Vec<Scene> = if args.scenes.is_empty() {
         Scene::ALL.to_vec()

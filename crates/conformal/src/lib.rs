@@ -25,7 +25,11 @@
 //!    [`union_bound`].
 //! 5. **Beyond exchangeability**: weighted CP ([`weighted_quantile`], Barber et al. 2023), the
 //!    paper's calibration-free adaptive CP ([`AdaptiveCp`], Sec. 3.2.1) and Gibbs & Candes' ACI
-//!    ([`AdaptiveConformalInference`]).
+//!    ([`AdaptiveConformalInference`]) on a plain stream.
+//! 6. **Online with delayed feedback** ([`online`]): the way a robot meets the stream, where a
+//!    horizon-`h` score arrives `h` steps after its prediction: split, ACI, the paper's ACP,
+//!    conformal PID and the exchangeability-gated switch behind one interface
+//!    ([`online::OnlineConformal`]), each error measured against the radius that was issued.
 //!
 //! ## Example
 //! ```
@@ -46,6 +50,7 @@ mod calibrated;
 mod error;
 mod levels;
 mod miscoverage;
+pub mod online;
 mod quantile;
 mod scores;
 mod weighted;
@@ -61,3 +66,8 @@ pub use scores::{
     NumericCsv, Point2, ScoreTable, nonconformity_score, read_numeric_csv, reader_label,
 };
 pub use weighted::{recency_weights, weighted_quantile};
+
+/// The code examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

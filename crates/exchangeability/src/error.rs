@@ -54,6 +54,14 @@ pub enum ExchangeabilityError {
     /// The warm-up batch size `W0` is 0.
     #[error("warm-up batch size must be at least 1, got 0")]
     ZeroWarmup,
+    /// Too few or non-finite scores for the automatic block length.
+    #[error("automatic block length: {reason} (got {value})")]
+    BlockLength {
+        /// What is wrong.
+        reason: &'static str,
+        /// The offending count or value.
+        value: f64,
+    },
     /// The two samples together exceed [`crate::MAX_POOLED`] scores (the exact integer
     /// arithmetic of the KS numerator would overflow).
     #[error("{total} pooled scores exceed the supported maximum of {max}")]

@@ -73,11 +73,13 @@
 //! # Ok::<(), cpnav_exchangeability::ExchangeabilityError>(())
 //! ```
 
+mod block_length;
 mod error;
 mod gate;
 mod ks;
 mod permutation;
 
+pub use block_length::{BLOCK_LENGTH_FACTOR, automatic_block_length, politis_white_block_length};
 pub use error::{ExchangeabilityError, Sample};
 pub use gate::{ExchangeabilityGate, GateConfig, GateDecision};
 pub use ks::{KsDistance, ks_distance, ks_distance_exact};
@@ -86,3 +88,8 @@ pub use permutation::{BlockPermutationTest, ExactOutcome, TestOutcome};
 /// The largest pooled sample `n + m` supported (`2^31`): block indices fit in `u32` and the
 /// exact KS numerators `|i m - j n| <= n m` fit in 64-bit integers.
 pub const MAX_POOLED: usize = 1 << 31;
+
+/// The code examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -17,8 +17,9 @@
 //! 2. **Samples** ([`samples`]): at each frame, each pedestrian with 8 observed and 12 future
 //!    positions.
 //! 3. **Predictors** ([`Predictor`], any closure is one): [`ConstantVelocity`], [`LinearFit`]
-//!    (least squares), the Seq2Seq LSTM `lstm::LstmPredictor` (feature `lstm`, burn 0.22 on the
-//!    CPU), and external predictions.
+//!    (least squares), the Seq2Seq LSTM [`lstm::LstmPredictor`] (inference on faer, one batch
+//!    per frame; the five shipped leave-one-scene-out models are compiled in; training with
+//!    burn behind the `train` feature), and external predictions.
 //! 4. **Scores and checks** ([`calibration_scores`], [`coverage`], [`evaluate`]): one score row
 //!    per frame (max over that frame's pedestrians), per-horizon split-CP coverage, ADE/FDE.
 //!
@@ -45,7 +46,6 @@
 
 mod error;
 mod external;
-#[cfg(feature = "lstm")]
 pub mod lstm;
 mod named;
 mod pipeline;
@@ -65,3 +65,8 @@ pub use predictor::{ConstantVelocity, LinearFit, Predictor, check_input, check_o
 pub use scene::{EXTRA_TRAINING_FILES, Scene, datasets_dir, eth_ucy_dir, models_dir};
 pub use tracks::{FRAME_STEP, SAMPLE_PERIOD_S, TrackRow, Tracks};
 pub use trajnet::{TrajNet, TrajNetScene};
+
+/// The code examples of the crate's README, run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,8 +1,9 @@
 //! Predictors by name, as the command line spells them: `cv`, `linear`, `lstm[:MODEL]`.
 
 use crate::error::{PredictError, Result};
+use crate::lstm::LstmPredictor;
 use crate::predictor::{ConstantVelocity, LinearFit, Predictor};
-use crate::scene::{Scene, models_dir};
+use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 /// A predictor named on the command line.
@@ -35,7 +36,7 @@ impl std::str::FromStr for PredictorName {
             _ => match s.strip_prefix("lstm:") {
                 Some(p) if !p.is_empty() => Ok(PredictorName::Lstm(Some(PathBuf::from(p)))),
                 _ => Err(PredictError::Options(format!(
-                    "--predictor {s:?}: expected cv, linear, lstm or lstm:MODEL"
+                    "unknown predictor {s:?}: expected cv, linear, lstm or lstm:MODEL"
                 ))),
             },
         }
@@ -43,55 +44,52 @@ impl std::str::FromStr for PredictorName {
 }
 
 impl PredictorName {
-    /// The model file `lstm` uses for a tracks file: `lstm:MODEL` names it; plain `lstm` takes
-    /// `datasets/models/lstm-<scene>.safetensors` for the scene whose test data the tracks file
-    /// is (`biwi_eth.txt` -> the model trained without ETH), so the model never saw the data.
+    /// The scene whose shipped model plain `lstm` uses for a tracks file: the scene whose test
+    /// data the tracks file is (`biwi_eth.txt` -> the model trained without ETH), so the model
+    /// never saw the data. `None` for the other predictors and for `lstm:MODEL`.
     ///
     /// # Errors
-    /// [`PredictError::Options`] when the tracks file is none of the five scenes' files.
-    pub fn model_path(&self, tracks: &Path) -> Result<Option<PathBuf>> {
+    /// [`PredictError::Options`] for plain `lstm` when the tracks file is none of the five
+    /// scenes' files.
+    pub fn shipped_scene(&self, tracks: &Path) -> Result<Option<Scene>> {
         match self {
-            PredictorName::Lstm(Some(p)) => Ok(Some(p.clone())),
-            PredictorName::Lstm(None) => {
-                let scene = Scene::of_tracks_file(tracks).ok_or_else(|| {
-                    PredictError::Options(format!(
-                        "--predictor lstm: {} is not one of the five scenes' files \
-                         (biwi_eth, biwi_hotel, students001/003, crowds_zara01/02); name a model with lstm:MODEL",
-                        tracks.display()
-                    ))
-                })?;
-                Ok(Some(models_dir().join(scene.model_file_name())))
-            }
+            PredictorName::Lstm(None) => Scene::of_tracks_file(tracks).map(Some).ok_or_else(|| {
+                PredictError::Options(format!(
+                    "lstm: {} is not one of the five scenes' files \
+                     (biwi_eth, biwi_hotel, students001/003, crowds_zara01/02); name a model with lstm:MODEL",
+                    tracks.display()
+                ))
+            }),
             _ => Ok(None),
         }
     }
 
-    /// Builds the predictor for a tracks file.
+    /// Builds the predictor for a tracks file: plain `lstm` is the shipped model of
+    /// [`PredictorName::shipped_scene`] (compiled in), `lstm:MODEL` loads the file.
     ///
     /// # Errors
-    /// As [`PredictorName::model_path`]; a model that cannot be loaded; `lstm` in a build
-    /// without the `lstm` feature.
+    /// As [`PredictorName::shipped_scene`]; a model file that cannot be loaded.
     pub fn build(&self, tracks: &Path) -> Result<Box<dyn Predictor>> {
         match self {
             PredictorName::ConstantVelocity => Ok(Box::new(ConstantVelocity)),
             PredictorName::Linear => Ok(Box::new(LinearFit)),
-            PredictorName::Lstm(_) => {
-                let path = self.model_path(tracks)?.unwrap_or_default();
-                load_lstm(&path)
+            PredictorName::Lstm(Some(path)) => Ok(Box::new(LstmPredictor::load(path)?)),
+            PredictorName::Lstm(None) => {
+                let scene = self.shipped_scene(tracks)?.unwrap_or(Scene::Eth);
+                Ok(Box::new(LstmPredictor::shipped(scene)))
             }
         }
     }
-}
 
-#[cfg(feature = "lstm")]
-fn load_lstm(path: &Path) -> Result<Box<dyn Predictor>> {
-    Ok(Box::new(crate::lstm::LstmPredictor::load(path)?))
-}
-
-#[cfg(not(feature = "lstm"))]
-fn load_lstm(path: &Path) -> Result<Box<dyn Predictor>> {
-    Err(PredictError::Options(format!(
-        "--predictor lstm ({}): this build has no LSTM (feature `lstm` of cpnav-predict is off)",
-        path.display()
-    )))
+    /// Builds the predictor for a scene directly: plain `lstm` is the model trained without
+    /// `scene`.
+    ///
+    /// # Errors
+    /// A model file that cannot be loaded.
+    pub fn build_for_scene(&self, scene: Scene) -> Result<Box<dyn Predictor>> {
+        match self {
+            PredictorName::Lstm(None) => Ok(Box::new(LstmPredictor::shipped(scene))),
+            other => other.build(Path::new(scene.test_files()[0])),
+        }
+    }
 }

@@ -12,7 +12,8 @@
 
 use crate::error::{PredictError, Result};
 use cpnav_conformal::Point2;
-use nalgebra::{DMatrix, DVector};
+use faer::Mat;
+use faer::linalg::solvers::SolveLstsq;
 
 /// Observed positions of one pedestrian -> its next `horizon` positions.
 pub trait Predictor {
@@ -122,7 +123,7 @@ impl Predictor for ConstantVelocity {
 }
 
 /// Least-squares straight line through the observations, `p(t) = a + b t` with `t = 0..n-1`,
-/// extrapolated to `t = n - 1 + h` (nalgebra SVD solve). One observation predicts standing
+/// extrapolated to `t = n - 1 + h` (faer QR least squares). One observation predicts standing
 /// still.
 ///
 /// # Example
@@ -144,17 +145,17 @@ impl Predictor for LinearFit {
         if n == 1 {
             return Ok(vec![observed[0]; horizon]);
         }
-        let design = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { i as f64 });
-        let targets = DMatrix::from_fn(n, 2, |i, j| observed[i][j]);
-        let coef = design
-            .svd(true, true)
-            .solve(&targets, 1e-12)
-            .map_err(|e| PredictError::BadInput(format!("least squares: {e}")))?;
+        let design = Mat::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { i as f64 });
+        let targets = Mat::from_fn(n, 2, |i, j| observed[i][j]);
+        // coef[(0, d)] = a_d, coef[(1, d)] = b_d
+        let coef = design.qr().solve_lstsq(&targets);
         let out: Vec<Point2> = (1..=horizon)
             .map(|h| {
                 let t = (n - 1 + h) as f64;
-                let row = DVector::from_vec(vec![1.0, t]);
-                [row.dot(&coef.column(0)), row.dot(&coef.column(1))]
+                [
+                    coef[(0, 0)] + t * coef[(1, 0)],
+                    coef[(0, 1)] + t * coef[(1, 1)],
+                ]
             })
             .collect();
         check_output(&out, horizon)?;

@@ -110,8 +110,11 @@ impl std::fmt::Display for Scene {
     }
 }
 
-/// The project's `datasets/` folder (the source tree's, fixed at compile time), unless the
-/// environment variable `CPNAV_DATASETS` names another.
+/// The project's `datasets/` folder of the source tree (fixed at compile time), unless the
+/// environment variable `CPNAV_DATASETS` names another. A crate that depends on a published
+/// `cpnav-predict` has no such folder: it sets `CPNAV_DATASETS` or passes its own paths to
+/// the loaders ([`crate::Tracks::read`] and friends); the LSTM weights need no folder
+/// ([`crate::lstm::LstmPredictor::shipped`]).
 pub fn datasets_dir() -> PathBuf {
     match std::env::var_os("CPNAV_DATASETS") {
         Some(p) => PathBuf::from(p),
@@ -124,9 +127,10 @@ pub fn eth_ucy_dir() -> PathBuf {
     datasets_dir().join("eth-ucy")
 }
 
-/// `datasets/models/`, where the shipped LSTM weights live.
+/// `crates/predict/models/` of the source tree, where the shipped LSTM weights live (they are
+/// compiled into the crate; `cargo xtask train-predictor` writes new ones here).
 pub fn models_dir() -> PathBuf {
-    datasets_dir().join("models")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models")
 }
 
 #[cfg(test)]

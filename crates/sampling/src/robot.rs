@@ -6,7 +6,8 @@
 //! `<collision>` shapes, each placed by the composition
 //!
 //! ```text
-//! T = T_joint_1 * ... * T_joint_k * T_collision     (URDF origins: xyz, then rpy = Rz Ry Rx)
+//! T = T_joint_1 * ... * T_joint_k * T_collision     (URDF origins: xyz, then rpy = Rz Ry Rx;
+//!                                                    nalgebra isometries)
 //! ```
 //!
 //! and projected onto the ground plane `(x, y)`. Boxes project exactly (hull of the 8
@@ -22,6 +23,7 @@
 use crate::error::{Result, SamplingError, positive};
 use crate::world::{convex_polygon, point_segment_distance, vec2};
 use cpnav_conformal::Point2;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query::{self, PointQuery};
 use parry2d_f64::shape::{ConvexPolygon, Segment, SharedShape};
@@ -189,53 +191,21 @@ impl Robot {
     }
 }
 
-/// A 3-D rigid transform (rotation matrix, translation).
-#[derive(Debug, Clone, Copy)]
-struct Transform3 {
-    r: [[f64; 3]; 3],
-    t: [f64; 3],
+/// A URDF origin as a rigid transform: translation `xyz`, rotation `Rz(yaw) Ry(pitch) Rx(roll)`
+/// (nalgebra's `from_euler_angles(roll, pitch, yaw)` is exactly that product).
+fn urdf_transform(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [roll, pitch, yaw] = pose.rpy.0;
+    let [x, y, z] = pose.xyz.0;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+    )
 }
 
-impl Transform3 {
-    const IDENTITY: Self = Self {
-        r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        t: [0.0; 3],
-    };
-
-    /// URDF origin: translation `xyz`, rotation `Rz(yaw) Ry(pitch) Rx(roll)`.
-    fn from_urdf(pose: &urdf_rs::Pose) -> Self {
-        let [roll, pitch, yaw] = pose.rpy.0;
-        let (sr, cr) = roll.sin_cos();
-        let (sp, cp) = pitch.sin_cos();
-        let (sy, cy) = yaw.sin_cos();
-        let r = [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ];
-        Self { r, t: pose.xyz.0 }
-    }
-
-    fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        let mut out = self.t;
-        for (i, o) in out.iter_mut().enumerate() {
-            *o += self.r[i][0] * p[0] + self.r[i][1] * p[1] + self.r[i][2] * p[2];
-        }
-        out
-    }
-
-    fn then(&self, inner: &Transform3) -> Transform3 {
-        let mut r = [[0.0; 3]; 3];
-        for (i, row) in r.iter_mut().enumerate() {
-            for (j, x) in row.iter_mut().enumerate() {
-                *x = (0..3).map(|k| self.r[i][k] * inner.r[k][j]).sum();
-            }
-        }
-        Transform3 {
-            r,
-            t: self.apply(inner.t),
-        }
-    }
+/// The ground-plane projection of a local point under a transform.
+fn project(tf: &Isometry3<f64>, p: [f64; 3]) -> Vector {
+    let q = tf * Point3::new(p[0], p[1], p[2]);
+    Vector::new(q.x, q.y)
 }
 
 /// Number of sides of the circumscribed polygons that stand in for circles.
@@ -298,7 +268,7 @@ fn footprint_impl(
         return Err(err(format!("no link named {base:?}")));
     }
     // walk the fixed joints from the base link
-    let mut stack = vec![(base, Transform3::IDENTITY)];
+    let mut stack = vec![(base, Isometry3::identity())];
     let mut points: Vec<Vector> = Vec::new();
     let mut visited = 0usize;
     while let Some((name, tf)) = stack.pop() {
@@ -310,7 +280,7 @@ fn footprint_impl(
             return Err(err(format!("joint child link {name:?} is not defined")));
         };
         for (c, col) in link.collision.iter().enumerate() {
-            let ctf = tf.then(&Transform3::from_urdf(&col.origin));
+            let ctf = tf * urdf_transform(&col.origin);
             let what = format!("link {name:?} collision {c}");
             let local: Vec<[f64; 3]> = match &col.geometry {
                 urdf_rs::Geometry::Box { size } => {
@@ -341,9 +311,9 @@ fn footprint_impl(
                     check_sizes(&what, &[*radius]).map_err(err)?;
                     // the ground projection of a sphere is the disc of its radius about the
                     // projected centre, whatever the rotation
-                    let c = ctf.apply([0.0; 3]);
+                    let c = project(&ctf, [0.0; 3]);
                     points.extend(
-                        circle_points(*radius, 0.0).map(|p| Vector::new(c[0] + p[0], c[1] + p[1])),
+                        circle_points(*radius, 0.0).map(|p| Vector::new(c.x + p[0], c.y + p[1])),
                     );
                     continue;
                 }
@@ -353,17 +323,11 @@ fn footprint_impl(
                     )));
                 }
             };
-            points.extend(local.into_iter().map(|p| {
-                let q = ctf.apply(p);
-                Vector::new(q[0], q[1])
-            }));
+            points.extend(local.into_iter().map(|p| project(&ctf, p)));
         }
         for joint in &robot.joints {
             if joint.parent.link == name && joint.joint_type == urdf_rs::JointType::Fixed {
-                stack.push((
-                    joint.child.link.clone(),
-                    tf.then(&Transform3::from_urdf(&joint.origin)),
-                ));
+                stack.push((joint.child.link.clone(), tf * urdf_transform(&joint.origin)));
             }
         }
     }

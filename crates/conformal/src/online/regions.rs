@@ -1,0 +1,385 @@
+//! The per-horizon regions of the online methods (see the module docs of `online`).
+
+use super::{AcpBase, AcpSettings, PidSettings, bad};
+use crate::error::Result;
+use crate::miscoverage::Miscoverage;
+use crate::quantile::order_statistic;
+
+/// One region of one horizon at one target miscoverage: a radius that learns from feedback.
+///
+/// The extension point of [`super::OnlineConformal`]: implement it for another method.
+pub trait OnlineRegion: std::fmt::Debug + Send {
+    /// The radius to hand out now; `base` is the caller's ACP base (NaN when not set), which
+    /// only [`AcpBase::External`] regions read.
+    fn radius_with(&self, base: f64) -> f64;
+    /// Feedback: a score whose truth now exists, and the radius that was issued for it.
+    ///
+    /// # Errors
+    /// A region may refuse a bad score.
+    fn update(&mut self, score: f64, issued: f64) -> Result<()>;
+    /// A calibration score (historical or warm-up data, no region was issued for it).
+    fn calibrate(&mut self, score: f64);
+    /// The calibration scores seen so far.
+    fn calibration_scores(&self) -> Vec<f64>;
+    /// This region as ACP, if it is one.
+    fn as_acp(&self) -> Option<&AcpRegion> {
+        None
+    }
+}
+
+/// A sorted multiset of scores with the exact conformal quantile.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Sorted(Vec<f64>);
+
+impl Sorted {
+    fn insert(&mut self, x: f64) {
+        let at = self.0.partition_point(|&y| y <= x);
+        self.0.insert(at, x);
+    }
+
+    /// `ceil((n+1)(1-a))`-th smallest, exactly (infinite past `n`; infinite when empty).
+    fn quantile(&self, a: Miscoverage) -> f64 {
+        order_statistic(&self.0, a.rank(self.0.len())).to_f64()
+    }
+
+    /// The same at a working miscoverage that is a float (ACI's `a_t`): infinite for
+    /// `a_t <= 0`, 0 (the prediction point alone) for `a_t >= 1`.
+    fn quantile_at(&self, a: f64) -> f64 {
+        if a >= 1.0 {
+            return 0.0;
+        }
+        if a <= 0.0 {
+            return f64::INFINITY;
+        }
+        let m = self.0.len() as f64;
+        let rank = ((m + 1.0) * (1.0 - a)).ceil();
+        order_statistic(&self.0, rank as usize).to_f64()
+    }
+}
+
+/// Split conformal: the quantile of the calibration scores; feedback changes nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplitRegion {
+    target: Miscoverage,
+    calibration: Sorted,
+}
+
+impl SplitRegion {
+    /// A region at miscoverage `target` with no calibration scores yet (radius infinite).
+    pub fn new(target: Miscoverage) -> Self {
+        SplitRegion {
+            target,
+            calibration: Sorted::default(),
+        }
+    }
+}
+
+impl OnlineRegion for SplitRegion {
+    fn radius_with(&self, _base: f64) -> f64 {
+        self.calibration.quantile(self.target)
+    }
+    fn update(&mut self, _score: f64, _issued: f64) -> Result<()> {
+        Ok(())
+    }
+    fn calibrate(&mut self, score: f64) {
+        self.calibration.insert(score);
+    }
+    fn calibration_scores(&self) -> Vec<f64> {
+        self.calibration.0.clone()
+    }
+}
+
+/// Gibbs and Candes' ACI: the quantile of every known score at the working miscoverage `a_t`,
+/// `a_{t+1} = a_t + step (a - err_t)` with `err_t` the error of the issued radius.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AciRegion {
+    target: f64,
+    step: f64,
+    working: f64,
+    known: Sorted,
+    calibration: usize,
+}
+
+impl AciRegion {
+    /// A region at miscoverage `target` with step `step`.
+    ///
+    /// # Errors
+    /// A step that is not finite and `> 0`.
+    pub fn new(target: Miscoverage, step: f64) -> Result<Self> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(bad("step-size", step, "must be finite and > 0"));
+        }
+        Ok(AciRegion {
+            target: target.value(),
+            step,
+            working: target.value(),
+            known: Sorted::default(),
+            calibration: 0,
+        })
+    }
+
+    /// The working miscoverage `a_t`.
+    pub fn working_miscoverage(&self) -> f64 {
+        self.working
+    }
+}
+
+impl OnlineRegion for AciRegion {
+    fn radius_with(&self, _base: f64) -> f64 {
+        self.known.quantile_at(self.working)
+    }
+    fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        let err = if score > issued { 1.0 } else { 0.0 };
+        self.working += self.step * (self.target - err);
+        self.known.insert(score);
+        Ok(())
+    }
+    fn calibrate(&mut self, score: f64) {
+        self.known.insert(score);
+        self.calibration += 1;
+    }
+    fn calibration_scores(&self) -> Vec<f64> {
+        self.known.0.clone()
+    }
+}
+
+/// The paper's calibration-free ACP: radius `lambda * base`,
+/// `lambda <- clip(lambda exp(step (e - a)))` with `e` the error of the issued radius.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AcpRegion {
+    target: Miscoverage,
+    settings: AcpSettings,
+    log_lambda: f64,
+    log_lambda0: f64,
+    calibration: Sorted,
+    known: Sorted,
+    steps: usize,
+    errors: usize,
+    /// Sum of the parts of `step (e - a)` that the clip removed.
+    clipped: f64,
+}
+
+impl AcpRegion {
+    /// A region at miscoverage `target`.
+    ///
+    /// # Errors
+    /// `step` not finite and `> 0`, bounds not `0 < min <= max` finite, `lambda0` outside them.
+    pub fn new(target: Miscoverage, settings: AcpSettings) -> Result<Self> {
+        let s = settings;
+        if !(s.step.is_finite() && s.step > 0.0) {
+            return Err(bad("step-size", s.step, "must be finite and > 0"));
+        }
+        if !(s.lambda_min.is_finite() && s.lambda_min > 0.0) {
+            return Err(bad("lambda-min", s.lambda_min, "must be finite and > 0"));
+        }
+        if !(s.lambda_max.is_finite() && s.lambda_max >= s.lambda_min) {
+            return Err(bad(
+                "lambda-max",
+                s.lambda_max,
+                "must be finite and >= lambda-min",
+            ));
+        }
+        if !(s.lambda0 >= s.lambda_min && s.lambda0 <= s.lambda_max) {
+            return Err(bad(
+                "lambda0",
+                s.lambda0,
+                "must lie in [lambda-min, lambda-max]",
+            ));
+        }
+        Ok(AcpRegion {
+            target,
+            settings,
+            log_lambda: s.lambda0.ln(),
+            log_lambda0: s.lambda0.ln(),
+            calibration: Sorted::default(),
+            known: Sorted::default(),
+            steps: 0,
+            errors: 0,
+            clipped: 0.0,
+        })
+    }
+
+    /// The current `lambda`.
+    pub fn lambda(&self) -> f64 {
+        self.log_lambda.exp()
+    }
+
+    /// The base the region multiplies now (`external` is the caller's, for
+    /// [`AcpBase::External`]).
+    pub fn base(&self, external: f64) -> f64 {
+        match self.settings.base {
+            AcpBase::Calibrated => self.calibration.quantile(self.target),
+            AcpBase::Running => self.known.quantile(self.target),
+            AcpBase::External => external,
+        }
+    }
+
+    /// Updates so far.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// `mean(e)` so far (0 before the first update).
+    pub fn realized_miscoverage(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.errors as f64 / self.steps as f64
+        }
+    }
+
+    /// The exact identity of the time average: `mean(e) - a = (ln lambda_{T+1} - ln lambda_1
+    /// + clipped) / (step T)`, returned as its right-hand side (0 before the first update).
+    pub fn identity_rhs(&self) -> f64 {
+        if self.steps == 0 {
+            return 0.0;
+        }
+        (self.log_lambda - self.log_lambda0 + self.clipped)
+            / (self.settings.step * self.steps as f64)
+    }
+
+    /// What the clip removed from the updates so far (0 if `lambda` never hit a bound).
+    pub fn clipped(&self) -> f64 {
+        self.clipped
+    }
+
+    /// The deterministic bound `ln(lambda_max / lambda_min) / (step T)` on `|mean(e) - a|`
+    /// after `T` updates, valid for any score sequence as long as `lambda` was never clipped.
+    pub fn miscoverage_bound(&self, t: usize) -> f64 {
+        let s = &self.settings;
+        (s.lambda_max / s.lambda_min).ln() / (s.step * t.max(1) as f64)
+    }
+}
+
+impl OnlineRegion for AcpRegion {
+    fn radius_with(&self, base: f64) -> f64 {
+        let b = self.base(base);
+        if b.is_infinite() {
+            return f64::INFINITY;
+        }
+        self.lambda() * b
+    }
+    fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        let e = if score > issued { 1.0 } else { 0.0 };
+        let s = &self.settings;
+        let step = s.step * (e - self.target.value());
+        let (lo, hi) = (s.lambda_min.ln(), s.lambda_max.ln());
+        let moved = (self.log_lambda + step).clamp(lo, hi);
+        self.clipped += step - (moved - self.log_lambda);
+        self.log_lambda = moved;
+        self.steps += 1;
+        self.errors += usize::from(e > 0.0);
+        self.known.insert(score);
+        Ok(())
+    }
+    fn calibrate(&mut self, score: f64) {
+        self.calibration.insert(score);
+        self.known.insert(score);
+    }
+    fn calibration_scores(&self) -> Vec<f64> {
+        self.calibration.0.clone()
+    }
+    fn as_acp(&self) -> Option<&AcpRegion> {
+        Some(self)
+    }
+}
+
+/// Conformal PID control's quantile tracker with integrator (Angelopoulos, Candes and
+/// Tibshirani 2023): `r = q_t + K_I tan(E_t ln t / (t C_sat))`, `q_{t+1} = q_t + eta (e_t - a)`,
+/// `E_t = sum (e_i - a)`, with `eta` and `K_I` scaled by the calibrated quantile.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PidRegion {
+    target: Miscoverage,
+    settings: PidSettings,
+    calibration: Sorted,
+    /// `q_t`, started at the calibrated quantile when the first region is issued.
+    tracked: Option<f64>,
+    scale: f64,
+    excess: f64,
+    steps: usize,
+}
+
+impl PidRegion {
+    /// A region at miscoverage `target`.
+    ///
+    /// # Errors
+    /// `lr` or `k_i` negative or not finite, `c_sat` not finite and `> 0`.
+    pub fn new(target: Miscoverage, settings: PidSettings) -> Result<Self> {
+        if !(settings.lr.is_finite() && settings.lr >= 0.0) {
+            return Err(bad("lr", settings.lr, "must be finite and >= 0"));
+        }
+        if !(settings.k_i.is_finite() && settings.k_i >= 0.0) {
+            return Err(bad("k-i", settings.k_i, "must be finite and >= 0"));
+        }
+        if !(settings.c_sat.is_finite() && settings.c_sat > 0.0) {
+            return Err(bad("c-sat", settings.c_sat, "must be finite and > 0"));
+        }
+        Ok(PidRegion {
+            target,
+            settings,
+            calibration: Sorted::default(),
+            tracked: None,
+            scale: f64::NAN,
+            excess: 0.0,
+            steps: 0,
+        })
+    }
+
+    fn start(&self) -> (f64, f64) {
+        match self.tracked {
+            Some(q) => (q, self.scale),
+            None => {
+                let q = self.calibration.quantile(self.target);
+                let scale = if q.is_finite() {
+                    q
+                } else {
+                    self.calibration.0.last().copied().unwrap_or(1.0)
+                };
+                (q, scale)
+            }
+        }
+    }
+
+    fn integrator(&self, scale: f64) -> f64 {
+        let t = self.steps as f64;
+        if self.steps < 2 || self.settings.k_i == 0.0 {
+            return 0.0;
+        }
+        let arg = self.excess * t.ln() / (t * self.settings.c_sat);
+        if arg.abs() >= std::f64::consts::FRAC_PI_2 {
+            return f64::INFINITY.copysign(arg);
+        }
+        self.settings.k_i * scale * arg.tan()
+    }
+}
+
+impl OnlineRegion for PidRegion {
+    fn radius_with(&self, _base: f64) -> f64 {
+        let (q, scale) = self.start();
+        if !q.is_finite() {
+            return f64::INFINITY;
+        }
+        (q + self.integrator(scale)).max(0.0)
+    }
+    fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        let (q, scale) = self.start();
+        let e = if score > issued { 1.0 } else { 0.0 };
+        let a = self.target.value();
+        let q = if q.is_finite() {
+            q + self.settings.lr * scale * (e - a)
+        } else {
+            q
+        };
+        self.tracked = Some(q);
+        self.scale = scale;
+        self.excess += e - a;
+        self.steps += 1;
+        Ok(())
+    }
+    fn calibrate(&mut self, score: f64) {
+        self.calibration.insert(score);
+    }
+    fn calibration_scores(&self) -> Vec<f64> {
+        self.calibration.0.clone()
+    }
+}

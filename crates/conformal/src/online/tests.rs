@@ -1,0 +1,293 @@
+use super::*;
+use proptest::prelude::*;
+
+fn a(x: f64) -> Miscoverage {
+    Miscoverage::new(x).unwrap()
+}
+
+/// An independent oracle of ACI under delay: at every issue time, first apply (in arrival
+/// order) every feedback whose arrival is <= now, then take the quantile.
+fn aci_oracle(
+    target: f64,
+    step: f64,
+    calibration: &[f64],
+    scores: &[f64],
+    delay: i64,
+    h: usize,
+) -> Vec<f64> {
+    let mut working = target;
+    let mut known: Vec<f64> = calibration.to_vec();
+    let mut radii = Vec::new();
+    let mut applied = 0usize;
+    for t in 0..scores.len() {
+        // sample i's score arrives at i + h * delay
+        while applied < t && (applied as i64) + (h as i64) * delay <= t as i64 {
+            let err = if scores[applied] > radii[applied] {
+                1.0
+            } else {
+                0.0
+            };
+            working += step * (target - err);
+            known.push(scores[applied]);
+            applied += 1;
+        }
+        known.sort_by(f64::total_cmp);
+        let r = if working <= 0.0 {
+            f64::INFINITY
+        } else if working >= 1.0 {
+            0.0
+        } else {
+            let m = known.len() as f64;
+            let rank = ((m + 1.0) * (1.0 - working)).ceil() as usize;
+            known
+                .get(rank.wrapping_sub(1))
+                .copied()
+                .unwrap_or(f64::INFINITY)
+        };
+        radii.push(r);
+    }
+    radii
+}
+
+proptest! {
+    #[test]
+    fn delayed_feedback_matches_an_independent_oracle_and_never_arrives_early(
+        scores in proptest::collection::vec(0.0..5.0f64, 5..80),
+        calibration in proptest::collection::vec(0.0..5.0f64, 0..20),
+        h in 1usize..5,
+        delay in 1i64..4,
+        step in 0.01..0.5f64,
+    ) {
+        let mut oc = OnlineConformal::new(Method::Aci { step }, &[a(0.2)], 4, delay).unwrap();
+        oc.calibrate(h, &calibration).unwrap();
+        // every score recorded up front: the bank must hold each until its arrival
+        let mut got = Vec::new();
+        for (t, _) in scores.iter().enumerate() {
+            let t = t as i64;
+            oc.advance(t).unwrap();
+            // scored so far at horizon h = predictions with arrival <= t
+            let expected = scores.len().min(
+                (0..t).filter(|i| i + h as i64 * delay <= t).count(),
+            );
+            prop_assert_eq!(oc.tallies()[0][h - 1].scored, expected);
+            let issued = oc.issue(t).unwrap();
+            got.push(issued.radii[0][h - 1]);
+            // the score of this prediction exists only at t + h * delay: recorded now, held
+            oc.record(t, h, scores[t as usize]).unwrap();
+        }
+        let want = aci_oracle(0.2, step, &calibration, &scores, delay, h);
+        prop_assert_eq!(got.len(), want.len());
+        for (x, y) in got.iter().zip(&want) {
+            prop_assert!(x == y, "{:?} vs {:?}", got, want);
+        }
+    }
+
+    #[test]
+    fn acp_time_average_obeys_its_identity_and_bound(
+        scores in proptest::collection::vec(0.0..3.0f64, 1..300),
+        step in 0.01..0.3f64,
+        target in 0.05..0.5f64,
+    ) {
+        let settings = AcpSettings { step, lambda0: 1.0, lambda_min: 1e-3, lambda_max: 1e3, base: AcpBase::External };
+        let t = (target * 100.0).round() / 100.0;
+        let mut r = AcpRegion::new(a(t), settings).unwrap();
+        for &s in &scores {
+            let issued = r.radius_with(1.0);
+            r.update(s, issued).unwrap();
+        }
+        let lhs = r.realized_miscoverage() - t;
+        prop_assert!((lhs - r.identity_rhs()).abs() < 1e-9, "{} vs {}", lhs, r.identity_rhs());
+        if r.clipped() == 0.0 {
+            prop_assert!(lhs.abs() <= r.miscoverage_bound(scores.len()) + 1e-12);
+        }
+    }
+
+    #[test]
+    fn aci_time_average_obeys_the_gibbs_candes_bound(
+        scores in proptest::collection::vec(0.0..3.0f64, 1..300),
+        step in 0.005..0.5f64,
+    ) {
+        let mut oc = OnlineConformal::new(Method::Aci { step }, &[a(0.1)], 1, 1).unwrap();
+        for (t, &s) in scores.iter().enumerate() {
+            oc.advance(t as i64).unwrap();
+            oc.issue(t as i64).unwrap();
+            // no delay beyond one step: recorded as arriving at t + 1
+            oc.record(t as i64, 1, s).unwrap();
+        }
+        oc.advance(scores.len() as i64).unwrap();
+        let tally = &oc.tallies()[0][0];
+        let t = tally.scored as f64;
+        let bound = (0.9f64.max(0.1) + step) / (step * t);
+        prop_assert!((tally.realized().unwrap() - 0.1).abs() <= bound + 1e-12);
+    }
+}
+
+#[test]
+fn split_is_the_exact_conformal_quantile_of_the_calibration() {
+    let mut oc = OnlineConformal::new(Method::Split, &[a(0.2), a(0.5)], 2, 10).unwrap();
+    let cal: Vec<f64> = (1..=9).map(f64::from).collect();
+    oc.calibrate(1, &cal).unwrap();
+    // n = 9: rank ceil(10 * 0.8) = 8 and ceil(10 * 0.5) = 5
+    let issued = oc.issue(0).unwrap();
+    assert_eq!(issued.radii[0][0], 8.0);
+    assert_eq!(issued.radii[1][0], 5.0);
+    assert_eq!(issued.radii[0][1], f64::INFINITY); // horizon 2 has no calibration yet
+    // feedback does not move split
+    oc.record(0, 1, 100.0).unwrap();
+    oc.advance(10).unwrap();
+    assert_eq!(oc.tallies()[0][0].misses, 1);
+    assert_eq!(oc.issue(10).unwrap().radii[0][0], 8.0);
+}
+
+#[test]
+fn warmup_scores_only_calibrate_when_they_arrive() {
+    let mut oc = OnlineConformal::new(Method::Split, &[a(0.5)], 1, 10).unwrap();
+    // warm-up predictions at 0 and 10 (never issued), scores arrive at 10 and 20
+    oc.record(0, 1, 1.0).unwrap();
+    oc.record(10, 1, 3.0).unwrap();
+    oc.advance(10).unwrap();
+    // one known score: rank ceil(2 * 0.5) = 1
+    assert_eq!(oc.issue(15).unwrap().radii[0][0], 1.0);
+    oc.advance(20).unwrap();
+    // two: rank ceil(3 * 0.5) = 2
+    assert_eq!(oc.issue(25).unwrap().radii[0][0], 3.0);
+    assert_eq!(oc.tallies()[0][0].scored, 0);
+}
+
+#[test]
+fn order_errors_are_refused() {
+    let mut oc = OnlineConformal::new(Method::Split, &[a(0.1)], 2, 1).unwrap();
+    oc.advance(5).unwrap();
+    assert!(oc.advance(4).is_err());
+    assert!(oc.issue(4).is_err());
+    oc.issue(5).unwrap();
+    assert!(oc.issue(5).is_err());
+    assert!(oc.record(5, 3, 1.0).is_err());
+    assert!(oc.record(5, 1, f64::NAN).is_err());
+    assert!(oc.record(5, 1, -1.0).is_err());
+    assert!(OnlineConformal::new(Method::Aci { step: 0.0 }, &[a(0.1)], 2, 1).is_err());
+    assert!(OnlineConformal::new(Method::Split, &[], 2, 1).is_err());
+    assert!(OnlineConformal::new(Method::Split, &[a(0.1)], 0, 1).is_err());
+    let ext = AcpSettings {
+        base: AcpBase::External,
+        ..AcpSettings::default()
+    };
+    let mut oc = OnlineConformal::new(Method::Acp(ext), &[a(0.1)], 1, 1).unwrap();
+    assert!(oc.issue(0).is_err(), "an external base must be set first");
+    oc.set_base(0, 1, 2.0).unwrap();
+    assert_eq!(oc.issue(0).unwrap().radii[0][0], 2.0);
+}
+
+/// A deterministic pseudo-random stream in [0, 1).
+fn lcg(seed: u64, n: usize) -> Vec<f64> {
+    let mut x = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect()
+}
+
+fn run(method: Method, cal: &[f64], stream: &[f64]) -> OnlineConformal {
+    let mut oc = OnlineConformal::new(method, &[a(0.1)], 1, 1).unwrap();
+    oc.calibrate(1, cal).unwrap();
+    for (t, &s) in stream.iter().enumerate() {
+        let t = t as i64;
+        oc.advance(t).unwrap();
+        oc.issue(t).unwrap();
+        oc.record(t, 1, s).unwrap();
+    }
+    oc.advance(stream.len() as i64).unwrap();
+    oc
+}
+
+#[test]
+fn gate_switches_on_a_shift_and_acp_then_tracks_the_target() {
+    let cal: Vec<f64> = lcg(1, 300);
+    // after the shift the scores are three times larger: split's 0.9 quantile covers ~30%
+    let shifted: Vec<f64> = lcg(2, 2000).iter().map(|x| 3.0 * x).collect();
+    let gate = GateSettings {
+        window: 50,
+        level: 0.05,
+        block: Some(1),
+        permutations: 199,
+        seed: 3,
+        horizon: 1,
+    };
+    let oc = run(
+        Method::Gate {
+            gate,
+            acp: AcpSettings::default(),
+        },
+        &cal,
+        &shifted,
+    );
+    let st = oc.gate_state().unwrap();
+    assert_eq!(
+        st.switched_at,
+        Some(50),
+        "first batch of 50 known scores rejects"
+    );
+    assert!(oc.adaptive());
+    let realized = oc.tallies()[0][0].realized().unwrap();
+    assert!((realized - 0.1).abs() < 0.04, "{realized}");
+    let split = run(Method::Split, &cal, &shifted);
+    assert!(split.tallies()[0][0].realized().unwrap() > 0.6);
+}
+
+#[test]
+fn gate_rarely_switches_on_exchangeable_scores() {
+    // level 0.1 spent over batches: the chance of ever switching is <= 0.1
+    let mut switched = 0;
+    let runs = 60;
+    for seed in 0..runs {
+        let all = lcg(100 + seed, 700);
+        let gate = GateSettings {
+            window: 100,
+            level: 0.1,
+            block: None,
+            permutations: 199,
+            seed,
+            horizon: 1,
+        };
+        let oc = run(
+            Method::Gate {
+                gate,
+                acp: AcpSettings::default(),
+            },
+            &all[..200],
+            &all[200..],
+        );
+        switched += usize::from(oc.gate_state().unwrap().switched_at.is_some());
+    }
+    // binomial(60, 0.1): mean 6, P(X > 14) < 0.001
+    assert!(switched <= 14, "{switched} of {runs} switched");
+}
+
+#[test]
+fn acp_and_pid_track_the_target_on_a_drifting_stream() {
+    // scores whose scale doubles halfway: split under-covers after the drift
+    let raw = lcg(7, 4000);
+    let stream: Vec<f64> = raw
+        .iter()
+        .enumerate()
+        .map(|(t, x)| if t < 2000 { *x } else { 2.0 * x })
+        .collect();
+    let cal = lcg(8, 200);
+    for method in [
+        Method::Acp(AcpSettings::default()),
+        Method::Pid(PidSettings::default()),
+        Method::Aci { step: 0.05 },
+    ] {
+        let oc = run(method, &cal, &stream);
+        let r = oc.tallies()[0][0].realized().unwrap();
+        assert!((r - 0.1).abs() < 0.02, "{}: {r}", method.name());
+    }
+    let split = run(Method::Split, &cal, &stream);
+    assert!(split.tallies()[0][0].realized().unwrap() > 0.25);
+}
