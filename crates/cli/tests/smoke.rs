@@ -1,5 +1,5 @@
-//! Smoke test of the binary; the end-to-end tests are in the workspace's `tests/` package.
-//! Having an integration test here makes `cargo test --workspace` build `cpnav` itself.
+//! Smoke test of the binary: it starts, prints its version and help, and rejects an unknown
+//! command. The end-to-end tests of each command family are the other files of this folder.
 
 #[test]
 fn version_and_help_run() {

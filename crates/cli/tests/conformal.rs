@@ -1,7 +1,13 @@
 //! End-to-end tests of `cpnav quantiles` and `cpnav acp` (contract: `shared/interfaces.md`).
 
+#[expect(
+    dead_code,
+    reason = "these tests use no bundled data: `workspace_root` and `dataset` are unused here"
+)]
+mod common;
+
 use assert_cmd::Command;
-use cpnav_integration::cpnav;
+use common::cpnav;
 use serde_json::Value;
 use std::io::Write;
 

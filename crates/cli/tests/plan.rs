@@ -1,21 +1,15 @@
 //! End-to-end tests of `cpnav plan` (shared/interfaces.md): the JSON fields, the per-step
 //! confidence and the union bound recomputed from the scenario, no-path, and bad input.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{cpnav, dataset};
 use cpnav_conformal::ConfidenceForm;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
 fn example() -> PathBuf {
-    root().join("datasets/scenarios/room-32-32-4.toml")
-}
-
-fn cpnav() -> Command {
-    cpnav_integration::cpnav()
+    dataset("scenarios/room-32-32-4.toml")
 }
 
 fn plan_json(scenario: &Path, planner: &str, extra: &[&str]) -> Value {

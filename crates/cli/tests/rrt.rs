@@ -1,10 +1,12 @@
 //! `cpnav rrt` end to end: JSON contract, byte-identical reruns, bad input exits 2.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{cpnav, dataset};
 use std::path::{Path, PathBuf};
 
 fn paper() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../datasets/scenarios/acp-rrt-paper.toml")
+    dataset("scenarios/acp-rrt-paper.toml")
 }
 
 /// The paper scenario with a small budget, written next to a copy so relative paths hold.
@@ -20,10 +22,6 @@ fn small_scenario(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
 
 /// A change to the scenario text.
 type Edit = Box<dyn Fn(String) -> String>;
-
-fn cpnav() -> Command {
-    cpnav_integration::cpnav()
-}
 
 #[test]
 fn json_report_has_the_documented_fields() {

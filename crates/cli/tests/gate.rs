@@ -1,12 +1,15 @@
 //! End-to-end tests of `cpnav gate` (the exchangeability gate of `shared/interfaces.md`).
 
+#[expect(
+    dead_code,
+    reason = "these tests use no bundled data: `workspace_root` and `dataset` are unused here"
+)]
+mod common;
+
 use assert_cmd::Command;
+use common::cpnav;
 use cpnav_exchangeability::BlockPermutationTest;
 use std::path::{Path, PathBuf};
-
-fn cpnav() -> Command {
-    cpnav_integration::cpnav()
-}
 
 /// Writes `text` to `name` in `dir` and returns the path.
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

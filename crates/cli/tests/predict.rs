@@ -1,19 +1,11 @@
 //! End-to-end tests of `cpnav calibrate`, `cpnav coverage` and `cpnav predict-eval` on the
 //! real ETH/UCY data in `datasets/`.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{cpnav, dataset as data};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../datasets")
-        .join(rel)
-}
-
-fn cpnav() -> Command {
-    cpnav_integration::cpnav()
-}
+use std::path::Path;
 
 fn json_of(out: &[u8]) -> serde_json::Value {
     let text = std::str::from_utf8(out).expect("utf-8");
