@@ -37,6 +37,8 @@ enum Command {
     Coverage(cmd::coverage::Args),
     /// ADE/FDE of a trajectory predictor on a tracks file.
     PredictEval(cmd::predict_eval::Args),
+    /// Online conformal prediction (split, ACI, ACP, PID, gate) on a real stream, in time order.
+    Online(cmd::online::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -49,6 +51,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Coverage(args) => cmd::coverage::run(args),
         Command::PredictEval(args) => cmd::predict_eval::run(args),
+        Command::Online(args) => cmd::online::run(args),
     }
 }
 

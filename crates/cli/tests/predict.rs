@@ -35,6 +35,41 @@ fn read_scores(path: &Path) -> Vec<Vec<f64>> {
 
 /// Independent oracle: R_f(h) of constant velocity straight from the file text.
 fn cv_oracle(tracks: &Path, start: i64, end: i64) -> Vec<(i64, Vec<f64>)> {
+    oracle(tracks, start, end, |obs, h| {
+        let (x1, y1) = obs[7];
+        let (x0, y0) = obs[6];
+        (x1 + h * (x1 - x0), y1 + h * (y1 - y0))
+    })
+}
+
+/// Independent oracle of the least-squares line: closed-form simple regression of x and y on
+/// t = 0..7, extrapolated to t = 7 + h.
+fn linear_oracle(tracks: &Path, start: i64, end: i64) -> Vec<(i64, Vec<f64>)> {
+    oracle(tracks, start, end, |obs, h| {
+        let tm = 3.5;
+        let stt: f64 = (0..8).map(|t| (t as f64 - tm).powi(2)).sum();
+        let fit = |c: fn(&(f64, f64)) -> f64| {
+            let m = obs.iter().map(c).sum::<f64>() / 8.0;
+            let b = obs
+                .iter()
+                .enumerate()
+                .map(|(t, p)| (t as f64 - tm) * (c(p) - m))
+                .sum::<f64>()
+                / stt;
+            m + b * (7.0 + h - tm)
+        };
+        (fit(|p| p.0), fit(|p| p.1))
+    })
+}
+
+/// R_f(h) = max over the frame's pedestrians with 8 observed and 12 future positions of the
+/// error of `predict(observed oldest first, h)`.
+fn oracle(
+    tracks: &Path,
+    start: i64,
+    end: i64,
+    predict: impl Fn(&[(f64, f64)], f64) -> (f64, f64),
+) -> Vec<(i64, Vec<f64>)> {
     let mut pos: HashMap<(i64, i64), (f64, f64)> = HashMap::new();
     let mut frames: Vec<i64> = Vec::new();
     for line in std::fs::read_to_string(tracks).unwrap().lines() {
@@ -60,11 +95,10 @@ fn cv_oracle(tracks: &Path, start: i64, end: i64) -> Vec<(i64, Vec<f64>)> {
                 continue;
             }
             any = true;
-            let (x1, y1) = pos[&(p, f)];
-            let (x0, y0) = pos[&(p, f - 10)];
+            let obs: Vec<(f64, f64)> = (0..8).rev().map(|k| pos[&(p, f - 10 * k)]).collect();
             for h in 1..=12 {
                 let (tx, ty) = pos[&(p, f + 10 * h)];
-                let (px, py) = (x1 + h as f64 * (x1 - x0), y1 + h as f64 * (y1 - y0));
+                let (px, py) = predict(&obs, h as f64);
                 let e = ((px - tx).powi(2) + (py - ty).powi(2)).sqrt();
                 row[h as usize - 1] = row[h as usize - 1].max(e);
             }
@@ -134,6 +168,78 @@ fn calibrate_cv_matches_an_independent_oracle() {
     assert_eq!(j["samples"], oracle.len().div_ceil(2));
     assert_eq!(read_scores(&out2)[1], rows[2]);
 }
+
+#[test]
+fn calibrate_linear_matches_an_independent_oracle() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.csv");
+    let tracks = data("eth-ucy/biwi_hotel.txt");
+    let a = cpnav()
+        .args([
+            "calibrate",
+            "--predictor",
+            "linear",
+            "--frame-start",
+            "1000",
+        ])
+        .args(["--frame-end", "3000", "--json"])
+        .arg("--tracks")
+        .arg(&tracks)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let j = json_of(&a.get_output().stdout);
+    let oracle = linear_oracle(&tracks, 1000, 3000);
+    let rows = read_scores(&out);
+    assert_eq!(j["samples"], oracle.len());
+    assert_eq!(rows.len(), oracle.len());
+    for (r, (_, o)) in rows.iter().zip(&oracle) {
+        for (a, b) in r.iter().zip(o) {
+            assert!((a - b).abs() < 1e-9, "{r:?} vs {o:?}");
+        }
+    }
+}
+
+#[test]
+fn calibrate_lstm_uses_the_held_out_scenes_model_and_its_values() {
+    use cpnav_predict::lstm::LstmPredictor;
+    use cpnav_predict::{FrameSelection, PredictionSource, Scene, Tracks, calibration_scores};
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.csv");
+    let tracks = data("eth-ucy/biwi_eth.txt");
+    let a = cpnav()
+        .args(["calibrate", "--predictor", "lstm", "--json"])
+        .arg("--tracks")
+        .arg(&tracks)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let j = json_of(&a.get_output().stdout);
+    let rows = read_scores(&out);
+    // the model trained without ETH, on every qualifying frame of ETH
+    let model = LstmPredictor::shipped(Scene::Eth);
+    let source = PredictionSource::Model {
+        predictor: &model,
+        observe: 8,
+    };
+    let t = Tracks::read(&tracks).unwrap();
+    let lib = calibration_scores(&t, source, 12, 10, FrameSelection::default()).unwrap();
+    assert_eq!(j["samples"], lib.rows.len());
+    assert_eq!(rows.len(), 253);
+    for (r, l) in rows.iter().zip(&lib.rows) {
+        for (a, b) in r.iter().zip(l) {
+            assert!((a - b).abs() < 1e-9, "{r:?} vs {l:?}");
+        }
+    }
+    // pinned values of the shipped model (first sample, horizons 1 and 12)
+    assert!((rows[0][0] - PINNED.0).abs() < 1e-4, "{}", rows[0][0]);
+    assert!((rows[0][11] - PINNED.1).abs() < 1e-4, "{}", rows[0][11]);
+}
+
+/// `cpnav calibrate --predictor lstm` on biwi_eth.txt: the first row's h1 and h12.
+const PINNED: (f64, f64) = (0.074294, 1.647809);
 
 #[test]
 fn calibrate_and_coverage_on_disjoint_frames_of_eth_with_trajectron() {

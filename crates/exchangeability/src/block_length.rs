@@ -15,15 +15,16 @@
 //! b      = (2 G^2 / ((4/3) g0^2))^{1/3} n^{1/3}
 //! ```
 //!
-//! [`automatic_block_length`] scales that by [`BLOCK_LENGTH_FACTOR`] (chosen from the size
-//! measurements in the crate's tests: the bootstrap-optimal length still leaves the test
-//! liberal, because every block edge breaks the dependence) and keeps it in `1..=n/4`, so at
-//! least four blocks are shuffled. For i.i.d. scores it is 1 or 2.
+//! [`automatic_block_length`] scales that by [`BLOCK_LENGTH_FACTOR`] and keeps it in
+//! `1..=n/4`, so at least four blocks are shuffled. For i.i.d. scores it is 1 or 2. The
+//! bootstrap-optimal length is a compromise: every block edge breaks the dependence, so longer
+//! blocks make the test less liberal, but fewer blocks leave the permutation little to shuffle
+//! (see `docs/exchangeability.md` for the measured size and power).
 
 use crate::error::ExchangeabilityError;
 
 /// The multiple of the Politis-White length that [`automatic_block_length`] returns.
-pub const BLOCK_LENGTH_FACTOR: f64 = 2.0;
+pub const BLOCK_LENGTH_FACTOR: f64 = 1.0;
 
 /// The Politis-White (2004/2009) block length of a series, before rounding (see the module
 /// docs); 1 for a constant series.
@@ -102,9 +103,9 @@ pub fn politis_white_block_length(x: &[f64]) -> Result<f64, ExchangeabilityError
 /// use cpnav_exchangeability::automatic_block_length;
 /// // a slowly varying (strongly dependent) series needs long blocks
 /// let smooth: Vec<f64> = (0..400).map(|t| (t as f64 / 40.0).sin()).collect();
-/// assert!(automatic_block_length(&smooth)? >= 20);
+/// assert!(automatic_block_length(&smooth)? >= 10);
 /// // no variation, no dependence: the shortest blocks
-/// assert_eq!(automatic_block_length(&[0.5; 100])?, 2);
+/// assert_eq!(automatic_block_length(&[0.5; 100])?, 1);
 /// # Ok::<(), cpnav_exchangeability::ExchangeabilityError>(())
 /// ```
 pub fn automatic_block_length(x: &[f64]) -> Result<usize, ExchangeabilityError> {
@@ -166,6 +167,6 @@ mod tests {
             politis_white_block_length(&[1.0, f64::NAN, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0]).is_err()
         );
         assert_eq!(politis_white_block_length(&[2.5; 50]).unwrap(), 1.0);
-        assert_eq!(automatic_block_length(&[2.5; 50]).unwrap(), 2);
+        assert_eq!(automatic_block_length(&[2.5; 50]).unwrap(), 1);
     }
 }

@@ -1,7 +1,7 @@
 //! `cpnav coverage`: per-horizon empirical coverage of calibration quantiles on test scores.
 
 use super::{fmt_opt, parse_miscoverage, print_json};
-use crate::cmd::calibrate::predict_error;
+use crate::cmd::source::predict_error;
 use crate::error::CliError;
 use cpnav_conformal::ScoreTable;
 use std::path::PathBuf;

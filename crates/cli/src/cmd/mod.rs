@@ -4,10 +4,12 @@ pub mod acp;
 pub mod calibrate;
 pub mod coverage;
 pub mod gate;
+pub mod online;
 pub mod plan;
 pub mod predict_eval;
 pub mod quantiles;
 pub mod rrt;
+pub mod source;
 
 use crate::error::CliError;
 use cpnav_conformal::Miscoverage;

@@ -1,7 +1,7 @@
 //! `cpnav predict-eval`: ADE/FDE (metres) of a predictor on a tracks file.
 
 use super::print_json;
-use crate::cmd::calibrate::predict_error;
+use crate::cmd::source::{predict_error, predictor_name};
 use crate::error::CliError;
 use cpnav_predict::{PredictorName, SampleSpec, Tracks, evaluate, samples};
 use std::path::PathBuf;
@@ -43,7 +43,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.observe < 2 || args.horizon == 0 {
         return Err(CliError::input("--observe must be >= 2 and --horizon >= 1"));
     }
-    let name: PredictorName = args.predictor.parse().map_err(predict_error)?;
+    let name: PredictorName = predictor_name(&args.predictor)?;
     let tracks = Tracks::read(&args.tracks).map_err(predict_error)?;
     let predictor = name.build(&args.tracks).map_err(predict_error)?;
     let spec = SampleSpec {

@@ -46,7 +46,7 @@
 //! `cpnav-exchangeability`; batch `k` is tested at level `alpha_gate / 2^k`, so under
 //! exchangeability the chance of ever switching is at most `alpha_gate`. The block length is
 //! the user's or chosen from the calibration scores' dependence
-//! (`cpnav_exchangeability::automatic_block_length`). While the split regions are in use the
+//! (`cpnav_exchangeability::automatic_block_length`, at most `W / 2`). While the split regions are in use the
 //! ACP regions learn in the shadow (against their own radii), so they are warm at the switch.
 //!
 //! ## Guarantees
@@ -73,6 +73,8 @@ pub enum AcpBase {
     Calibrated,
     /// The split-conformal quantile of every score known so far (calibration and feedback).
     Running,
+    /// The split-conformal quantile of the latest `n` known scores (calibration and feedback).
+    Window(usize),
     /// Set by the caller at every [`OnlineConformal::issue`] (the paper's `d_min(s_t)`).
     External,
 }
@@ -668,8 +670,11 @@ impl OnlineConformal {
         let block = match gate.block {
             Some(b) => b,
             None => {
+                // at least two blocks in every new batch, or the shuffle cannot move it
                 let b = cpnav_exchangeability::automatic_block_length(&calibration)
-                    .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?;
+                    .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?
+                    .min(gate.settings.window / 2)
+                    .max(1);
                 gate.block = Some(b);
                 b
             }

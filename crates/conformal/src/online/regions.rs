@@ -153,6 +153,8 @@ pub struct AcpRegion {
     log_lambda0: f64,
     calibration: Sorted,
     known: Sorted,
+    /// The latest known scores, oldest first (for [`AcpBase::Window`]).
+    recent: std::collections::VecDeque<f64>,
     steps: usize,
     errors: usize,
     /// Sum of the parts of `step (e - a)` that the clip removed.
@@ -193,6 +195,7 @@ impl AcpRegion {
             log_lambda0: s.lambda0.ln(),
             calibration: Sorted::default(),
             known: Sorted::default(),
+            recent: std::collections::VecDeque::new(),
             steps: 0,
             errors: 0,
             clipped: 0.0,
@@ -210,7 +213,25 @@ impl AcpRegion {
         match self.settings.base {
             AcpBase::Calibrated => self.calibration.quantile(self.target),
             AcpBase::Running => self.known.quantile(self.target),
+            AcpBase::Window(_) => {
+                let mut w = Sorted(self.recent.iter().copied().collect());
+                w.0.sort_by(f64::total_cmp);
+                w.quantile(self.target)
+            }
             AcpBase::External => external,
+        }
+    }
+
+    fn remember(&mut self, score: f64) {
+        match self.settings.base {
+            AcpBase::Running => self.known.insert(score),
+            AcpBase::Window(n) => {
+                self.recent.push_back(score);
+                while self.recent.len() > n.max(1) {
+                    self.recent.pop_front();
+                }
+            }
+            AcpBase::Calibrated | AcpBase::External => {}
         }
     }
 
@@ -269,12 +290,12 @@ impl OnlineRegion for AcpRegion {
         self.log_lambda = moved;
         self.steps += 1;
         self.errors += usize::from(e > 0.0);
-        self.known.insert(score);
+        self.remember(score);
         Ok(())
     }
     fn calibrate(&mut self, score: f64) {
         self.calibration.insert(score);
-        self.known.insert(score);
+        self.remember(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.calibration.0.clone()

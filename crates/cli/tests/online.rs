@@ -1,0 +1,208 @@
+//! End-to-end tests of `cpnav online` on real ETH/UCY streams, against an independent
+//! recount of the split rule ("only scores known at the sample's frame") from the library's
+//! calibration samples.
+
+mod common;
+
+use common::{cpnav, dataset};
+use cpnav_predict::{
+    ConstantVelocity, FrameSelection, PredictionSource, Tracks, calibration_scores,
+};
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = cpnav().args(args).assert().success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    assert_eq!(text.trim().lines().count(), 1, "{text}");
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn split_matches_an_independent_recount_on_hotel() {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let t = Tracks::read(&tracks).unwrap();
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let cal = calibration_scores(&t, source, 12, 10, FrameSelection::default()).unwrap();
+    let (n, w) = (cal.rows.len(), 200usize);
+    // oracle: r_j(h) = the ceil((m+1) 0.9)-th smallest of the warm-up scores known at f_j
+    let mut misses = [0usize; 12];
+    for j in w..n {
+        for (h, miss) in misses.iter_mut().enumerate() {
+            let mut known: Vec<f64> = (0..w)
+                .filter(|&i| cal.frames[i] + 10 * (h as i64 + 1) <= cal.frames[j])
+                .map(|i| cal.rows[i][h])
+                .collect();
+            known.sort_by(f64::total_cmp);
+            let rank = ((known.len() + 1) * 9).div_ceil(10);
+            let r = known.get(rank - 1).copied().unwrap_or(f64::INFINITY);
+            *miss += usize::from(cal.rows[j][h] > r);
+        }
+    }
+    let j = json(&[
+        "online",
+        "--tracks",
+        tracks.to_str().unwrap(),
+        "--predictor",
+        "cv",
+        "--miscoverage",
+        "0.1",
+        "--method",
+        "split",
+        "--warmup",
+        "200",
+        "--json",
+    ]);
+    assert_eq!(j["method"], "split");
+    assert_eq!(j["samples"], n);
+    assert_eq!(j["scored"], n - w);
+    assert_eq!(j["miscoverage"], 0.1);
+    assert!(j["switched_at"].is_null());
+    for (h, &miss) in misses.iter().enumerate() {
+        let want = miss as f64 / (n - w) as f64;
+        let got = j["realized"][h].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-12, "h{}: {got} vs {want}", h + 1);
+    }
+    // HOTEL drifts: the fixed quantile under-covers the second part of the stream
+    assert!(j["realized"][11].as_f64().unwrap() > 0.15);
+}
+
+#[test]
+fn adaptive_methods_track_the_target_where_split_drifts() {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    for (method, step) in [("aci", "0.05"), ("acp", "0.05"), ("pid", "0.05")] {
+        let j = json(&[
+            "online",
+            "--tracks",
+            tracks.to_str().unwrap(),
+            "--predictor",
+            "cv",
+            "--miscoverage",
+            "0.1",
+            "--method",
+            method,
+            "--step-size",
+            step,
+            "--warmup",
+            "222",
+            "--json",
+        ]);
+        for h in 0..12 {
+            let r = j["realized"][h].as_f64().unwrap();
+            assert!((r - 0.1).abs() < 0.04, "{method} h{}: {r}", h + 1);
+        }
+        assert_eq!(j["infinite"].as_array().unwrap().len(), 12);
+        assert_eq!(j["mean_radius"].as_array().unwrap().len(), 12);
+    }
+}
+
+#[test]
+fn the_gate_switches_on_drifting_hotel_and_reports_where() {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let j = json(&[
+        "online",
+        "--tracks",
+        tracks.to_str().unwrap(),
+        "--predictor",
+        "cv",
+        "--miscoverage",
+        "0.1",
+        "--method",
+        "gate",
+        "--warmup",
+        "222",
+        "--block",
+        "1",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    // with blocks of 1 (the plain permutation test) the first batch of 50 rejects; the
+    // automatic block length of HOTEL's strongly dependent scores (25) keeps split
+    let sw = j["switched_at"]
+        .as_u64()
+        .expect("the gate switches on HOTEL");
+    assert!(sw > 222, "{sw}");
+    assert!(j["gate"]["tests"].as_u64().unwrap() >= 1);
+    // same seed, same bytes
+    let again = json(&[
+        "online",
+        "--tracks",
+        tracks.to_str().unwrap(),
+        "--predictor",
+        "cv",
+        "--miscoverage",
+        "0.1",
+        "--method",
+        "gate",
+        "--warmup",
+        "222",
+        "--block",
+        "1",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(j, again);
+}
+
+#[test]
+fn bad_options_exit_2_naming_the_option() {
+    let tracks = dataset("eth-ucy/biwi_eth.txt");
+    let t = tracks.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--miscoverage", "1.5", "--method", "aci"],
+            "--miscoverage",
+        ),
+        (
+            vec![
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "acp",
+                "--step-size",
+                "0",
+            ],
+            "--step-size",
+        ),
+        (
+            vec![
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "aci",
+                "--warmup",
+                "100000",
+            ],
+            "--warmup",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "kalman"],
+            "--method",
+        ),
+        (
+            vec![
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "gate",
+                "--gate-horizon",
+                "13",
+            ],
+            "--gate-horizon",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "gate", "--block", "0"],
+            "--block",
+        ),
+    ] {
+        let mut full = vec!["online", "--tracks", t, "--predictor", "cv"];
+        full.extend(args);
+        let out = cpnav().args(&full).assert().code(2);
+        let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+        assert!(err.contains(needle), "{full:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+}
