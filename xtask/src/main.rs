@@ -2,6 +2,7 @@
 
 mod ci;
 mod coverage;
+mod crossing_eval;
 mod meta;
 mod repro;
 mod repro_sipp;
@@ -33,6 +34,8 @@ enum Task {
     Repro(repro::Args),
     /// ACP-RRT vs baseline RRT over many seeds, and coverage under shift (results/rrt-eval.json).
     RrtEval(rrt_eval::Args),
+    /// ACP-RRT with and without the gate vs the baseline on the crossing family.
+    CrossingEval(crossing_eval::Args),
     /// The ACP-RRT figures (tree frames, confidence curves) for one seed, under results/.
     RrtFigure(rrt_figure::Args),
     /// Train the five leave-one-scene-out Seq2Seq LSTMs into datasets/models/.
@@ -62,6 +65,7 @@ fn main() -> Result<()> {
         Task::Repro(args) => repro::run(args),
         Task::RrtEval(args) => rrt_eval::run(args),
         Task::RrtFigure(args) => rrt_figure::run(args),
+        Task::CrossingEval(args) => crossing_eval::run(args),
         Task::TrainPredictor(args) => train_predictor::run(args),
         Task::PredictReport(args) => predict_report::run(args),
     }

@@ -10,8 +10,7 @@
 
 use anyhow::{Context, Result};
 use cpnav_sampling::{
-    ConstantVelocity, PlannerKind, RunOptions, RunReport, load_scenario, run_closed_loop,
-    run_conformal_stream,
+    PlannerKind, RunOptions, RunReport, load_scenario, run_closed_loop, run_conformal_stream,
 };
 use rayon::prelude::*;
 use serde_json::json;
@@ -63,6 +62,15 @@ fn summary(reports: &[RunReport]) -> serde_json::Value {
         "mean_steps_when_reached": mean(reports.iter().filter(|r| r.reached).map(|r| r.steps as f64)),
         "mean_min_clearance": mean(reports.iter().map(|r| r.min_clearance)),
         "gate_switch_rate": frac(&|r| r.gate.switched_at.is_some()),
+        "steps_by_guarantee": {
+            "full": mean(reports.iter().map(|r| r.guarantees.full as f64)),
+            "wait": mean(reports.iter().map(|r| r.guarantees.wait as f64)),
+            "degraded": mean(reports.iter().map(|r| r.guarantees.degraded as f64)),
+            "escape": mean(reports.iter().map(|r| r.guarantees.escape as f64)),
+            "stuck": mean(reports.iter().map(|r| r.guarantees.stuck as f64)),
+            "posthoc_failed": mean(reports.iter().map(|r| r.guarantees.posthoc_failed as f64)),
+        },
+        "realized_miscoverage_used": mean(reports.iter().filter_map(|r| r.miscoverage.used.pooled)),
         "mean_replan_ms": mean(reports.iter().filter_map(|r| r.replan_time.as_ref().map(|t| t.mean_ms))),
         "avg_node_confidence_curve": curve(&|r, t| r.avg_node_confidence.get(t).copied().flatten()),
         "next_step_confidence_curve": curve(&|r, t| r.next_step_confidence.get(t).copied()),
@@ -93,14 +101,8 @@ pub fn run(args: Args) -> Result<()> {
             (0..args.seeds)
                 .into_par_iter()
                 .map(|seed| {
-                    run_closed_loop(
-                        &scenario,
-                        kind,
-                        seed,
-                        &ConstantVelocity,
-                        RunOptions::default(),
-                    )
-                    .map_err(|e| anyhow::anyhow!("seed {seed}: {e}"))
+                    run_closed_loop(&scenario, kind, seed, RunOptions::default())
+                        .map_err(|e| anyhow::anyhow!("seed {seed}: {e}"))
                 })
                 .collect::<Result<Vec<_>>>()
         })?;
@@ -118,13 +120,8 @@ pub fn run(args: Args) -> Result<()> {
         (0..args.stream_seeds)
             .into_par_iter()
             .map(|seed| {
-                run_conformal_stream(
-                    &scenario,
-                    10_000 + seed,
-                    args.stream_steps,
-                    &ConstantVelocity,
-                )
-                .map_err(|e| anyhow::anyhow!("stream seed {seed}: {e}"))
+                run_conformal_stream(&scenario, 10_000 + seed, args.stream_steps)
+                    .map_err(|e| anyhow::anyhow!("stream seed {seed}: {e}"))
             })
             .collect::<Result<Vec<_>>>()
     })?;
@@ -134,23 +131,26 @@ pub fn run(args: Args) -> Result<()> {
             .map(|k| mean(streams.iter().filter_map(|(m, _)| pick(m, k))))
             .collect::<Vec<_>>()
     };
-    let acp = per_horizon(&|m, k| m.acp[k]);
-    let cal = per_horizon(&|m, k| m.calibrated_only[k]);
-    let active = per_horizon(&|m, k| m.active[k]);
+    let acp = per_horizon(&|m, k| m.issued.realized[k]);
+    let cal = per_horizon(&|m, k| m.calibrated_only.realized[k]);
+    let active = per_horizon(&|m, k| m.used.realized[k]);
     let target = scenario.miscoverage.value();
+    let targets = cpnav_sampling::horizon_targets(&scenario.schedule, h)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let worst = |v: &[Option<f64>]| {
         v.iter()
-            .flatten()
-            .map(|x| (x - target).abs())
+            .zip(&targets)
+            .filter_map(|(x, t)| x.map(|x| (x - t.value()).abs()))
             .fold(0.0_f64, f64::max)
     };
     let coverage = json!({
         "target_miscoverage": target,
         "seeds": args.stream_seeds,
         "steps": args.stream_steps,
-        "pooled_acp": mean(streams.iter().filter_map(|(m, _)| m.pooled[2])),
-        "pooled_calibrated_only": mean(streams.iter().filter_map(|(m, _)| m.pooled[1])),
-        "pooled_active": mean(streams.iter().filter_map(|(m, _)| m.pooled[0])),
+        "horizon_targets": targets.iter().map(|t| t.value()).collect::<Vec<_>>(),
+        "pooled_acp": mean(streams.iter().filter_map(|(m, _)| m.issued.pooled)),
+        "pooled_calibrated_only": mean(streams.iter().filter_map(|(m, _)| m.calibrated_only.pooled)),
+        "pooled_active": mean(streams.iter().filter_map(|(m, _)| m.used.pooled)),
         "max_abs_gap_acp_over_horizons": worst(&acp),
         "max_abs_gap_calibrated_over_horizons": worst(&cal),
         "gate_switch_rate": streams.iter().filter(|(_, g)| g.switched_at.is_some()).count() as f64

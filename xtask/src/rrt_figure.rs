@@ -9,8 +9,7 @@
 
 use anyhow::{Result, anyhow};
 use cpnav_sampling::{
-    ConstantVelocity, PlannerKind, RunOptions, RunReport, StaticShape, load_scenario,
-    run_closed_loop,
+    PlannerKind, RunOptions, RunReport, StaticShape, load_scenario, run_closed_loop,
 };
 use plotters::prelude::*;
 use std::path::PathBuf;
@@ -72,23 +71,12 @@ pub fn run(args: Args) -> Result<()> {
     let options = RunOptions {
         timings: false,
         snapshots: true,
+        record_predictions: false,
     };
-    let acp = run_closed_loop(
-        &scenario,
-        PlannerKind::AcpRrt,
-        args.seed,
-        &ConstantVelocity,
-        options,
-    )
-    .map_err(|e| anyhow!("{e}"))?;
-    let rrt = run_closed_loop(
-        &scenario,
-        PlannerKind::Rrt,
-        args.seed,
-        &ConstantVelocity,
-        options,
-    )
-    .map_err(|e| anyhow!("{e}"))?;
+    let acp = run_closed_loop(&scenario, PlannerKind::AcpRrt, args.seed, options)
+        .map_err(|e| anyhow!("{e}"))?;
+    let rrt = run_closed_loop(&scenario, PlannerKind::Rrt, args.seed, options)
+        .map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(&args.out)?;
     let b = *scenario.world.bounds();
 

@@ -35,7 +35,7 @@ fn json_report_has_the_documented_fields() {
                 "--planner",
                 planner,
                 "--seed",
-                "5",
+                "4",
                 "--json",
             ])
             .output()
@@ -68,11 +68,50 @@ fn json_report_has_the_documented_fields() {
             v["next_step_confidence"].as_array().expect("array").len(),
             steps
         );
-        assert_eq!(
-            v["miscoverage"]["active"].as_array().expect("array").len(),
-            50
-        );
+        let used = &v["miscoverage"]["used"];
+        assert_eq!(used["realized"].as_array().expect("array").len(), 50);
         assert!(v["replan_time"]["median_ms"].as_f64().expect("ms") >= 0.0);
+        // values: the log agrees with the summary
+        let log = v["log"].as_array().expect("log");
+        assert_eq!(log.len(), steps);
+        let collisions = log.iter().filter(|s| s["collision"] == true).count();
+        assert_eq!(v["collisions"].as_u64(), Some(collisions as u64));
+        assert_eq!(
+            v["success"],
+            v["reached"].as_bool() == Some(true) && collisions == 0
+        );
+        let g = &v["guarantees"];
+        let total: u64 = g
+            .as_object()
+            .expect("counts")
+            .values()
+            .map(|x| x.as_u64().unwrap())
+            .sum();
+        assert_eq!(total as usize, steps);
+        // the used regions' misses per horizon are a rate of the scored predictions
+        for (r, (m, n)) in used["realized"].as_array().unwrap().iter().zip(
+            used["misses"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(used["scored"].as_array().unwrap()),
+        ) {
+            let (m, n) = (m.as_f64().unwrap(), n.as_f64().unwrap());
+            if n > 0.0 {
+                assert!((r.as_f64().unwrap() - m / n).abs() < 1e-12);
+            }
+        }
+        if planner == "acp-rrt" {
+            // seed 4 of the paper scenario: the gate rejects at the end of its batch of 8
+            assert_eq!(v["gate"]["switched_at"], 8);
+            assert_eq!(v["gate"]["tests"], 1);
+            assert_eq!(v["reached"], true);
+            assert_eq!(v["collisions"], 0);
+        } else {
+            assert!(v["gate"]["switched_at"].is_null());
+            // the baseline plans on the raw predictions: its used regions have radius 0
+            assert!(used["pooled"].as_f64().unwrap() > 0.9);
+        }
     }
 }
 

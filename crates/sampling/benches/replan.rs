@@ -1,10 +1,11 @@
 //! One ACP-RRT replan on the paper's setup (H = 50, three moving obstacles): predict the
-//! obstacles, compute the 50 conformal radii at the scheduled confidences, grow the tree with
+//! obstacles (constant velocity), take the 50 conformal radii at the scheduled confidences, grow the tree with
 //! the scenario's iteration budget (1500). Target: median <= 5 ms.
 
+use cpnav_predict::{ConstantVelocity, Predictor};
 use cpnav_sampling::{
-    ConformalState, ConstantVelocity, IterationBudget, ObstaclePredictor, PlanStatus,
-    PredictedObstacle, Problem, load_scenario, plan, rng_from_seed, simulate_obstacles,
+    ConformalLayer, IterationBudget, PlanStatus, PredictedObstacle, Problem, load_scenario, plan,
+    rng_from_seed, simulate_obstacles,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -15,16 +16,26 @@ fn replan(c: &mut Criterion) {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
     let scenario = load_scenario(&path).expect("scenario");
     let h = scenario.planner.horizon;
-    let truth = simulate_obstacles(&scenario, 1);
-    let state = ConformalState::new(
+    let truth = simulate_obstacles(&scenario, 1, scenario.max_steps);
+    let mut layer = ConformalLayer::new(
         &scenario.calibration,
+        &scenario.schedule,
         h,
         scenario.miscoverage,
         &scenario.acp,
         None,
     )
-    .expect("state");
+    .expect("layer");
     let t = 0;
+    let raw: Vec<Vec<[f64; 2]>> = truth
+        .iter()
+        .map(|tr| {
+            ConstantVelocity
+                .predict(tr.history_until(t), h)
+                .expect("cv")
+        })
+        .collect();
+    let radii = layer.issue(t, scenario.start, &raw).expect("radii");
     let mut group = c.benchmark_group("replan");
     group.bench_function("acp_rrt_h50_3obstacles", |b| {
         let mut seed = 0u64;
@@ -36,15 +47,16 @@ fn replan(c: &mut Criterion) {
                 .zip(&truth)
                 .map(|(o, tr)| {
                     let mut positions = vec![tr.at(t)];
-                    positions.extend(ConstantVelocity.predict(tr.history_until(t), h));
+                    positions.extend(
+                        ConstantVelocity
+                            .predict(tr.history_until(t), h)
+                            .expect("cv"),
+                    );
                     PredictedObstacle {
                         radius: o.radius,
                         positions,
                     }
                 })
-                .collect();
-            let radii: Vec<f64> = (1..=h)
-                .map(|k| state.radius(k, scenario.schedule.at((k - 1) as f64)))
                 .collect();
             let problem = Problem {
                 world: &scenario.world,

@@ -58,6 +58,9 @@ pub enum SamplingError {
     /// An error of the exchangeability gate.
     #[error("exchangeability gate: {0}")]
     Gate(String),
+    /// A predictor that cannot be built or fails (names the predictor and the step).
+    #[error("predictor {0}")]
+    Predictor(String),
     /// A geometric query that parry does not support for the given shapes.
     #[error("geometry query unsupported: {0}")]
     Geometry(String),

@@ -11,25 +11,29 @@
 //!   (a polygon can come from a URDF's collision geometry, [`footprint_from_urdf_file`])
 //!   with maximum speed `v_max`.
 //! - **Moving obstacles** ([`MovingObstacle`]): scripted, noisy constant velocity with an
-//!   optional distribution [`Shift`] (more noise, sudden turns), or replayed ETH/UCY tracks;
-//!   a predictor ([`ObstaclePredictor`], [`ConstantVelocity`]) forecasts them every step.
-//! - **Conformal state** ([`ConformalState`], Sec. 3.2.1): calibrated radii from the
-//!   calibration scores until the exchangeability gate ([`ScoreGate`], backed by
-//!   `cpnav-exchangeability`) rejects, then calibration-free ACP, one
-//!   [`cpnav_conformal::AdaptiveCp`] per horizon and confidence level:
+//!   optional distribution [`Shift`] (more noise, sudden turns), or replayed ETH/UCY tracks.
+//!   They are forecast by the predictors of `cpnav-predict` (constant velocity, the
+//!   least-squares line, the shipped Seq2Seq LSTM) or by a predictions CSV, chosen by the
+//!   scenario ([`PredictorChoice`]).
+//! - **Conformal layer** ([`ConformalLayer`], Sec. 3.2.1): one online region per horizon `k`
+//!   at the schedule's confidence `c(k - 1)`, on `cpnav_conformal::online`: calibrated radii
+//!   until the exchangeability gate rejects, then calibration-free ACP
 //!   ```text
-//!   lambda_{t+1} = clamp(lambda_t exp(kappa (e_t - a))),   radius = lambda_t * base_scale * k
+//!   r_k = lambda_k * base_k,   lambda_k <- clip(lambda_k exp(kappa (e - (1 - c(k - 1)))))
 //!   ```
+//!   with `e` the error of the radius issued `k` steps earlier (delayed feedback).
 //! - **ACP-RRT** ([`plan`], Algorithm 1): a space-time-confidence tree `(x, t, c)` with
-//!   `t_new = t_near + |x_new - x_near| / v_max` and the schedule ([`ConfidenceSchedule`])
+//!   `t_new = t_near + |x_new - x_near| / v_max`, checked waits, committed partial branches,
+//!   and the schedule ([`ConfidenceSchedule`])
 //!   ```text
 //!   c(t) = c_end + (c_start - c_end) (1 - t / H)
 //!   ```
 //!   every motion checked exactly against the predicted obstacles inflated by the conformal
 //!   radius of its horizon ([`motion_is_valid`]).
-//! - **Receding horizon** ([`run_closed_loop`]): plan over `H`, execute one step, observe,
-//!   score, update, replan; [`PlannerKind::Rrt`] is the baseline that plans on the raw
-//!   predictions and checks confidence only afterwards.
+//! - **Receding horizon** ([`run_closed_loop`]): predict, issue radii, plan over `H`, execute
+//!   one step, observe, score, feed back, replan; every step records its [`Guarantee`] (full,
+//!   wait, degraded with its scale, escape) and the radii it used; [`PlannerKind::Rrt`] is the
+//!   baseline that plans on the raw predictions and checks confidence only afterwards.
 //! - **Scenario files** ([`load_scenario`], `docs/rrt-scenario.md`).
 //!
 //! ## Example
@@ -58,39 +62,44 @@
 
 mod calibration;
 mod closed_loop;
+mod conformal;
+mod crossing;
 mod error;
-mod gate;
 mod obstacles;
-mod predict;
 mod robot;
 mod rrt;
 mod scenario;
 mod schedule;
 mod termination;
-mod uncertainty;
 mod world;
 
 pub use calibration::simulate_calibration;
-pub use closed_loop::{
-    FALLBACK_SCALES, GateReport, GateSettings, PlannerKind, PlannerSettings, RunOptions, RunReport,
-    Scenario, Snapshot, StepRecord, TimingReport, run_closed_loop, run_closed_loop_with_gate,
-    run_conformal_stream, scenario_gate, simulate_obstacles,
+pub use closed_loop::report::{
+    GateReport, Guarantee, GuaranteeCounts, RunReport, Snapshot, StepRecord, TimingReport,
 };
+pub use closed_loop::scenario::{
+    DEFAULT_FALLBACK, Fallback, GateSpec, PlannerKind, PlannerSettings, PredictorChoice, Scenario,
+};
+pub use closed_loop::{RunOptions, run_closed_loop, run_conformal_stream, simulate_obstacles};
+pub use conformal::{
+    AcpConfig, BaseKind, ConformalLayer, CpMode, HorizonMiscoverage, MiscoverageReport,
+    horizon_targets,
+};
+pub use crossing::{crossing_scenario, crossing_scenario_text};
 pub use error::{Result, SamplingError};
-pub use gate::{exchangeability_gate, status_of};
-pub use obstacles::{MovingObstacle, ObstacleMotion, Shift, TrueTrajectory, read_track};
-pub use predict::{ConstantVelocity, ObstaclePredictor};
+pub use obstacles::{
+    MovingObstacle, ObstacleMotion, ReplaySource, Shift, TrueTrajectory, replay_track,
+};
 pub use robot::{CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file};
 pub use rrt::{
     ESCAPE_HEADINGS, Goal, Node, Plan, PlanStatus, PredictedObstacle, Problem, RrtConfig,
     escape_step, motion_avoids_predictions, motion_is_kinematic, motion_is_valid, plan,
 };
-pub use scenario::{load_scenario, parse_scenario};
+pub use scenario::{
+    MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, load_scenario, parse_scenario,
+};
 pub use schedule::ConfidenceSchedule;
 pub use termination::{Either, IterationBudget, Termination, WallTime};
-pub use uncertainty::{
-    AcpConfig, ConformalState, CpMode, GateStatus, MiscoverageReport, ScoreGate,
-};
 pub use world::{
     Bounds, StaticObstacle, StaticShape, World, convex_polygon, distance, lerp,
     point_segment_distance,

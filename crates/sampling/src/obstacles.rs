@@ -10,7 +10,7 @@
 //!   the velocity rotates by a uniform angle in `[-turn_deg, turn_deg]`): the distribution
 //!   shift that breaks exchangeability with calibration data taken before it;
 //! - **replay**: a recorded pedestrian track (ETH/UCY `frame ped x y`, one sample per 10
-//!   frames), scaled and shifted into the world.
+//!   frames, read by `cpnav_predict::Tracks`), scaled and shifted into the world.
 //!
 //! [`TrueTrajectory`] stores the realised positions from `t = -history` on, so predictors have
 //! a past at `t = 0`; between integer steps the obstacle moves on a straight line.
@@ -62,6 +62,8 @@ pub enum ObstacleMotion {
         positions: Vec<Point2>,
         /// How many of them lie before `t = 0`.
         history_len: usize,
+        /// Where it comes from (for external predictions of the same pedestrian).
+        source: Option<ReplaySource>,
     },
 }
 
@@ -201,6 +203,7 @@ impl MovingObstacle {
             ObstacleMotion::Replay {
                 positions,
                 history_len,
+                ..
             } => (0..total)
                 .map(|k| {
                     let i = (k as i64 - history as i64 + *history_len as i64)
@@ -256,83 +259,76 @@ impl MovingObstacle {
     }
 }
 
-/// Reads one pedestrian's track from an ETH/UCY file (`frame ped x y`, whitespace separated).
+/// Where a replayed track comes from: the pedestrian, the frame id of `t = 0`, and the map
+/// `p -> scale * p + offset` into the world (external predictions of the same pedestrian are
+/// mapped the same way).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ReplaySource {
+    /// Pedestrian id.
+    pub ped: i64,
+    /// Frame id of `t = 0`.
+    pub frame_start: i64,
+    /// Frame-id step per time step (10 in ETH/UCY).
+    pub frame_step: i64,
+    /// Scale of the map into the world.
+    pub scale: f64,
+    /// Offset of the map into the world.
+    pub offset: Point2,
+}
+
+impl ReplaySource {
+    /// The frame id of step `t`.
+    pub fn frame(&self, t: i64) -> i64 {
+        self.frame_start + self.frame_step * t
+    }
+
+    /// Maps a position of the tracks into the world.
+    pub fn map(&self, p: Point2) -> Point2 {
+        [
+            self.scale * p[0] + self.offset[0],
+            self.scale * p[1] + self.offset[1],
+        ]
+    }
+}
+
+/// One pedestrian's track from ETH/UCY tracks (read with `cpnav_predict::Tracks`).
 ///
 /// Returns the positions at frames `frame_start + 10 k` for `k = -history ..` as long as the
-/// pedestrian is present, each mapped by `p -> scale * p + offset`, and how many lie before
-/// `frame_start`.
+/// pedestrian is present, each mapped by `source`, and how many lie before `frame_start`.
 ///
 /// # Errors
-/// [`SamplingError::Tracks`] for an unreadable file, a malformed line, or a pedestrian absent
-/// at `frame_start`.
-pub fn read_track(
-    path: &Path,
-    ped: i64,
-    frame_start: i64,
+/// [`SamplingError::Tracks`] for a pedestrian absent at `frame_start`.
+pub fn replay_track(
+    tracks: &cpnav_predict::Tracks,
+    file: &Path,
+    source: &ReplaySource,
     history: usize,
-    scale: f64,
-    offset: Point2,
 ) -> Result<(Vec<Point2>, usize)> {
-    let err = |line: usize, reason: String| SamplingError::Tracks {
-        file: path.to_path_buf(),
-        line,
-        reason,
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| err(0, e.to_string()))?;
-    let mut by_frame = std::collections::BTreeMap::new();
-    for (i, line) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let cols: Vec<&str> = line.split_whitespace().collect();
-        if cols.len() != 4 {
-            return Err(err(
-                line_no,
-                format!("expected 4 columns, found {}", cols.len()),
-            ));
-        }
-        let num = |c: usize| -> Result<f64> {
-            cols[c]
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        line_no,
-                        format!("column {}: {:?} is not a finite number", c + 1, cols[c]),
-                    )
-                })
-        };
-        let (frame, id, x, y) = (num(0)?, num(1)?, num(2)?, num(3)?);
-        if id as i64 == ped {
-            by_frame.insert(
-                frame.round() as i64,
-                [scale * x + offset[0], scale * y + offset[1]],
-            );
-        }
-    }
-    if !by_frame.contains_key(&frame_start) {
-        return Err(err(
-            0,
-            format!("pedestrian {ped} is not present at frame {frame_start}"),
-        ));
+    let at = |f: i64| tracks.position(source.ped, f);
+    if at(source.frame_start).is_none() {
+        return Err(SamplingError::Tracks {
+            file: file.to_path_buf(),
+            line: 0,
+            reason: format!(
+                "pedestrian {} is not present at frame {}",
+                source.ped, source.frame_start
+            ),
+        });
     }
     let mut before = Vec::new();
     for k in 1..=history as i64 {
-        match by_frame.get(&(frame_start - 10 * k)) {
-            Some(&p) => before.push(p),
+        match at(source.frame(-k)) {
+            Some(p) => before.push(source.map(p)),
             None => break,
         }
     }
     before.reverse();
     let history_len = before.len();
     let mut positions = before;
-    let mut f = frame_start;
-    while let Some(&p) = by_frame.get(&f) {
-        positions.push(p);
-        f += 10;
+    let mut t = 0;
+    while let Some(p) = at(source.frame(t)) {
+        positions.push(source.map(p));
+        t += 1;
     }
     Ok((positions, history_len))
 }

@@ -12,6 +12,25 @@
 //! add (x_new, t_new, c_new) if the motion is valid; stop when x_new is in the goal region
 //! ```
 //!
+//! Two additions make the tree able to give way (without them a full-speed-only tree among
+//! inflated obstacles shrinks to a few nodes and its best partial branch runs into a crossing
+//! obstacle's path):
+//!
+//! - **Waits.** When the extension from `x_near` fails, it is retried from the end of
+//!   `x_near`'s chain of waits, and if that fails too a wait `(x_near, t_near + 1)` is added
+//!   when standing still for one step is valid. Waits are motions like any other (checked
+//!   against the inflated predictions), so the tree can stop and let an obstacle pass.
+//! - **Committed partial branches** (optional, `commit > 0`). When the budget ends before the
+//!   goal, the chosen node is the one nearest the goal among those whose time is at least
+//!   `min(commit, deepest time in the tree)`. The default is 0 (the nearest node that lasts a
+//!   step): with waits in the tree the greedy branch no longer runs into a crossing, while a
+//!   positive commitment makes the robot retreat whenever the radii grow fast with the
+//!   horizon (measured on the crossing family, `docs/rrt-scenario.md`).
+//!
+//! Every returned path lasts at least one step (the step the closed loop executes): a goal
+//! node or partial end reached before `t = 1` is extended by a checked wait to `t = 1`, or not
+//! used.
+//!
 //! A motion `(x_a, t_a) -> (x_b, t_b)` is valid ([`motion_is_valid`]) when time goes forward,
 //! the speed is at most `v_max`, `t_b <= H`, the swept footprint misses every static obstacle
 //! and stays in bounds, and at every instant it keeps clear of every predicted obstacle
@@ -120,6 +139,10 @@ pub struct RrtConfig {
     pub step: f64,
     /// Probability of sampling the goal region.
     pub goal_bias: f64,
+    /// Whether the tree may wait in place (see the module docs).
+    pub waits: bool,
+    /// The time depth a partial branch should reach (steps, see the module docs).
+    pub commit: f64,
 }
 
 impl Default for RrtConfig {
@@ -127,6 +150,8 @@ impl Default for RrtConfig {
         Self {
             step: 1.0,
             goal_bias: 0.1,
+            waits: true,
+            commit: 0.0,
         }
     }
 }
@@ -264,6 +289,8 @@ pub fn plan(
     if problem.goal.contains(problem.start) {
         reached = Some(0);
     }
+    // the wait child of each node (a chain of waits at one position)
+    let mut wait_child: Vec<Option<usize>> = vec![None];
     while reached.is_none() && !termination.should_stop(iterations) {
         iterations += 1;
         let x_rand = if rng.random_bool(config.goal_bias.clamp(0.0, 1.0)) {
@@ -283,59 +310,58 @@ pub fn plan(
             .query(&x_rand)
             .nearest_one::<SquaredEuclidean<f64>>()
             .execute();
-        let near_idx = nearest.item as usize;
-        let near = nodes[near_idx];
-        let d = distance(near.x, x_rand);
+        let mut from = nearest.item as usize;
+        let d = distance(nodes[from].x, x_rand);
         if d.is_nan() || d <= 1e-12 {
             continue;
         }
-        let x_new = if d <= config.step {
-            x_rand
-        } else {
-            lerp(near.x, x_rand, config.step / d)
-        };
-        let t_new = near.t + distance(near.x, x_new) / problem.v_max;
-        if t_new > horizon {
-            continue;
-        }
-        if !motion_is_valid(problem, (near.x, near.t), (x_new, t_new)) {
-            continue;
-        }
-        let idx = nodes.len();
-        nodes.push(Node {
-            x: x_new,
-            t: t_new,
-            c: problem.schedule.at(t_new),
-            parent: Some(near_idx),
-        });
-        if tree.add(&x_new, idx as u32).is_err() {
-            // the k-d tree refused the point (e.g. a full bucket of duplicates): keep the
-            // node in the arena, it just cannot be a nearest neighbour
-        }
-        if problem.goal.contains(x_new) {
-            reached = Some(idx);
+        loop {
+            let near = nodes[from];
+            let x_new = if d <= config.step {
+                x_rand
+            } else {
+                lerp(near.x, x_rand, config.step / d)
+            };
+            let t_new = near.t + distance(near.x, x_new) / problem.v_max;
+            if t_new <= horizon && motion_is_valid(problem, (near.x, near.t), (x_new, t_new)) {
+                let idx = push_node(&mut nodes, &mut tree, problem, x_new, t_new, from);
+                wait_child.push(None);
+                if problem.goal.contains(x_new) && lasts_a_step(problem, &mut nodes, idx) {
+                    reached = Some(nodes.len() - 1);
+                }
+                break;
+            }
+            if !config.waits {
+                break;
+            }
+            match wait_child[from] {
+                Some(c) => from = c,
+                None => {
+                    let t_wait = near.t + 1.0;
+                    if t_wait <= horizon
+                        && motion_is_valid(problem, (near.x, near.t), (near.x, t_wait))
+                    {
+                        let idx = push_node(&mut nodes, &mut tree, problem, near.x, t_wait, from);
+                        wait_child.push(None);
+                        wait_child[from] = Some(idx);
+                    }
+                    break;
+                }
+            }
         }
     }
     let (status, end) = match reached {
         Some(i) => (PlanStatus::ReachedGoal, i),
-        None if nodes.len() == 1 => {
-            if let Some(e) = escape_step(problem) {
-                nodes.push(e);
-                (PlanStatus::NoMotion, 1)
-            } else {
-                (PlanStatus::NoMotion, 0)
-            }
-        }
-        None => {
-            let best = (1..nodes.len())
-                .min_by(|&i, &j| {
-                    let di = distance(nodes[i].x, problem.goal.center);
-                    let dj = distance(nodes[j].x, problem.goal.center);
-                    di.total_cmp(&dj).then(nodes[i].t.total_cmp(&nodes[j].t))
-                })
-                .unwrap_or(0);
-            (PlanStatus::Partial, best)
-        }
+        None => match best_partial(problem, config, &mut nodes) {
+            Some(i) => (PlanStatus::Partial, i),
+            None => match escape_step(problem) {
+                Some(e) => {
+                    nodes.push(e);
+                    (PlanStatus::NoMotion, nodes.len() - 1)
+                }
+                None => (PlanStatus::NoMotion, 0),
+            },
+        },
     };
     let mut path = vec![end];
     let mut cur = end;
@@ -350,6 +376,75 @@ pub fn plan(
         path,
         iterations,
     }
+}
+
+/// Adds a node to the arena and the k-d tree; returns its index.
+fn push_node(
+    nodes: &mut Vec<Node>,
+    tree: &mut MutableKdTree<f64, 2>,
+    problem: &Problem<'_>,
+    x: Point2,
+    t: f64,
+    parent: usize,
+) -> usize {
+    let idx = nodes.len();
+    nodes.push(Node {
+        x,
+        t,
+        c: problem.schedule.at(t),
+        parent: Some(parent),
+    });
+    if tree.add(&x, idx as u32).is_err() {
+        // the k-d tree refused the point (a full bucket of duplicates, e.g. a long chain of
+        // waits): the node stays in the arena, it just cannot be a nearest neighbour
+    }
+    idx
+}
+
+/// Whether the path to `idx` lasts at least one step: true if `t >= 1`, or if standing at the
+/// node until `t = 1` is valid, in which case that wait is appended (its index is then the
+/// last of the arena).
+fn lasts_a_step(problem: &Problem<'_>, nodes: &mut Vec<Node>, idx: usize) -> bool {
+    let n = nodes[idx];
+    let one = 1.0_f64.min(problem.horizon() as f64);
+    if n.t >= one - 1e-12 {
+        return true;
+    }
+    if motion_is_valid(problem, (n.x, n.t), (n.x, one)) {
+        nodes.push(Node {
+            x: n.x,
+            t: one,
+            c: problem.schedule.at(one),
+            parent: Some(idx),
+        });
+        return true;
+    }
+    false
+}
+
+/// The end of the partial branch (see the module docs), or `None` when no node but the root
+/// lasts a step.
+fn best_partial(problem: &Problem<'_>, config: &RrtConfig, nodes: &mut Vec<Node>) -> Option<usize> {
+    let deepest = nodes.iter().map(|n| n.t).fold(0.0, f64::max);
+    let depth = config.commit.min(deepest);
+    let mut order: Vec<usize> = (1..nodes.len())
+        .filter(|&i| nodes[i].t >= depth - 1e-12)
+        .collect();
+    order.sort_by(|&i, &j| {
+        let di = distance(nodes[i].x, problem.goal.center);
+        let dj = distance(nodes[j].x, problem.goal.center);
+        di.total_cmp(&dj).then(nodes[j].t.total_cmp(&nodes[i].t))
+    });
+    for i in order {
+        if lasts_a_step(problem, nodes, i) {
+            return Some(if nodes[i].t >= 1.0 - 1e-12 {
+                i
+            } else {
+                nodes.len() - 1
+            });
+        }
+    }
+    None
 }
 
 /// Number of headings tried by [`escape_step`] (plus standing still).

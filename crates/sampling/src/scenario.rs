@@ -5,16 +5,18 @@
 //! scenario file.
 
 use crate::calibration::simulate_calibration;
-use crate::closed_loop::{GateSettings, PlannerSettings, Scenario};
+use crate::closed_loop::scenario::{
+    DEFAULT_FALLBACK, Fallback, GateSpec, PlannerSettings, PredictorChoice, Scenario,
+};
+use crate::conformal::{AcpConfig, BaseKind, ConformalLayer};
 use crate::error::{Result, SamplingError};
-use crate::obstacles::{MovingObstacle, ObstacleMotion, Shift, read_track};
-use crate::predict::ConstantVelocity;
+use crate::obstacles::{MovingObstacle, ObstacleMotion, ReplaySource, Shift, replay_track};
 use crate::robot::{Footprint, Robot, footprint_from_urdf_file};
 use crate::rrt::{Goal, RrtConfig};
 use crate::schedule::ConfidenceSchedule;
-use crate::uncertainty::AcpConfig;
 use crate::world::{Bounds, StaticShape, World};
 use cpnav_conformal::{Miscoverage, Point2, ScoreTable};
+use cpnav_predict::{ConstantVelocity, ExternalPredictions, Predictor, PredictorName, Scene};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -31,6 +33,8 @@ struct RawScenario {
     acp: Option<RawAcp>,
     #[serde(default)]
     gate: Option<RawGate>,
+    #[serde(default)]
+    predictor: Option<RawPredictor>,
     #[serde(default)]
     history: Option<usize>,
     #[serde(default, rename = "obstacle")]
@@ -99,6 +103,28 @@ struct RawPlanner {
     posthoc_retries: Option<usize>,
     #[serde(default)]
     time_limit_ms: Option<f64>,
+    #[serde(default)]
+    waits: Option<bool>,
+    #[serde(default)]
+    commit: Option<f64>,
+    #[serde(default)]
+    fallback: Option<Vec<String>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPredictor {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    predictions: Option<PathBuf>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawBlock {
+    Length(usize),
+    Auto(String),
 }
 
 #[derive(Deserialize)]
@@ -129,11 +155,13 @@ struct RawSimulate {
 #[serde(deny_unknown_fields)]
 struct RawAcp {
     #[serde(default)]
-    levels: Option<Vec<f64>>,
+    levels: Option<toml::Value>,
     #[serde(default)]
     kappa: Option<f64>,
     #[serde(default)]
-    base_scale: Option<f64>,
+    base: Option<String>,
+    #[serde(default)]
+    base_scale: Option<toml::Value>,
     #[serde(default)]
     lambda0: Option<f64>,
     #[serde(default)]
@@ -151,7 +179,8 @@ struct RawGate {
     horizon: usize,
     warmup: usize,
     level: f64,
-    block: usize,
+    #[serde(default)]
+    block: Option<RawBlock>,
     permutations: usize,
 }
 
@@ -241,6 +270,19 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         other => err(other.to_string()),
     };
 
+    let limit = 1e9;
+    if raw
+        .world
+        .bounds
+        .iter()
+        .flatten()
+        .any(|v| v.is_nan() || v.abs() > limit)
+    {
+        return Err(err(format!(
+            "world.bounds = {:?}: coordinates must be finite and within +-1e9",
+            raw.world.bounds
+        )));
+    }
     let bounds = Bounds::new(raw.world.bounds[0], raw.world.bounds[1]).map_err(wrap)?;
     let statics = raw
         .world
@@ -305,6 +347,18 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         center: raw.goal.center,
         radius: raw.goal.radius,
     };
+    if !world.bounds().contains(goal.center) {
+        return Err(err(format!(
+            "goal.center = {:?}: outside world.bounds",
+            goal.center
+        )));
+    }
+    if !world.placement_is_free(&robot.footprint, goal.center) {
+        return Err(err(format!(
+            "goal.center = {:?}: the robot there leaves the bounds or touches a static obstacle",
+            goal.center
+        )));
+    }
 
     let p = raw.planner;
     if p.horizon == 0 || p.horizon > 10_000 {
@@ -313,9 +367,9 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             p.horizon
         )));
     }
-    if p.iterations == 0 || p.iterations > 10_000_000 {
+    if p.iterations == 0 || p.iterations > MAX_ITERATIONS {
         return Err(err(format!(
-            "planner.iterations = {}: must be in 1..=10000000",
+            "planner.iterations = {}: must be in 1..={MAX_ITERATIONS} (docs/limits.md)",
             p.iterations
         )));
     }
@@ -328,6 +382,21 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
     let rrt = RrtConfig {
         step: p.step.unwrap_or(RrtConfig::default().step),
         goal_bias: p.goal_bias.unwrap_or(RrtConfig::default().goal_bias),
+        waits: p.waits.unwrap_or(RrtConfig::default().waits),
+        commit: p.commit.unwrap_or(RrtConfig::default().commit),
+    };
+    if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
+        return Err(err(format!(
+            "planner.commit = {}: must be finite and >= 0",
+            rrt.commit
+        )));
+    }
+    let fallback = match &p.fallback {
+        None => DEFAULT_FALLBACK.to_vec(),
+        Some(rungs) => rungs
+            .iter()
+            .map(|r| parse_fallback(r).map_err(|m| err(format!("planner.fallback: {r:?}: {m}"))))
+            .collect::<Result<Vec<_>>>()?,
     };
     if !(rrt.step.is_finite() && rrt.step > 0.0) {
         return Err(err(format!(
@@ -353,12 +422,37 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         iterations: p.iterations,
         time_limit_ms: p.time_limit_ms,
         rrt,
-        posthoc_retries: p.posthoc_retries.unwrap_or(3),
+        posthoc_retries: p.posthoc_retries.unwrap_or(3).min(100),
+        fallback,
     };
     let schedule =
         ConfidenceSchedule::new(raw.confidence.start, raw.confidence.end, p.horizon as f64)
             .map_err(wrap)?;
 
+    let predictor = match raw.predictor {
+        None => PredictorChoice::Named(PredictorName::ConstantVelocity),
+        Some(RawPredictor {
+            name: Some(name),
+            predictions: None,
+        }) => PredictorChoice::Named(
+            name.parse()
+                .map_err(|e| err(format!("predictor.name: {e}")))?,
+        ),
+        Some(RawPredictor {
+            name: None,
+            predictions: Some(file),
+        }) => {
+            let file = rel(&file);
+            let predictions = ExternalPredictions::read(&file)
+                .map_err(|e| err(format!("predictor.predictions: {e}")))?;
+            PredictorChoice::External { file, predictions }
+        }
+        Some(_) => {
+            return Err(err(
+                "predictor: give exactly one of predictor.name, predictor.predictions".into(),
+            ));
+        }
+    };
     let history = raw.history.unwrap_or(8);
     if history > 10_000 {
         return Err(err(format!("history = {history}: must be <= 10000")));
@@ -367,6 +461,7 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         return Err(err("obstacle: need at least one [[obstacle]]".into()));
     }
     let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+    let mut replay_scenes: Vec<Option<Scene>> = Vec::new();
     for (i, o) in raw.obstacles.into_iter().enumerate() {
         let name = format!("obstacle[{i}]");
         let motion = match o.motion {
@@ -401,11 +496,27 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                         "{name}.scale = {scale}: must be finite and > 0"
                     )));
                 }
-                let (positions, history_len) =
-                    read_track(&rel(&tracks), ped, frame_start, history, scale, offset)?;
+                let file = rel(&tracks);
+                let scene = Scene::of_tracks_file(&file);
+                replay_scenes.push(scene);
+                let data =
+                    cpnav_predict::Tracks::read(&file).map_err(|e| SamplingError::Tracks {
+                        file: file.clone(),
+                        line: 0,
+                        reason: e.to_string(),
+                    })?;
+                let source = ReplaySource {
+                    ped,
+                    frame_start,
+                    frame_step: cpnav_predict::FRAME_STEP,
+                    scale,
+                    offset,
+                };
+                let (positions, history_len) = replay_track(&data, &file, &source, history)?;
                 ObstacleMotion::Replay {
                     positions,
                     history_len,
+                    source: Some(source),
                 }
             }
         };
@@ -429,13 +540,22 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                     sim.samples
                 )));
             }
+            let model: Box<dyn Predictor> = match &predictor {
+                PredictorChoice::Named(PredictorName::Lstm(None)) => PredictorName::Lstm(None)
+                    .build_for_scene(Scene::Eth)
+                    .map_err(|e| err(format!("predictor.name: {e}")))?,
+                PredictorChoice::Named(n) => n
+                    .build(Path::new(""))
+                    .map_err(|e| err(format!("predictor.name: {e}")))?,
+                PredictorChoice::External { .. } => Box::new(ConstantVelocity),
+            };
             simulate_calibration(
                 &obstacles,
                 world.bounds(),
                 history,
                 p.horizon,
                 sim.samples,
-                &ConstantVelocity,
+                model.as_ref(),
                 sim.seed,
             )
             .map_err(wrap)?
@@ -449,36 +569,89 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
     let defaults = AcpConfig::default();
     let acp = match raw.acp {
         None => defaults,
-        Some(a) => AcpConfig {
-            levels: a.levels.unwrap_or(defaults.levels),
-            kappa: a.kappa.unwrap_or(defaults.kappa),
-            base_scale: a.base_scale.unwrap_or(defaults.base_scale),
-            lambda0: a.lambda0.unwrap_or(defaults.lambda0),
-            lambda_min: a.lambda_min.unwrap_or(defaults.lambda_min),
-            lambda_max: a.lambda_max.unwrap_or(defaults.lambda_max),
-        },
+        Some(a) => {
+            if a.levels.is_some() || a.base_scale.is_some() {
+                return Err(err(
+                    "acp.levels and acp.base_scale are no longer read: every horizon k has one \
+                     region at the schedule's confidence c(k - 1), and ACP's base is set by \
+                     acp.base (\"calibrated\" or \"d-min\"); see docs/rrt-scenario.md"
+                        .into(),
+                ));
+            }
+            AcpConfig {
+                kappa: a.kappa.unwrap_or(defaults.kappa),
+                lambda0: a.lambda0.unwrap_or(defaults.lambda0),
+                lambda_min: a.lambda_min.unwrap_or(defaults.lambda_min),
+                lambda_max: a.lambda_max.unwrap_or(defaults.lambda_max),
+                base: match a.base.as_deref() {
+                    None | Some("calibrated") => BaseKind::Calibrated,
+                    Some("d-min") => BaseKind::DMin,
+                    Some(other) => {
+                        return Err(err(format!(
+                            "acp.base = {other:?}: expected \"calibrated\" or \"d-min\""
+                        )));
+                    }
+                },
+            }
+        }
     };
-    // validate ACP settings now, so that bad values are input errors
-    crate::uncertainty::ConformalState::new(&calibration, p.horizon, miscoverage, &acp, None)
-        .map_err(|e| err(format!("acp: {e}")))?;
     let gate = match raw.gate {
         Some(g) if g.enabled => {
-            if !(1..=p.horizon).contains(&g.horizon) {
+            if g.warmup == 0 || g.warmup > MAX_GATE_WINDOW {
                 return Err(err(format!(
-                    "gate.horizon = {}: must be in 1..={}",
-                    g.horizon, p.horizon
+                    "gate.warmup = {}: must be in 1..={MAX_GATE_WINDOW} (docs/limits.md)",
+                    g.warmup
                 )));
             }
-            cpnav_exchangeability::GateConfig::new(g.warmup, g.level, g.block, g.permutations, 0)
-                .map_err(|e| err(format!("gate: {e}")))?;
-            Some(GateSettings {
+            if g.permutations == 0 || g.permutations > MAX_PERMUTATIONS {
+                return Err(err(format!(
+                    "gate.permutations = {}: must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)",
+                    g.permutations
+                )));
+            }
+            let block = match g.block {
+                None => None,
+                Some(RawBlock::Length(0)) => {
+                    return Err(err("gate.block = 0: must be >= 1 or \"auto\"".into()));
+                }
+                Some(RawBlock::Length(b)) => Some(b),
+                Some(RawBlock::Auto(a)) if a == "auto" => None,
+                Some(RawBlock::Auto(a)) => {
+                    return Err(err(format!(
+                        "gate.block = {a:?}: expected a length >= 1 or \"auto\""
+                    )));
+                }
+            };
+            Some(GateSpec {
                 horizon: g.horizon,
-                warmup: g.warmup,
+                warmup: g.warmup.max(2),
                 level: g.level,
-                block: g.block,
+                block,
                 permutations: g.permutations,
             })
         }
+        _ => None,
+    };
+    // validate the conformal layer now, so that bad values are input errors naming the key
+    let settings = gate.map(|g| cpnav_conformal::online::GateSettings {
+        horizon: g.horizon,
+        window: g.warmup,
+        level: g.level,
+        block: g.block,
+        permutations: g.permutations,
+        seed: 0,
+    });
+    ConformalLayer::new(
+        &calibration,
+        &schedule,
+        p.horizon,
+        miscoverage,
+        &acp,
+        settings,
+    )
+    .map_err(|e| err(e.to_string()))?;
+    let replay_scene = match replay_scenes.first() {
+        Some(&first) if replay_scenes.iter().all(|&s| s == first) => first,
         _ => None,
     };
     Ok(Scenario {
@@ -495,7 +668,28 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         miscoverage,
         acp,
         gate,
+        predictor,
+        replay_scene,
     })
+}
+
+/// The largest `planner.iterations` (one replan of 2e5 iterations takes about a second).
+pub const MAX_ITERATIONS: usize = 200_000;
+/// The largest `gate.permutations`.
+pub const MAX_PERMUTATIONS: usize = 100_000;
+/// The largest `gate.warmup` (the test batch).
+pub const MAX_GATE_WINDOW: usize = 100_000;
+
+fn parse_fallback(text: &str) -> std::result::Result<Fallback, String> {
+    match text {
+        "wait" => Ok(Fallback::Wait),
+        "escape" => Ok(Fallback::Escape),
+        _ => match text.strip_prefix("shrink:").map(str::parse::<f64>) {
+            Some(Ok(scale)) if (0.0..1.0).contains(&scale) => Ok(Fallback::Shrink { scale }),
+            Some(_) => Err("the shrink factor must be a number in [0, 1)".into()),
+            None => Err("expected \"wait\", \"shrink:F\" or \"escape\"".into()),
+        },
+    }
 }
 
 /// Reads and parses a scenario file.

@@ -1,11 +1,14 @@
-//! Closed-loop smoke test on the shipped paper scenario (smaller budget), with a fixed seed.
+//! The closed loop: the paper scenario, the report against an independent recount of its log,
+//! every degraded-operation path with its label, and the crossing family.
 
+use cpnav_conformal::Point2;
 use cpnav_sampling::{
-    ConstantVelocity, CpMode, PlanStatus, PlannerKind, RunOptions, load_scenario, run_closed_loop,
+    CpMode, Fallback, Guarantee, PlannerKind, RunOptions, RunReport, Scenario, crossing_scenario,
+    load_scenario, parse_scenario, run_closed_loop,
 };
 use std::path::Path;
 
-fn scenario() -> cpnav_sampling::Scenario {
+fn paper() -> Scenario {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
     let mut s = load_scenario(&path).expect("paper scenario");
@@ -14,69 +17,378 @@ fn scenario() -> cpnav_sampling::Scenario {
     s
 }
 
-#[test]
-fn acp_rrt_closed_loop_smoke() {
-    let s = scenario();
-    let options = RunOptions {
+fn quiet() -> RunOptions {
+    RunOptions {
         timings: false,
         ..RunOptions::default()
+    }
+}
+
+fn recorded() -> RunOptions {
+    RunOptions {
+        timings: false,
+        record_predictions: true,
+        ..RunOptions::default()
+    }
+}
+
+/// Independent recount of the used regions' misses per horizon from the log alone.
+fn recount(r: &RunReport, h: usize) -> (Vec<usize>, Vec<usize>) {
+    let truth_at = |s: usize| -> &Vec<Point2> {
+        if s < r.log.len() {
+            &r.log[s].obstacles
+        } else {
+            &r.final_obstacles
+        }
     };
-    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 3, &ConstantVelocity, options).expect("run");
-    assert!(r.reached, "did not reach the goal in {} steps", r.steps);
-    assert_eq!(r.log.len(), r.steps);
-    assert_eq!(r.next_step_confidence.len(), r.steps);
-    assert!(r.replan_time.is_none());
-    // the shifted obstacles make the gate reject at the end of its warm-up
-    let warmup = s.gate.expect("gate").warmup as i64;
-    assert_eq!(r.gate.switched_at, Some(warmup));
-    for st in &r.log {
-        assert_eq!(st.mode == CpMode::Adaptive, st.t >= warmup, "step {}", st.t);
-        // a regular plan keeps the next step at the confidence c(0) the schedule demands
-        if st.plan != PlanStatus::NoMotion && st.inflation_scale == 1.0 {
-            assert!(
-                st.next_step_confidence >= s.schedule.start - 1e-12,
-                "step {}: next-step confidence {}",
-                st.t,
-                st.next_step_confidence
-            );
+    let (mut scored, mut misses) = (vec![0; h], vec![0; h]);
+    for (t, step) in r.log.iter().enumerate() {
+        let pred = step.predictions.as_ref().expect("recorded predictions");
+        for k in 1..=h {
+            if t + k > r.steps {
+                continue;
+            }
+            let truth = truth_at(t + k);
+            let score = pred
+                .iter()
+                .zip(truth)
+                .map(|(p, q)| (p[k - 1][0] - q[0]).hypot(p[k - 1][1] - q[1]))
+                .fold(0.0, f64::max);
+            scored[k - 1] += 1;
+            misses[k - 1] += usize::from(score > step.radii[k - 1]);
         }
     }
-    assert!(r.miscoverage.samples[0] >= r.steps - 1);
+    (scored, misses)
+}
+
+#[test]
+fn paper_scenario_report_matches_the_recount_of_its_log() {
+    let s = paper();
+    for kind in [PlannerKind::AcpRrt, PlannerKind::Rrt] {
+        let r = run_closed_loop(&s, kind, 3, recorded()).expect("run");
+        let (scored, misses) = recount(&r, s.planner.horizon);
+        assert_eq!(r.miscoverage.used.scored, scored, "{kind:?}");
+        assert_eq!(r.miscoverage.used.misses, misses, "{kind:?}");
+        assert_eq!(r.log.len(), r.steps);
+        if kind == PlannerKind::AcpRrt {
+            assert!(r.reached, "did not reach the goal in {} steps", r.steps);
+            // the shifted obstacles make the gate reject at the end of its first batch
+            let warmup = s.gate.expect("gate").warmup as i64;
+            assert_eq!(r.gate.switched_at, Some(warmup));
+            for st in &r.log {
+                assert_eq!(st.mode == CpMode::Adaptive, st.t >= warmup, "step {}", st.t);
+                if st.guarantee == Guarantee::Full {
+                    assert!(
+                        st.next_step_confidence >= s.schedule.start - 1e-12,
+                        "step {}",
+                        st.t
+                    );
+                }
+            }
+        } else {
+            // the baseline plans on the raw predictions: every used radius is 0
+            assert!(r.log.iter().all(|st| st.radii.iter().all(|&x| x == 0.0)));
+            assert_eq!(r.gate.switched_at, None);
+            assert!(r.log.iter().all(|st| st.mode == CpMode::Calibrated));
+        }
+    }
+}
+
+const STATIONARY: &str = r#"
+history = 8
+[world]
+bounds = [[0.0, 0.0], [40.0, 40.0]]
+[robot]
+start = [2.0, 2.0]
+radius = 0.3
+v_max = 0.3
+[goal]
+center = [38.0, 38.0]
+radius = 0.5
+[planner]
+horizon = 5
+iterations = 200
+max_steps = 300
+[confidence]
+start = 0.9
+end = 0.9
+[conformal]
+miscoverage = 0.1
+[conformal.simulate]
+samples = 400
+seed = 5
+[[obstacle]]
+radius = 0.5
+motion = "noisy-velocity"
+start = [20.0, 30.0]
+velocity = [0.1, 0.0]
+noise = 0.2
+"#;
+
+#[test]
+fn stationary_scenario_ends_near_the_target_miscoverage() {
+    // the obstacle's noise is the calibration's: split CP covers at 1 - 0.1 per horizon
+    let s = parse_scenario(STATIONARY, Path::new("stationary.toml")).expect("scenario");
+    let mut pooled = Vec::new();
+    for seed in 0..4 {
+        let r = run_closed_loop(&s, PlannerKind::AcpRrt, seed, recorded()).expect("run");
+        let (scored, misses) = recount(&r, 5);
+        assert_eq!(r.miscoverage.used.misses, misses);
+        assert_eq!(r.miscoverage.used.scored, scored);
+        pooled.push(r.miscoverage.used.pooled.expect("scored"));
+    }
+    let mean = pooled.iter().sum::<f64>() / pooled.len() as f64;
+    // ~4 x 5 x 300 dependent indicators: a band of +-0.04 around 0.1
+    assert!((mean - 0.1).abs() < 0.04, "{pooled:?}");
 }
 
 #[test]
 fn same_seed_same_report() {
-    let s = scenario();
-    let options = RunOptions {
-        timings: false,
-        ..RunOptions::default()
-    };
+    let s = paper();
     for kind in [PlannerKind::AcpRrt, PlannerKind::Rrt] {
-        let a = run_closed_loop(&s, kind, 11, &ConstantVelocity, options).expect("run");
-        let b = run_closed_loop(&s, kind, 11, &ConstantVelocity, options).expect("run");
+        let a = run_closed_loop(&s, kind, 11, quiet()).expect("run");
+        let b = run_closed_loop(&s, kind, 11, quiet()).expect("run");
         assert_eq!(
             serde_json::to_string(&a).expect("json"),
             serde_json::to_string(&b).expect("json")
         );
-        let c = run_closed_loop(&s, kind, 12, &ConstantVelocity, options).expect("run");
+        let c = run_closed_loop(&s, kind, 12, quiet()).expect("run");
         assert_ne!(a.log, c.log, "different seeds should differ");
     }
 }
 
-#[test]
-fn baseline_uses_no_gate_and_no_inflation() {
-    let s = scenario();
-    let r = run_closed_loop(
-        &s,
-        PlannerKind::Rrt,
-        3,
-        &ConstantVelocity,
-        RunOptions {
-            timings: false,
-            ..RunOptions::default()
-        },
+/// A one-step scenario at (5, 5) with calibrated radius 2 at every horizon (20 scores of 2.0),
+/// robot radius 0.2, v_max 0.5, the given fallback policy, statics and one standing obstacle
+/// of radius 0.5 at `obstacle`.
+fn one_step(fallback: &str, statics: &str, obstacle: [f64; 2]) -> Scenario {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(
+        dir.path().join("s.csv"),
+        "h1\n".to_string() + &"2.0\n".repeat(20),
     )
-    .expect("run");
-    assert_eq!(r.gate.switched_at, None);
-    assert!(r.log.iter().all(|st| st.mode == CpMode::Calibrated));
+    .expect("write");
+    let text = format!(
+        r#"
+history = 2
+[world]
+bounds = [[0.0, 0.0], [10.0, 10.0]]
+{statics}
+[robot]
+start = [5.0, 5.0]
+radius = 0.2
+v_max = 0.5
+[goal]
+center = [9.0, 9.0]
+radius = 0.3
+[planner]
+horizon = 5
+iterations = 200
+max_steps = 1
+waits = false
+fallback = {fallback}
+[confidence]
+start = 0.9
+end = 0.9
+[conformal]
+miscoverage = 0.1
+scores = "s.csv"
+[[obstacle]]
+radius = 0.5
+motion = "scripted"
+path = [[{}, {}]]
+"#,
+        obstacle[0], obstacle[1]
+    );
+    parse_scenario(&text, &dir.path().join("one-step.toml")).expect("scenario")
+}
+
+/// Four walls 1e-6 from the robot's disc at (5, 5): no motion is possible, standing is.
+const CAGE: &str = r#"
+[[world.static]]
+shape = "box"
+center = [4.299999, 5.0]
+half_extents = [0.5, 1.0]
+[[world.static]]
+shape = "box"
+center = [5.700001, 5.0]
+half_extents = [0.5, 1.0]
+[[world.static]]
+shape = "box"
+center = [5.0, 4.299999]
+half_extents = [1.0, 0.5]
+[[world.static]]
+shape = "box"
+center = [5.0, 5.700001]
+half_extents = [1.0, 0.5]
+"#;
+
+#[test]
+fn every_degraded_operation_path_is_reached_and_labelled() {
+    // clearance needed: 0.2 + 0.5 + radius; radius 2 (full), 1 (half)
+    let cases: Vec<(&str, &str, [f64; 2], &str)> = vec![
+        // caged: the tree cannot move; standing is 3.5 > 2.7 from the obstacle: wait
+        ("[\"wait\", \"escape\"]", CAGE, [8.5, 5.0], "wait"),
+        // 2.0 away: every place the first step reaches is < 2.7 away, but > 1.7: half radius
+        (
+            "[\"wait\", \"shrink:0.5\", \"escape\"]",
+            "",
+            [7.0, 5.0],
+            "degraded",
+        ),
+        // 1.0 away: even half the radius fails (1.5 < 1.7): the escape step
+        (
+            "[\"wait\", \"shrink:0.5\", \"escape\"]",
+            "",
+            [6.0, 5.0],
+            "escape",
+        ),
+        // no rung left: stuck
+        ("[\"shrink:0.5\"]", "", [6.0, 5.0], "stuck"),
+    ];
+    for (fallback, statics, obstacle, want) in cases {
+        let s = one_step(fallback, statics, obstacle);
+        let r = run_closed_loop(&s, PlannerKind::AcpRrt, 1, quiet()).expect("run");
+        let st = &r.log[0];
+        assert_eq!(
+            st.guarantee.label(),
+            want,
+            "{fallback} {obstacle:?}: {:?}",
+            st.guarantee
+        );
+        match st.guarantee {
+            Guarantee::Degraded { scale } => {
+                assert_eq!(scale, 0.5);
+                assert!(st.radii.iter().all(|&x| x == 1.0), "{:?}", st.radii);
+                assert!(!st.collision);
+            }
+            Guarantee::Wait => {
+                assert!(st.radii.iter().all(|&x| x == 2.0));
+                assert_eq!(r.log.len(), 1);
+                assert!(!st.collision);
+            }
+            Guarantee::Escape => {
+                assert!(st.radii.iter().all(|&x| x == 0.0));
+                assert!(
+                    st.clearance > 0.0,
+                    "the escape step keeps clear of the obstacle"
+                );
+            }
+            Guarantee::Stuck => assert!(st.radii.iter().all(|&x| x == 0.0)),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(r.guarantees.full, 0);
+    }
+    // the default policy on the 2.0 case: wait fails, shrink to 1/2 works
+    let mut s = one_step("[\"escape\"]", "", [7.0, 5.0]);
+    s.planner.fallback = cpnav_sampling::DEFAULT_FALLBACK.to_vec();
+    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 1, quiet()).expect("run");
+    assert_eq!(r.log[0].guarantee, Guarantee::Degraded { scale: 0.5 });
+    assert_eq!(s.planner.fallback[0], Fallback::Wait);
+}
+
+#[test]
+fn posthoc_retries_replan_the_baseline_until_the_check_passes_or_the_budget_ends() {
+    let s = paper();
+    let r = run_closed_loop(&s, PlannerKind::Rrt, 0, quiet()).expect("run");
+    let failed: Vec<_> = r
+        .log
+        .iter()
+        .filter(|st| st.guarantee == Guarantee::Posthoc { passed: false })
+        .collect();
+    assert!(
+        !failed.is_empty(),
+        "some post-hoc check fails on the paper scenario"
+    );
+    for st in &failed {
+        assert_eq!(
+            st.posthoc_replans, s.planner.posthoc_retries,
+            "step {}",
+            st.t
+        );
+    }
+    let mut no_retry = s.clone();
+    no_retry.planner.posthoc_retries = 0;
+    let r0 = run_closed_loop(&no_retry, PlannerKind::Rrt, 0, quiet()).expect("run");
+    assert!(r0.log.iter().all(|st| st.posthoc_replans == 0));
+}
+
+fn crossing_runs(seeds: std::ops::Range<u64>) -> [(usize, usize); 3] {
+    let mut out = [(0, 0); 3];
+    for seed in seeds {
+        for (i, (kind, gate)) in [
+            (PlannerKind::AcpRrt, false),
+            (PlannerKind::AcpRrt, true),
+            (PlannerKind::Rrt, false),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let s = crossing_scenario(seed, gate).expect("crossing");
+            let r = run_closed_loop(&s, kind, seed, recorded()).expect("run");
+            if !r.success {
+                eprintln!(
+                    "crossing {seed} {} gate {gate}: reached {} after {} steps, {} collisions, {:?}",
+                    kind.name(),
+                    r.reached,
+                    r.steps,
+                    r.collisions,
+                    r.guarantees
+                );
+            }
+            out[i].0 += usize::from(r.success);
+            out[i].1 += usize::from(r.collisions > 0);
+            // a full-margin step never collides with an obstacle whose predictions were exact
+            for (t, st) in r.log.iter().enumerate() {
+                if !(st.guarantee.is_full() && st.collision) {
+                    continue;
+                }
+                let next = r
+                    .log
+                    .get(t + 1)
+                    .map_or(&r.final_obstacles, |n| &n.obstacles);
+                let pred = st.predictions.as_ref().expect("recorded");
+                let exact = pred
+                    .iter()
+                    .zip(next)
+                    .all(|(p, q)| (p[0][0] - q[0]).abs() < 1e-9 && (p[0][1] - q[1]).abs() < 1e-9);
+                assert!(
+                    !exact,
+                    "seed {seed} step {t}: full margin, exact prediction, collision"
+                );
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn acp_rrt_gives_way_on_crossings_at_least_as_often_as_the_baseline() {
+    let n = 12;
+    let [plain, gated, baseline] = crossing_runs(0..n);
+    let n = n as usize;
+    // small seeded sample: the long-tests feature runs 200 problems
+    assert!(
+        plain.0 + 1 >= baseline.0,
+        "acp-rrt {plain:?} vs rrt {baseline:?}"
+    );
+    assert!(
+        gated.0 + 1 >= baseline.0,
+        "acp-rrt+gate {gated:?} vs rrt {baseline:?}"
+    );
+    assert!(
+        plain.0 * 100 >= 80 * n,
+        "acp-rrt reached {} of {n}",
+        plain.0
+    );
+}
+
+#[cfg(feature = "long-tests")]
+#[test]
+fn crossing_family_of_200() {
+    let [plain, gated, baseline] = crossing_runs(0..200);
+    assert!(
+        plain.0 >= baseline.0 && gated.0 >= baseline.0,
+        "{plain:?} {gated:?} {baseline:?}"
+    );
+    assert!(plain.0 >= 190 && gated.0 >= 190, "{plain:?} {gated:?}");
 }

@@ -1,9 +1,11 @@
-//! The conformal state switches from calibrated CP to ACP exactly when the exchangeability
-//! test on the warm-up batch rejects, and never otherwise.
+//! The conformal layer switches from calibrated CP to ACP exactly when the block-permutation
+//! test of the first batch of horizon-1 scores rejects (at level alpha_gate / 2, the first
+//! share of the gate's alpha spending), and its radii follow the mode.
 
+use cpnav_conformal::online::GateSettings;
 use cpnav_conformal::{Miscoverage, ScoreTable};
-use cpnav_exchangeability::GateConfig;
-use cpnav_sampling::{AcpConfig, ConformalState, CpMode, GateStatus, exchangeability_gate};
+use cpnav_exchangeability::BlockPermutationTest;
+use cpnav_sampling::{AcpConfig, ConfidenceSchedule, ConformalLayer, CpMode};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -20,95 +22,112 @@ fn calibration(n: usize, seed: u64) -> ScoreTable {
     ScoreTable::from_rows(&rows).expect("table")
 }
 
-/// Feeds horizon-1 scores `scores[t]` through the state; returns the step of the switch.
-fn run(scores: &[f64], config: GateConfig, table: &ScoreTable) -> (Option<i64>, ConformalState) {
-    let gate = exchangeability_gate(table.column(1), config).expect("gate");
-    let mut state = ConformalState::new(
+fn layer(table: &ScoreTable, gate: GateSettings) -> ConformalLayer {
+    let schedule = ConfidenceSchedule::new(0.9, 0.9, H as f64).expect("schedule");
+    ConformalLayer::new(
         table,
+        &schedule,
         H,
         Miscoverage::new(0.1).expect("a"),
         &AcpConfig::default(),
-        Some((gate, 1)),
+        Some(gate),
     )
-    .expect("state");
+    .expect("layer")
+}
+
+/// Feeds horizon-1 scores `scores[t]` (one obstacle predicted at the origin, observed at
+/// `(r, 0)`); returns the step of the switch and the layer.
+fn run(scores: &[f64], table: &ScoreTable, gate: GateSettings) -> (Option<i64>, ConformalLayer) {
+    let mut l = layer(table, gate);
     let mut switched = None;
     for (t, &r) in scores.iter().enumerate() {
         let t = t as i64;
-        state
-            .record_predictions(t, vec![vec![[0.0, 0.0]; H]])
-            .expect("record");
-        let before = state.mode();
-        state.observe(t + 1, &[[r, 0.0]]).expect("observe");
-        if before == CpMode::Calibrated && state.mode() == CpMode::Adaptive {
+        let pred = vec![vec![[0.0, 0.0]; H]];
+        let issued = l.issue(t, [50.0, 50.0], &pred).expect("issue");
+        l.remember(t, pred, issued);
+        let before = l.mode();
+        l.observe(t + 1, &[[r, 0.0]]).expect("observe");
+        if before == CpMode::Calibrated && l.mode() == CpMode::Adaptive {
             assert!(switched.is_none(), "switched twice");
             switched = Some(t + 1);
         }
     }
-    (switched, state)
+    (switched, l)
 }
 
 #[test]
-fn switches_exactly_when_the_permutation_test_rejects() {
+fn switches_exactly_when_the_first_batch_test_rejects() {
     let table = calibration(200, 1);
-    let mut rejected_cases = 0;
-    let mut kept_cases = 0;
+    let (mut rejected, mut kept) = (0, 0);
     for case in 0..12u64 {
         let warmup = 10 + case as usize % 5;
-        let config = GateConfig::new(warmup, 0.05, 2, 199, 100 + case).expect("config");
-        // half the streams come from the calibration law, half are shifted up by `case / 10`
+        let gate = GateSettings {
+            horizon: 1,
+            window: warmup,
+            level: 0.1,
+            block: Some(2),
+            permutations: 199,
+            seed: 100 + case,
+        };
+        // half the streams come from the calibration law, half are shifted up
         let mut rng = ChaCha8Rng::seed_from_u64(1000 + case);
         let shift = if case % 2 == 0 {
             0.0
         } else {
             0.1 * case as f64
         };
-        let scores: Vec<f64> = (0..40)
+        let scores: Vec<f64> = (0..warmup)
             .map(|_| rng.random_range(0.0..1.0) + shift)
             .collect();
-        let (switched, state) = run(&scores, config, &table);
-        let oracle = config
-            .test()
-            .run(&table.column(1), &scores[..warmup])
-            .expect("test");
+        let (switched, l) = run(&scores, &table, gate);
+        // the oracle: the first test uses seed + 1 at level alpha_gate / 2
+        let oracle = BlockPermutationTest::new(2, 199, gate.seed + 1)
+            .expect("test")
+            .run(&table.column(1), &scores)
+            .expect("run");
+        let state = l.gate_state().expect("gate");
+        assert_eq!(state.tests, 1);
+        assert_eq!(state.last, Some((oracle.ks, oracle.p_value)));
         if oracle.reject(0.05) {
-            rejected_cases += 1;
-            // the warm-up batch is complete at the observation of step `warmup`
+            rejected += 1;
             assert_eq!(switched, Some(warmup as i64), "case {case}");
-            assert!(matches!(
-                state.gate_status(),
-                Some(GateStatus::NotExchangeable { .. })
-            ));
         } else {
-            kept_cases += 1;
+            kept += 1;
             assert_eq!(switched, None, "case {case}");
-            assert_eq!(state.mode(), CpMode::Calibrated);
+            assert_eq!(l.mode(), CpMode::Calibrated);
         }
-        match state.gate_status() {
-            Some(
-                GateStatus::NotExchangeable { ks, p_value }
-                | GateStatus::Exchangeable { ks, p_value },
-            ) => {
-                assert_eq!(ks, oracle.ks);
-                assert_eq!(p_value, oracle.p_value);
-            }
-            other => panic!("gate undecided after 40 scores: {other:?}"),
-        }
-        assert_eq!(state.gate_decided_at(), Some(warmup as i64));
     }
-    assert!(
-        rejected_cases >= 3 && kept_cases >= 3,
-        "{rejected_cases} / {kept_cases}"
-    );
+    assert!(rejected >= 3 && kept >= 3, "{rejected} / {kept}");
 }
 
 #[test]
-fn radii_follow_the_mode() {
+fn radii_follow_the_mode_and_acp_learns_from_the_issued_radius() {
     let table = calibration(200, 2);
-    let config = GateConfig::new(5, 0.05, 1, 199, 7).expect("config");
-    let (switched, state) = run(&[5.0; 8], config, &table);
+    let gate = GateSettings {
+        horizon: 1,
+        window: 5,
+        level: 0.1,
+        block: Some(1),
+        permutations: 199,
+        seed: 7,
+    };
+    let mut l = layer(&table, gate);
+    let pred = vec![vec![[0.0, 0.0]; H]];
+    let calibrated = l.issue(0, [9.0, 9.0], &pred).expect("issue");
+    // the calibrated radius of horizon k is the 0.9 conformal quantile of column k
+    let q = |k: usize| {
+        cpnav_conformal::CalibratedScores::new(&table)
+            .quantile(k, Miscoverage::new(0.1).expect("a"))
+            .to_f64()
+    };
+    assert_eq!(calibrated, vec![q(1), q(2), q(3)]);
+    l.remember(0, pred.clone(), calibrated);
+    let (switched, l) = run(&[5.0; 8], &table, gate);
     assert_eq!(switched, Some(5));
-    // after the switch the radius is the ACP threshold, not the calibrated quantile
-    assert_eq!(state.radius(2, 0.9), state.acp_radius(2, 0.9));
-    assert_ne!(state.radius(2, 0.9), state.calibrated_radius(2, 0.9));
-    assert_eq!(state.radius(0, 0.9), 0.0);
+    assert_eq!(l.mode(), CpMode::Adaptive);
+    // every score so far missed: lambda grew above 1 on every horizon that got feedback
+    let m = l.miscoverage();
+    assert!(m.issued.realized[0].expect("scored") > 0.9);
+    // confidence 0.9 is miscoverage 0.1 exactly (not 1 - 0.9 in floating point)
+    assert_eq!(m.horizon_targets, vec![0.1; H]);
 }

@@ -128,7 +128,7 @@ proptest! {
             obstacles: &obstacles, radii: &radii,
             schedule: ConfidenceSchedule::new(0.95, 0.8, 10.0).unwrap(),
         };
-        let config = RrtConfig { step, goal_bias: 0.1 };
+        let config = RrtConfig { step, goal_bias: 0.1, ..RrtConfig::default() };
         let result = plan(&problem, &config, &mut IterationBudget(300), &mut rng_from_seed(seed));
         for n in &result.nodes {
             let Some(p) = n.parent else { continue };

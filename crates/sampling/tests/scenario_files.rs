@@ -1,8 +1,8 @@
 //! Scenario files: replayed tracks, scores files, the URDF scenario, and errors naming keys.
 
 use cpnav_sampling::{
-    ConstantVelocity, ObstacleMotion, PlannerKind, RunOptions, SamplingError, load_scenario,
-    parse_scenario, read_track, run_closed_loop,
+    ObstacleMotion, PlannerKind, ReplaySource, RunOptions, SamplingError, load_scenario,
+    parse_scenario, replay_track, run_closed_loop,
 };
 use std::path::Path;
 
@@ -56,7 +56,9 @@ fn replayed_track_and_scores_file_run() {
         ObstacleMotion::Replay {
             positions,
             history_len,
+            source,
         } => {
+            assert_eq!(source.map(|s| (s.ped, s.frame_start)), Some((1, 20)));
             // frames 0 and 10 are the history, then 20, 30, 40 (x scaled by 2, y by 2 plus 2)
             assert_eq!(*history_len, 2);
             assert_eq!(
@@ -70,7 +72,6 @@ fn replayed_track_and_scores_file_run() {
         &s,
         PlannerKind::AcpRrt,
         1,
-        &ConstantVelocity,
         RunOptions {
             timings: false,
             ..RunOptions::default()
@@ -78,10 +79,18 @@ fn replayed_track_and_scores_file_run() {
     )
     .expect("run");
     assert!(r.steps > 0);
-    let (track, before) =
-        read_track(&dir.path().join("tracks.txt"), 1, 20, 8, 1.0, [0.0, 0.0]).expect("track");
+    let file = dir.path().join("tracks.txt");
+    let tracks = cpnav_predict::Tracks::read(&file).expect("tracks");
+    let source = |ped| ReplaySource {
+        ped,
+        frame_start: 20,
+        frame_step: 10,
+        scale: 1.0,
+        offset: [0.0, 0.0],
+    };
+    let (track, before) = replay_track(&tracks, &file, &source(1), 8).expect("track");
     assert_eq!((track.len(), before), (5, 2));
-    assert!(read_track(&dir.path().join("tracks.txt"), 7, 20, 8, 1.0, [0.0, 0.0]).is_err());
+    assert!(replay_track(&tracks, &file, &source(7), 8).is_err());
 }
 
 #[test]
@@ -119,7 +128,6 @@ fn urdf_scenario_loads_a_polygon_robot() {
         &s,
         PlannerKind::AcpRrt,
         2,
-        &ConstantVelocity,
         RunOptions {
             timings: false,
             ..RunOptions::default()
@@ -143,7 +151,6 @@ fn acp_rrt_collides_less_than_the_baseline_over_100_seeds() {
                     &s,
                     kind,
                     seed,
-                    &ConstantVelocity,
                     RunOptions {
                         timings: false,
                         ..RunOptions::default()

@@ -2,20 +2,33 @@
 //! (paper Sec. 3.2.2 and 4.2). Scenario format: `docs/rrt-scenario.md`.
 
 use super::print_json;
+use super::source::predictor_name;
 use crate::error::CliError;
 use cpnav_sampling::{
-    ConstantVelocity, PlannerKind, RunOptions, SamplingError, load_scenario, run_closed_loop,
+    PlannerKind, PredictorChoice, RunOptions, SamplingError, load_scenario, run_closed_loop,
 };
 use std::path::PathBuf;
+
+/// The planners.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlannerName {
+    /// ACP-RRT: edges checked against the conformally inflated predictions.
+    AcpRrt,
+    /// The baseline RRT: raw predictions, confidence checked after planning.
+    Rrt,
+}
 
 /// Arguments of `cpnav rrt`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The scenario file (TOML, see docs/rrt-scenario.md).
     scenario: PathBuf,
-    /// `acp-rrt` (conformally inflated edges) or `rrt` (the baseline, post-hoc confidence).
-    #[arg(long, default_value = "acp-rrt")]
-    planner: String,
+    /// The planner.
+    #[arg(long, value_enum, default_value_t = PlannerName::AcpRrt)]
+    planner: PlannerName,
+    /// Override the scenario's predictor: `cv`, `linear`, `lstm` or `lstm:MODEL`.
+    #[arg(long)]
+    predictor: Option<String>,
     /// Seed of every random choice (obstacle noise, sampling, gate permutations).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -39,29 +52,32 @@ fn map_err(e: SamplingError) -> CliError {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let kind: PlannerKind = args
-        .planner
-        .parse()
-        .map_err(|e: String| CliError::input(format!("--planner: {e}")))?;
-    let scenario = load_scenario(&args.scenario).map_err(map_err)?;
+    let kind = match args.planner {
+        PlannerName::AcpRrt => PlannerKind::AcpRrt,
+        PlannerName::Rrt => PlannerKind::Rrt,
+    };
+    let mut scenario = load_scenario(&args.scenario).map_err(map_err)?;
+    if let Some(name) = &args.predictor {
+        scenario.predictor = PredictorChoice::Named(predictor_name(name)?);
+    }
     eprintln!(
-        "cpnav rrt: {} obstacles, H = {}, planner {}, seed {}",
+        "cpnav rrt: {} obstacles, H = {}, planner {}, predictor {}, seed {}",
         scenario.obstacles.len(),
         scenario.planner.horizon,
-        args.planner,
+        kind.name(),
+        scenario.predictor.name(),
         args.seed
     );
     let options = RunOptions {
         timings: !args.no_timings,
         ..RunOptions::default()
     };
-    let mut report = run_closed_loop(&scenario, kind, args.seed, &ConstantVelocity, options)
-        .map_err(|e| match e {
-            SamplingError::BadParameter { .. } => {
-                CliError::input(format!("{}: {e}", args.scenario.display()))
-            }
-            other => map_err(other),
-        })?;
+    let mut report = run_closed_loop(&scenario, kind, args.seed, options).map_err(|e| match e {
+        SamplingError::BadParameter { .. } | SamplingError::Predictor(_) => {
+            CliError::input(format!("{}: {e}", args.scenario.display()))
+        }
+        other => map_err(other),
+    })?;
     if args.no_log {
         report.log.clear();
     }
@@ -70,9 +86,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let m = &report.miscoverage;
     let fmt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let g = &report.guarantees;
     println!(
         "planner {}: reached = {}, steps = {}, collisions = {}, success = {}, min clearance = {:.3}",
-        args.planner,
+        kind.name(),
         report.reached,
         report.steps,
         report.collisions,
@@ -80,15 +97,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
         report.min_clearance
     );
     println!(
-        "miscoverage (target {}): active {}, calibrated-only {}, acp {}",
-        m.target,
-        fmt(m.pooled[0]),
-        fmt(m.pooled[1]),
-        fmt(m.pooled[2])
+        "steps by guarantee: full {}, wait {}, degraded {}, escape {}, stuck {}, post-hoc passed {}, failed {}",
+        g.full, g.wait, g.degraded, g.escape, g.stuck, g.posthoc_passed, g.posthoc_failed
     );
     println!(
-        "gate: {:?}, switched at {:?}",
-        report.gate.status, report.gate.switched_at
+        "miscoverage pooled over horizons: regions used {}, issued {}, calibrated-only {} (horizon 1 target {})",
+        fmt(m.used.pooled),
+        fmt(m.issued.pooled),
+        fmt(m.calibrated_only.pooled),
+        m.horizon_targets.first().copied().unwrap_or(0.0)
+    );
+    println!(
+        "gate: {} tests, block {}, switched at {:?}",
+        report.gate.tests, report.gate.block, report.gate.switched_at
     );
     if let Some(t) = &report.replan_time {
         println!(

@@ -289,6 +289,9 @@ struct IssuedRecord {
 struct Gate {
     settings: GateSettings,
     block: Option<usize>,
+    /// The calibration scores of the gate's horizon in arrival (time) order: the block
+    /// permutation and the block-length choice need the order, not the sorted set.
+    calibration: Vec<f64>,
     batch: Vec<f64>,
     state: GateState,
 }
@@ -315,25 +318,51 @@ impl OnlineConformal {
         horizons: usize,
         delay: i64,
     ) -> Result<Self> {
-        if levels.is_empty() {
+        if horizons == 0 {
+            return Err(bad("horizons", 0.0, "must be >= 1"));
+        }
+        let rows: Vec<Vec<Miscoverage>> = levels.iter().map(|&a| vec![a; horizons]).collect();
+        Self::with_targets(method, &rows, delay)
+    }
+
+    /// One row of regions with its own target per horizon, `targets[h - 1]` (a planner whose
+    /// confidence schedule demands another confidence at every horizon).
+    ///
+    /// # Errors
+    /// As [`OnlineConformal::new`].
+    pub fn per_horizon(method: Method, targets: &[Miscoverage], delay: i64) -> Result<Self> {
+        Self::with_targets(method, &[targets.to_vec()], delay)
+    }
+
+    /// Rows of regions, `targets[row][h - 1]`, all rows with the same number of horizons.
+    ///
+    /// # Errors
+    /// As [`OnlineConformal::new`]; rows of different lengths.
+    pub fn with_targets(method: Method, targets: &[Vec<Miscoverage>], delay: i64) -> Result<Self> {
+        if targets.is_empty() {
             return Err(bad(
                 "levels",
                 0.0,
                 "at least one miscoverage level is needed",
             ));
         }
-        if horizons == 0 {
-            return Err(bad("horizons", 0.0, "must be >= 1"));
+        let horizons = targets[0].len();
+        if horizons == 0 || targets.iter().any(|r| r.len() != horizons) {
+            return Err(bad(
+                "horizons",
+                horizons as f64,
+                "must be >= 1 and the same in every row",
+            ));
         }
         if delay < 1 {
             return Err(bad("delay", delay as f64, "must be >= 1"));
         }
-        let mut primary = Vec::with_capacity(levels.len());
+        let mut primary = Vec::with_capacity(targets.len());
         let mut shadow = Vec::new();
-        for &a in levels {
+        for row_targets in targets {
             let mut row: Vec<Box<dyn OnlineRegion>> = Vec::with_capacity(horizons);
             let mut shadow_row = Vec::new();
-            for _ in 0..horizons {
+            for &a in row_targets {
                 row.push(match method {
                     Method::Split | Method::Gate { .. } => Box::new(SplitRegion::new(a)),
                     Method::Aci { step } => Box::new(AciRegion::new(a, step)?),
@@ -349,6 +378,7 @@ impl OnlineConformal {
                 shadow.push(shadow_row);
             }
         }
+        let levels: Vec<Miscoverage> = targets.iter().map(|r| r[0]).collect();
         let gate = match method {
             Method::Gate { gate, .. } => {
                 if !(1..=horizons).contains(&gate.horizon) {
@@ -358,8 +388,12 @@ impl OnlineConformal {
                         "must be in 1..=horizons",
                     ));
                 }
-                if gate.window < 2 {
-                    return Err(bad("gate-window", gate.window as f64, "must be >= 2"));
+                if !(2..=1_000_000).contains(&gate.window) {
+                    return Err(bad(
+                        "gate-window",
+                        gate.window as f64,
+                        "must be in 2..=1000000",
+                    ));
                 }
                 if !(gate.level > 0.0 && gate.level < 1.0) {
                     return Err(bad("gate-level", gate.level, "must be in (0, 1)"));
@@ -377,6 +411,7 @@ impl OnlineConformal {
                 Some(Gate {
                     settings: gate,
                     block: gate.block,
+                    calibration: Vec::new(),
                     batch: Vec::new(),
                     state: GateState {
                         tests: 0,
@@ -390,7 +425,7 @@ impl OnlineConformal {
         };
         Ok(OnlineConformal {
             method,
-            levels: levels.to_vec(),
+            levels,
             horizons,
             delay,
             primary,
@@ -399,8 +434,8 @@ impl OnlineConformal {
             issued: BTreeMap::new(),
             held: BinaryHeap::new(),
             now: None,
-            tallies: vec![vec![Tally::default(); horizons]; levels.len()],
-            bases: vec![vec![f64::NAN; horizons]; levels.len()],
+            tallies: vec![vec![Tally::default(); horizons]; targets.len()],
+            bases: vec![vec![f64::NAN; horizons]; targets.len()],
         })
     }
 
@@ -409,7 +444,8 @@ impl OnlineConformal {
         self.method
     }
 
-    /// The target miscoverages, one per level.
+    /// The target miscoverage of horizon 1 of every row (the row's level when the row has one
+    /// target for all horizons, as [`OnlineConformal::new`] builds them).
     pub fn levels(&self) -> &[Miscoverage] {
         &self.levels
     }
@@ -456,6 +492,11 @@ impl OnlineConformal {
     }
 
     fn add_calibration(&mut self, h: usize, score: f64) {
+        if let Some(g) = self.gate.as_mut()
+            && g.settings.horizon == h
+        {
+            g.calibration.push(score);
+        }
         for (l, row) in self.primary.iter_mut().enumerate() {
             row[h - 1].calibrate(score);
             if let Some(sh) = self.shadow.get_mut(l) {
@@ -665,13 +706,16 @@ impl OnlineConformal {
         if gate.batch.len() < gate.settings.window {
             return Ok(());
         }
-        let h = gate.settings.horizon;
-        let calibration = self.primary[0][h - 1].calibration_scores();
+        let calibration = &gate.calibration;
+        if calibration.is_empty() {
+            gate.batch.clear();
+            return Ok(());
+        }
         let block = match gate.block {
             Some(b) => b,
             None => {
                 // at least two blocks in every new batch, or the shuffle cannot move it
-                let b = cpnav_exchangeability::automatic_block_length(&calibration)
+                let b = cpnav_exchangeability::automatic_block_length(calibration)
                     .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?
                     .min(gate.settings.window / 2)
                     .max(1);
@@ -690,7 +734,7 @@ impl OnlineConformal {
         )
         .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?;
         let outcome = test
-            .run(&calibration, &gate.batch)
+            .run(calibration, &gate.batch)
             .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?;
         gate.state.last = Some((outcome.ks, outcome.p_value));
         gate.batch.clear();

@@ -1,0 +1,313 @@
+//! One step of the closed loop: plan under the issued radii (or the degraded-operation policy,
+//! or the baseline's post-hoc check), then execute the first time step against the true
+//! obstacles.
+
+use super::report::Guarantee;
+use super::scenario::{Fallback, PlannerKind, Scenario};
+use crate::conformal::ConformalLayer;
+use crate::obstacles::TrueTrajectory;
+use crate::robot::Footprint;
+use crate::rrt::{
+    Node, Plan, PlanStatus, PredictedObstacle, Problem, escape_step, motion_is_valid, plan,
+};
+use crate::termination::{Either, IterationBudget, Termination, WallTime};
+use crate::world::{distance, point_segment_distance};
+use cpnav_conformal::Point2;
+use rand::rngs::ChaCha8Rng;
+use std::time::Duration;
+
+/// A step's plan and what it guaranteed.
+pub(crate) struct Planned {
+    pub plan: Plan,
+    pub guarantee: Guarantee,
+    /// `[k - 1]`: the radii planned with.
+    pub used: Vec<f64>,
+    pub posthoc_replans: usize,
+}
+
+fn budget(scenario: &Scenario) -> Box<dyn Termination> {
+    match scenario.planner.time_limit_ms {
+        Some(ms) => Box::new(Either(
+            IterationBudget(scenario.planner.iterations),
+            WallTime::new(Duration::from_secs_f64(ms / 1000.0)),
+        )),
+        None => Box::new(IterationBudget(scenario.planner.iterations)),
+    }
+}
+
+/// Radii scaled by `scale`, with `0 * inf = 0` (the raw predictions), never NaN.
+pub(crate) fn scaled(radii: &[f64], scale: f64) -> Vec<f64> {
+    radii
+        .iter()
+        .map(|&r| if scale == 0.0 { 0.0 } else { r * scale })
+        .collect()
+}
+
+/// A plan that stands still at the start for one step.
+fn standing(problem: &Problem<'_>, status: PlanStatus) -> Plan {
+    let root = Node {
+        x: problem.start,
+        t: 0.0,
+        c: problem.schedule.at(0.0),
+        parent: None,
+    };
+    let one = 1.0_f64.min(problem.horizon() as f64);
+    let stay = Node {
+        x: problem.start,
+        t: one,
+        c: problem.schedule.at(one),
+        parent: Some(0),
+    };
+    Plan {
+        status,
+        nodes: vec![root, stay],
+        path: vec![0, 1],
+        iterations: 0,
+    }
+}
+
+/// The clearance of a planned node at time `t` ahead: footprint to each predicted obstacle
+/// centre minus the obstacle radius (negative inside).
+pub(crate) fn predicted_clearance(
+    fp: &Footprint,
+    x: Point2,
+    t: f64,
+    obstacles: &[PredictedObstacle],
+) -> f64 {
+    obstacles
+        .iter()
+        .map(|o| fp.signed_distance_to_point(x, o.at(t)) - o.radius)
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn problem_of<'a>(
+    scenario: &'a Scenario,
+    start: Point2,
+    predicted: &'a [PredictedObstacle],
+    radii: &'a [f64],
+) -> Problem<'a> {
+    Problem {
+        world: &scenario.world,
+        footprint: &scenario.robot.footprint,
+        v_max: scenario.robot.v_max,
+        start,
+        goal: scenario.goal,
+        obstacles: predicted,
+        radii,
+        schedule: scenario.schedule,
+    }
+}
+
+/// Plans one step (see the module docs).
+pub(crate) fn plan_step(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    start: Point2,
+    predicted: &[PredictedObstacle],
+    issued: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Planned {
+    let h = issued.len();
+    let zeros = vec![0.0; h];
+    let rrt = &scenario.planner.rrt;
+    match kind {
+        PlannerKind::AcpRrt => {
+            let full = problem_of(scenario, start, predicted, issued);
+            let p = plan(&full, rrt, budget(scenario).as_mut(), rng);
+            if p.status != PlanStatus::NoMotion {
+                return Planned {
+                    plan: p,
+                    guarantee: Guarantee::Full,
+                    used: issued.to_vec(),
+                    posthoc_replans: 0,
+                };
+            }
+            for rung in &scenario.planner.fallback {
+                match *rung {
+                    Fallback::Wait => {
+                        let one = 1.0_f64.min(h as f64);
+                        if motion_is_valid(&full, (start, 0.0), (start, one)) {
+                            return Planned {
+                                plan: standing(&full, PlanStatus::NoMotion),
+                                guarantee: Guarantee::Wait,
+                                used: issued.to_vec(),
+                                posthoc_replans: 0,
+                            };
+                        }
+                    }
+                    Fallback::Shrink { scale } => {
+                        let radii = scaled(issued, scale);
+                        let q = plan(
+                            &problem_of(scenario, start, predicted, &radii),
+                            rrt,
+                            budget(scenario).as_mut(),
+                            rng,
+                        );
+                        if q.status != PlanStatus::NoMotion {
+                            return Planned {
+                                plan: q,
+                                guarantee: Guarantee::Degraded { scale },
+                                used: radii,
+                                posthoc_replans: 0,
+                            };
+                        }
+                    }
+                    Fallback::Escape => {
+                        if let Some(e) =
+                            escape_step(&problem_of(scenario, start, predicted, &zeros))
+                        {
+                            let mut q = standing(&full, PlanStatus::NoMotion);
+                            q.nodes[1] = e;
+                            return Planned {
+                                plan: q,
+                                guarantee: Guarantee::Escape,
+                                used: zeros,
+                                posthoc_replans: 0,
+                            };
+                        }
+                    }
+                }
+            }
+            Planned {
+                plan: standing(&full, PlanStatus::NoMotion),
+                guarantee: Guarantee::Stuck,
+                used: zeros,
+                posthoc_replans: 0,
+            }
+        }
+        PlannerKind::Rrt => {
+            let raw = problem_of(scenario, start, predicted, &zeros);
+            let fp = &scenario.robot.footprint;
+            // the post-hoc check: every node at least the issued radius of its piece away
+            let margin = |p: &Plan| {
+                p.path_nodes()
+                    .iter()
+                    .skip(1)
+                    .map(|n| {
+                        let k = (n.t.ceil() as usize).clamp(1, h);
+                        predicted_clearance(fp, n.x, n.t, predicted) - issued[k - 1]
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let mut p = plan(&raw, rrt, budget(scenario).as_mut(), rng);
+            let mut m = margin(&p);
+            let mut attempts = 0;
+            while m < 0.0 && attempts < scenario.planner.posthoc_retries {
+                attempts += 1;
+                let q = plan(&raw, rrt, budget(scenario).as_mut(), rng);
+                let mq = margin(&q);
+                if mq > m {
+                    (p, m) = (q, mq);
+                }
+            }
+            let guarantee = match p.status {
+                PlanStatus::NoMotion if p.path.len() > 1 => Guarantee::Escape,
+                PlanStatus::NoMotion => Guarantee::Stuck,
+                _ => Guarantee::Posthoc { passed: m >= 0.0 },
+            };
+            Planned {
+                plan: p,
+                guarantee,
+                used: zeros,
+                posthoc_replans: attempts,
+            }
+        }
+    }
+}
+
+/// The clearance between the footprint moving from `ra` to `rb` and an obstacle disc moving
+/// from `oa` to `ob` over the same interval (negative when overlapping).
+fn motion_clearance(
+    fp: &Footprint,
+    ra: Point2,
+    rb: Point2,
+    oa: Point2,
+    ob: Point2,
+    radius: f64,
+) -> f64 {
+    let rel_a = [oa[0] - ra[0], oa[1] - ra[1]];
+    let rel_b = [ob[0] - rb[0], ob[1] - rb[1]];
+    match fp {
+        Footprint::Disc { radius: r } => {
+            point_segment_distance([0.0, 0.0], rel_a, rel_b) - r - radius
+        }
+        Footprint::Polygon { .. } => {
+            let sep = fp.separation_to_segment(rel_a, rel_b);
+            if sep > 0.0 {
+                return sep - radius;
+            }
+            (0..=50)
+                .map(|i| {
+                    let s = i as f64 / 50.0;
+                    let q = [
+                        rel_a[0] + s * (rel_b[0] - rel_a[0]),
+                        rel_a[1] + s * (rel_b[1] - rel_a[1]),
+                    ];
+                    fp.signed_distance_to_point([0.0, 0.0], q) - radius
+                })
+                .fold(f64::INFINITY, f64::min)
+        }
+    }
+}
+
+/// What executing the first time step of a plan did.
+pub(crate) struct Executed {
+    pub next: Point2,
+    pub clearance: f64,
+    pub collision: bool,
+    pub length: f64,
+}
+
+/// Executes the first time step of `p` from step `t` against the true obstacles: exact for a
+/// disc robot (piecewise linear relative motion), 51 samples per piece for a polygon.
+pub(crate) fn execute(scenario: &Scenario, p: &Plan, truth: &[TrueTrajectory], t: i64) -> Executed {
+    let fp = &scenario.robot.footprint;
+    let nodes = p.path_nodes();
+    let mut marks: Vec<f64> = vec![0.0];
+    marks.extend(nodes.iter().map(|n| n.t).filter(|&s| s > 0.0 && s < 1.0));
+    marks.push(1.0);
+    let mut clearance = f64::INFINITY;
+    let mut collision = false;
+    let mut length = 0.0;
+    for w in marks.windows(2) {
+        let (ra, rb) = (p.position_at(w[0]), p.position_at(w[1]));
+        for (o, tr) in scenario.obstacles.iter().zip(truth) {
+            let oa = tr.at_time(t as f64 + w[0]);
+            let ob = tr.at_time(t as f64 + w[1]);
+            clearance = clearance.min(motion_clearance(fp, ra, rb, oa, ob, o.radius));
+        }
+        if !scenario.world.motion_is_free(fp, ra, rb) {
+            collision = true;
+        }
+        length += distance(ra, rb);
+    }
+    if clearance < 0.0 {
+        collision = true;
+    }
+    Executed {
+        next: p.position_at(1.0),
+        clearance,
+        collision,
+        length,
+    }
+}
+
+/// The confidence curves of a step: the mean over the path's nodes after the root, and the
+/// position one step ahead, each by the layer's model at its clearance.
+pub(crate) fn confidences(
+    layer: &ConformalLayer,
+    fp: &Footprint,
+    p: &Plan,
+    predicted: &[PredictedObstacle],
+    issued: &[f64],
+) -> (Option<f64>, f64) {
+    let h = issued.len();
+    let conf = |x: Point2, t: f64| {
+        let k = (t.ceil() as usize).clamp(1, h);
+        layer.confidence(k, predicted_clearance(fp, x, t, predicted), issued[k - 1])
+    };
+    let nodes = p.path_nodes();
+    let c: Vec<f64> = nodes.iter().skip(1).map(|n| conf(n.x, n.t)).collect();
+    let avg = (!c.is_empty()).then(|| c.iter().sum::<f64>() / c.len() as f64);
+    (avg, conf(p.position_at(1.0), 1.0))
+}

@@ -1,0 +1,92 @@
+//! `cargo xtask crossing-eval`: ACP-RRT (with and without the gate) against the baseline RRT
+//! on the seeded crossing family (`cpnav_sampling::crossing_scenario`), written to
+//! `results/crossing-eval.json`; `--write DIR` also saves every problem as a scenario file.
+
+use anyhow::{Result, anyhow};
+use cpnav_sampling::{
+    PlannerKind, RunOptions, RunReport, crossing_scenario, crossing_scenario_text, run_closed_loop,
+};
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Options of the task.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Problems `0..seeds`.
+    #[arg(long, default_value_t = 200)]
+    seeds: u64,
+    /// Save every problem's scenario file here (with and without the gate).
+    #[arg(long)]
+    write: Option<PathBuf>,
+    /// Output file.
+    #[arg(long, default_value = "results/crossing-eval.json")]
+    out: PathBuf,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+}
+
+/// Runs the task.
+pub fn run(args: Args) -> Result<()> {
+    if let Some(dir) = &args.write {
+        std::fs::create_dir_all(dir)?;
+        for seed in 0..args.seeds {
+            for gate in [false, true] {
+                let name = format!("crossing-{seed}{}.toml", if gate { "-gate" } else { "" });
+                std::fs::write(dir.join(name), crossing_scenario_text(seed, gate))?;
+            }
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.max(1))
+        .build()?;
+    let variants = [
+        ("acp-rrt", PlannerKind::AcpRrt, false),
+        ("acp-rrt+gate", PlannerKind::AcpRrt, true),
+        ("rrt", PlannerKind::Rrt, false),
+    ];
+    let started = std::time::Instant::now();
+    let mut table = serde_json::Map::new();
+    for (name, kind, gate) in variants {
+        let runs: Vec<RunReport> = pool.install(|| {
+            (0..args.seeds)
+                .into_par_iter()
+                .map(|seed| {
+                    let s = crossing_scenario(seed, gate).map_err(|e| anyhow!("{e}"))?;
+                    run_closed_loop(&s, kind, seed, RunOptions::default())
+                        .map_err(|e| anyhow!("crossing {seed}: {e}"))
+                })
+                .collect::<Result<Vec<_>>>()
+        })?;
+        let n = runs.len() as f64;
+        let mut ms: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.replan_time.as_ref().map(|t| t.median_ms))
+            .collect();
+        ms.sort_by(f64::total_cmp);
+        let failed: Vec<u64> = runs.iter().filter(|r| !r.success).map(|r| r.seed).collect();
+        let row = json!({
+            "success_rate": runs.iter().filter(|r| r.success).count() as f64 / n,
+            "collision_rate": runs.iter().filter(|r| r.collisions > 0).count() as f64 / n,
+            "reach_rate": runs.iter().filter(|r| r.reached).count() as f64 / n,
+            "median_replan_ms": ms.get(ms.len() / 2),
+            "failed_seeds": failed,
+        });
+        eprintln!("{name}: {row}");
+        table.insert(name.to_string(), row);
+    }
+    let out = json!({
+        "task": "crossing-eval",
+        "meta": crate::predict_report::metadata(),
+        "problems": args.seeds,
+        "wall_s": started.elapsed().as_secs_f64(),
+        "planners": table,
+    });
+    if let Some(dir) = args.out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(&args.out, serde_json::to_string_pretty(&out)? + "\n")?;
+    eprintln!("-> {}", args.out.display());
+    Ok(())
+}
