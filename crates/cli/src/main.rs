@@ -69,7 +69,26 @@ fn one_line_usage_error(e: &clap::Error) -> String {
     parts.join(" ")
 }
 
+/// Logs to stderr when `RUST_LOG` is set (`RUST_LOG=debug`, `RUST_LOG=cpnav_sampling=debug`:
+/// `target=level` pairs, comma separated); silent otherwise.
+fn init_logging() {
+    let Ok(spec) = std::env::var("RUST_LOG") else {
+        return;
+    };
+    match spec.parse::<tracing_subscriber::filter::Targets>() {
+        Ok(filter) => {
+            use tracing_subscriber::prelude::*;
+            let _ = tracing_subscriber::registry()
+                .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+                .with(filter)
+                .try_init();
+        }
+        Err(e) => eprintln!("cpnav: RUST_LOG={spec:?} ignored: {e}"),
+    }
+}
+
 fn main() -> ExitCode {
+    init_logging();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
