@@ -4,6 +4,7 @@ mod ci;
 mod coverage;
 mod crossing_eval;
 mod meta;
+mod online_report;
 mod repro;
 mod repro_sipp;
 
@@ -40,6 +41,8 @@ enum Task {
     RrtFigure(rrt_figure::Args),
     /// Train the five leave-one-scene-out Seq2Seq LSTMs into datasets/models/.
     TrainPredictor(train_predictor::Args),
+    /// Online conformal (split, ACI, ACP, PID, gate) on every ETH/UCY stream (results/online/).
+    OnlineReport(online_report::Args),
     /// ADE/FDE table, split-CP coverage within and across scenes, inference time.
     PredictReport(predict_report::Args),
 }
@@ -68,5 +71,6 @@ fn main() -> Result<()> {
         Task::CrossingEval(args) => crossing_eval::run(args),
         Task::TrainPredictor(args) => train_predictor::run(args),
         Task::PredictReport(args) => predict_report::run(args),
+        Task::OnlineReport(args) => online_report::run(args),
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! Every command takes `--help`; with `--json` it prints exactly one JSON object on stdout.
 //! Exit codes: 0 success, 2 bad input or usage (one line on stderr naming the file, line or
-//! option at fault), 1 any other failure. See `shared/interfaces.md` for the contract.
+//! option at fault), 1 any other failure. See `docs/interfaces.md` for the contract.
 
 mod cmd;
 mod error;

@@ -1,4 +1,4 @@
-//! End-to-end tests of `cpnav quantiles` and `cpnav acp` (contract: `shared/interfaces.md`).
+//! End-to-end tests of `cpnav quantiles` and `cpnav acp` (contract: `docs/interfaces.md`).
 
 #[expect(
     dead_code,

@@ -1,4 +1,4 @@
-//! End-to-end tests of `cpnav gate` (the exchangeability gate of `shared/interfaces.md`).
+//! End-to-end tests of `cpnav gate` (the exchangeability gate of `docs/interfaces.md`).
 
 #[expect(
     dead_code,

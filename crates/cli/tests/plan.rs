@@ -1,4 +1,4 @@
-//! End-to-end tests of `cpnav plan` (shared/interfaces.md): the JSON fields, the per-step
+//! End-to-end tests of `cpnav plan` (docs/interfaces.md): the JSON fields, the per-step
 //! confidence and the union bound recomputed from the scenario, no-path, and bad input.
 
 mod common;

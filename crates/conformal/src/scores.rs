@@ -1,7 +1,7 @@
 //! Nonconformity scores (paper Sec. 2.1): `R(t) = max_i |pred_i(t) - true_i(t)|`.
 //!
 //! A [`ScoreTable`] holds `n` calibration samples by `K` horizons; row `j`, column `t` is
-//! `R_j(t)`. It reads and writes the scores CSV of `shared/interfaces.md`.
+//! `R_j(t)`. It reads and writes the scores CSV of `docs/interfaces.md`.
 
 use crate::error::{ConformalError, Result};
 use std::io::{Read, Write};
@@ -255,7 +255,7 @@ pub struct NumericCsv {
 }
 
 /// Reads a CSV of numbers with one header row and `#` comment lines (the format of
-/// `shared/interfaces.md`): every value must parse as a finite `f64` and pass `check`.
+/// `docs/interfaces.md`): every value must parse as a finite `f64` and pass `check`.
 ///
 /// # Errors
 /// [`ConformalError::Csv`] naming line and column (1-based) of the first fault.

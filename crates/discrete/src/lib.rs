@@ -11,7 +11,7 @@
 //!    checked against their optimal lengths.
 //! 2. **Problem** ([`Problem`], [`load_scenario`]): start, goal, horizon `T`, robot radius,
 //!    disc obstacles with predicted centres, calibration scores, levels `c^1 > ... > c^m`, `c_min`
-//!    (or auto), `gamma`, goal mode. The exact semantics of `shared/interfaces.md`:
+//!    (or auto), `gamma`, goal mode. The exact semantics of `docs/interfaces.md`:
 //!    ```text
 //!    d(s, t) = min_i (|s - p_i(t)| - radius_i) - robot_radius
 //!    c(s, t) = #{ j : R_j(min(t, K)) <= d(s, t) } / (n + 1)          (paper Sec. 2.1)

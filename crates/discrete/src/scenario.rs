@@ -1,4 +1,4 @@
-//! The grid scenario file (TOML) of `shared/interfaces.md`, read into a [`Problem`].
+//! The grid scenario file (TOML) of `docs/interfaces.md`, read into a [`Problem`].
 //!
 //! ```toml
 //! [map]

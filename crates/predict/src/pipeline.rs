@@ -3,7 +3,7 @@
 //! **Samples.** At frame `f`, a pedestrian with positions at `f - 10 (n-1), ..., f` (observed)
 //! and `f + 10, ..., f + 10 K` (future) is one [`Sample`].
 //!
-//! **Calibration scores** (paper Sec. 2.1, `shared/interfaces.md` `cpnav calibrate`). One
+//! **Calibration scores** (paper Sec. 2.1, `docs/interfaces.md` `cpnav calibrate`). One
 //! calibration sample per qualifying frame `f`; its pedestrians are those present at `f` with a
 //! prediction and a true position at every horizon `1..=K`, and
 //! ```text

@@ -53,7 +53,7 @@ pub struct Args {
     /// Samples that only calibrate before scoring starts.
     #[arg(long, default_value_t = 50)]
     warmup: usize,
-    /// Step size: ACI's gamma, ACP's kappa (default 0.05 for aci, 0.1 for acp and gate).
+    /// Step size: ACI's gamma, ACP's kappa (default 0.05; see docs/online.md for the choice).
     #[arg(long)]
     step_size: Option<f64>,
     /// ACP: lambda_1.
@@ -140,7 +140,7 @@ impl Args {
             MethodName::Aci => Method::Aci {
                 step: positive("--step-size", self.step_size.unwrap_or(0.05))?,
             },
-            MethodName::Acp => Method::Acp(acp(self.step_size.unwrap_or(0.1))?),
+            MethodName::Acp => Method::Acp(acp(self.step_size.unwrap_or(0.05))?),
             MethodName::Pid => Method::Pid(PidSettings {
                 lr: self.pid_lr,
                 k_i: self.pid_ki,
@@ -177,7 +177,7 @@ impl Args {
                         permutations: self.permutations,
                         seed: self.seed,
                     },
-                    acp: acp(self.step_size.unwrap_or(0.1))?,
+                    acp: acp(self.step_size.unwrap_or(0.05))?,
                 }
             }
         })
