@@ -77,16 +77,16 @@ impl AdaptiveCp {
             })
         };
         if !(kappa.is_finite() && kappa > 0.0) {
-            return bad("step-size", kappa, "must be finite and > 0");
+            return bad("kappa", kappa, "must be finite and > 0");
         }
         if !(lambda_min.is_finite() && lambda_min > 0.0) {
-            return bad("lambda-min", lambda_min, "must be finite and > 0");
+            return bad("lambda_min", lambda_min, "must be finite and > 0");
         }
         if !(lambda_max.is_finite() && lambda_max >= lambda_min) {
-            return bad("lambda-max", lambda_max, "must be finite and >= lambda-min");
+            return bad("lambda_max", lambda_max, "must be finite and >= lambda_min");
         }
         if !(lambda0 >= lambda_min && lambda0 <= lambda_max) {
-            return bad("lambda0", lambda0, "must lie in [lambda-min, lambda-max]");
+            return bad("lambda0", lambda0, "must lie in [lambda_min, lambda_max]");
         }
         Ok(Self {
             miscoverage: miscoverage.value(),

@@ -17,6 +17,18 @@ pub enum ConformalError {
         /// The offending text.
         value: String,
     },
+    /// A miscoverage in (0, 1) written with more decimal places than the exact rational
+    /// supports (`den` must fit a `u64`): `1e-300` is a number, only too fine.
+    #[error(
+        "miscoverage {value} has more than {max_decimals} decimal places, the most supported \
+         (the smallest miscoverage is 1e-{max_decimals})"
+    )]
+    MiscoverageTooPrecise {
+        /// The offending text.
+        value: String,
+        /// The most decimal places supported.
+        max_decimals: u32,
+    },
     /// A confidence level outside (0, 1].
     #[error("confidence level {value} is not in (0, 1]")]
     ConfidenceOutOfRange {

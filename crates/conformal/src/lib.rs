@@ -48,6 +48,7 @@ mod adaptive;
 mod bound;
 mod calibrated;
 mod error;
+pub mod input;
 mod levels;
 mod miscoverage;
 pub mod online;

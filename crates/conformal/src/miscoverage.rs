@@ -155,8 +155,13 @@ impl FromStr for Miscoverage {
             return Err(range());
         }
         if scale > Self::MAX_DECIMALS as i64 || digit_str.len() > 19 {
-            return Err(ConformalError::MiscoverageSyntax {
-                value: format!("{text} (more than {} decimal places)", Self::MAX_DECIMALS),
+            if digit_str.len() as i64 > scale {
+                // at least 1: out of range, however many digits it has
+                return Err(range());
+            }
+            return Err(ConformalError::MiscoverageTooPrecise {
+                value: s.to_string(),
+                max_decimals: Self::MAX_DECIMALS,
             });
         }
         let num: u64 = digit_str.parse().map_err(|_| syntax())?;
@@ -210,8 +215,33 @@ mod tests {
             assert!(text.parse::<Miscoverage>().is_err(), "{text}");
         }
         assert!(Miscoverage::new(f64::NAN).is_err());
+        assert!(matches!(
+            "12345678901234567890.5".parse::<Miscoverage>(),
+            Err(ConformalError::MiscoverageOutOfRange { .. })
+        ));
         assert!(Miscoverage::new(0.0).is_err());
         assert!(Miscoverage::new(1.0).is_err());
+    }
+
+    #[test]
+    fn miscoverage_1e_300_is_too_precise_not_a_syntax_error() {
+        let e = "1e-300".parse::<Miscoverage>().unwrap_err();
+        assert!(
+            matches!(e, ConformalError::MiscoverageTooPrecise { .. }),
+            "{e:?}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains("1e-300")
+                && msg.contains("18 decimal places")
+                && !msg.contains("not a decimal"),
+            "{msg}"
+        );
+        assert!("1e-18".parse::<Miscoverage>().is_ok());
+        assert!(matches!(
+            "0.1234567890123456789".parse::<Miscoverage>(),
+            Err(ConformalError::MiscoverageTooPrecise { .. })
+        ));
     }
 
     #[test]

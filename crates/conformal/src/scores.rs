@@ -241,6 +241,20 @@ fn csv_error(file: &Path, line: u64, column: usize, message: impl Into<String>) 
     }
 }
 
+/// A reader error of the csv crate: an I/O failure (including the line-length cap, whose
+/// message names the line) or a malformed record at its line.
+fn csv_reader_error(file: &Path, e: csv::Error, default_line: u64) -> ConformalError {
+    let line = e.position().map_or(default_line, |p| p.line());
+    let message = e.to_string();
+    match e.into_kind() {
+        csv::ErrorKind::Io(source) => ConformalError::Io {
+            file: file.to_path_buf(),
+            source,
+        },
+        _ => csv_error(file, line, 0, message),
+    }
+}
+
 /// A numeric CSV read into rows.
 #[derive(Debug, Clone)]
 pub struct NumericCsv {
@@ -256,6 +270,7 @@ pub struct NumericCsv {
 
 /// Reads a CSV of numbers with one header row and `#` comment lines (the format of
 /// `shared/interfaces.md`): every value must parse as a finite `f64` and pass `check`.
+/// A line longer than [`crate::input::MAX_LINE_BYTES`] is an error (no endless lines).
 ///
 /// # Errors
 /// [`ConformalError::Csv`] naming line and column (1-based) of the first fault.
@@ -270,21 +285,14 @@ pub fn read_numeric_csv<R: Read>(
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(reader);
+        .from_reader(crate::input::LineLimit::new(reader));
     let header_line;
     let header: Vec<String> = match rdr.headers() {
         Ok(h) => {
             header_line = h.position().map(|p| p.line()).unwrap_or(1);
             h.iter().map(str::to_string).collect()
         }
-        Err(e) => {
-            return Err(csv_error(
-                label,
-                e.position().map(|p| p.line()).unwrap_or(1),
-                0,
-                e.to_string(),
-            ));
-        }
+        Err(e) => return Err(csv_reader_error(label, e, 1)),
     };
     if header.is_empty() || header.iter().all(String::is_empty) {
         return Err(csv_error(label, header_line, 0, "empty header row"));
@@ -292,10 +300,7 @@ pub fn read_numeric_csv<R: Read>(
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     for record in rdr.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            csv_error(label, line, 0, e.to_string())
-        })?;
+        let record = record.map_err(|e| csv_reader_error(label, e, 0))?;
         let line = record.position().map(|p| p.line()).unwrap_or(0);
         if record.len() != header.len() {
             return Err(csv_error(

@@ -38,12 +38,14 @@ const ROOT: u32 = u32::MAX;
 /// Space-time A* over `(v, t)` for the levels with index `<= max_level` (levels below `c_min`
 /// are pruned); minimum `J` for every `gamma` in `[0, 1]`, ties by `S` (see the module docs).
 ///
-/// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid.
+/// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid. The search stores
+/// at most `max_states` states; past that it stops with [`SearchResult::exhausted`] set.
 pub fn space_time_astar(
     problem: &Problem,
     field: &ConfidenceField<'_>,
     bfs: &[u32],
     max_level: Option<usize>,
+    max_states: usize,
 ) -> SearchResult {
     let mut result = SearchResult::default();
     let start = problem.start_cell();
@@ -132,6 +134,10 @@ pub fn space_time_astar(
                         parent: ROOT,
                         closed: false,
                     });
+                    if nodes.len() > max_states {
+                        result.exhausted = true;
+                        return result;
+                    }
                     let id = (nodes.len() - 1) as u32;
                     index.insert(k, id);
                     id

@@ -30,6 +30,18 @@ pub enum DiscreteError {
         /// What is wrong.
         message: String,
     },
+    /// A search stored its budget of states without finding a plan or proving that none
+    /// exists (see [`crate::PlanLimits`] and `docs/limits.md`).
+    #[error(
+        "{planner} stored {max_states} search states (the max_states budget) without finding a \
+         plan or proving that none exists"
+    )]
+    Budget {
+        /// The planner's name (`st-astar`, `cp-sipp`).
+        planner: &'static str,
+        /// The budget that was reached.
+        max_states: usize,
+    },
     /// An I/O failure reading a file.
     #[error("{file}: {source}")]
     Io {

@@ -1,8 +1,9 @@
 //! Grid maps: MovingAI `.map` files, inline rows, and neighbourhoods without corner cutting.
 //!
 //! A cell is `(x, y)` with `x` the column and `y` the row, 0-based (the MovingAI convention);
-//! internally it is the index `y * width + x`. Passable characters are `.`, `G` and `S`; every
-//! other character (`@`, `O`, `T`, `W`, ...) is blocked.
+//! internally it is the index `y * width + x`. The map characters are MovingAI's: `.`, `G` and
+//! `S` are passable, `@`, `O`, `T` and `W` are blocked; any other character is an error, and so
+//! is a map of more than [`MAX_MAP_CELLS`] cells (`docs/limits.md`).
 //!
 //! ```text
 //! 4-connected: the side cells          8-connected: also a diagonal whose two
@@ -42,6 +43,11 @@ pub struct Grid {
     passable: Vec<bool>,
 }
 
+/// The most cells a map may have (`docs/limits.md`): `2^24`, a 4096 x 4096 map. The largest
+/// MovingAI benchmark maps (the 1024 x 1024 street maps, 512 x 512 mazes and rooms) are far
+/// below; the planners' per-cell tables then stay under a few hundred MB.
+pub const MAX_MAP_CELLS: usize = 1 << 24;
+
 /// The four side offsets.
 const SIDES: [(i64, i64); 4] = [(1, 0), (-1, 0), (0, 1), (0, -1)];
 /// The diagonal offsets.
@@ -51,7 +57,7 @@ impl Grid {
     /// A grid with every cell passable.
     ///
     /// # Errors
-    /// [`DiscreteError::Invalid`] for a zero dimension or one over `u32::MAX` cells.
+    /// [`DiscreteError::Invalid`] for a zero dimension or more than [`MAX_MAP_CELLS`] cells.
     pub fn open(width: usize, height: usize) -> Result<Self> {
         check_size(width, height, "<grid>")?;
         Ok(Self {
@@ -64,7 +70,8 @@ impl Grid {
     /// Builds a grid from rows of map characters (row 0 first).
     ///
     /// # Errors
-    /// [`DiscreteError::Parse`] naming `label`, the row and column of a ragged row, or no rows.
+    /// [`DiscreteError::Parse`] naming `label`, the row and column of a ragged row or of a
+    /// character that is not a MovingAI map character, or no rows.
     ///
     /// # Example
     /// ```
@@ -102,7 +109,7 @@ impl Grid {
                     format!("row {y} has {n} cells, row 0 has {width}"),
                 ));
             }
-            passable.extend(row.chars().map(is_passable_char));
+            push_row(&mut passable, row, label, y + 1)?;
         }
         Ok(Self {
             width,
@@ -114,23 +121,37 @@ impl Grid {
     /// Parses a MovingAI `.map` text (`type octile`, `height H`, `width W`, `map`, then H rows).
     ///
     /// # Errors
-    /// [`DiscreteError::Parse`] naming `label`, the line and column of the first fault.
+    /// [`DiscreteError::Parse`] naming `label`, the line and column of the first fault: a
+    /// missing `type` line or a type other than `octile`, a bad count, a size over
+    /// [`MAX_MAP_CELLS`], a ragged row, an unknown map character.
     pub fn parse_movingai(text: &str, label: impl AsRef<Path>) -> Result<Self> {
         let label = label.as_ref();
         let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end()));
         let mut width = None;
         let mut height = None;
         let mut map_line = None;
+        let mut typed = false;
+        let mut size_line = 0;
         for (no, line) in lines.by_ref() {
             let mut words = line.split_whitespace();
             match (words.next(), words.next(), words.next()) {
                 (None, _, _) => continue,
-                (Some("type"), Some(_), None) => {}
+                (Some("type"), Some("octile"), None) => typed = true,
+                (Some("type"), Some(kind), None) => {
+                    let col = line.find(kind).map_or(0, |c| c + 1);
+                    return Err(parse_error(
+                        label,
+                        no,
+                        col,
+                        format!("map type {kind:?} is not supported (only `type octile`)"),
+                    ));
+                }
                 (Some(key @ ("height" | "width")), Some(value), None) => {
                     let v: usize = value.parse().map_err(|_| {
                         let col = line.find(value).map(|c| c + 1).unwrap_or(0);
                         parse_error(label, no, col, format!("{key} {value:?} is not a count"))
                     })?;
+                    size_line = no;
                     if key == "height" {
                         height = Some(v);
                     } else {
@@ -152,6 +173,14 @@ impl Grid {
             }
         }
         let map_line = map_line.ok_or_else(|| parse_error(label, 0, 0, "no `map` line"))?;
+        if !typed {
+            return Err(parse_error(
+                label,
+                map_line,
+                0,
+                "no `type octile` line before `map` (the MovingAI header is type, height, width, map)",
+            ));
+        }
         let (width, height) = match (width, height) {
             (Some(w), Some(h)) => (w, h),
             _ => {
@@ -163,8 +192,9 @@ impl Grid {
                 ));
             }
         };
-        check_size(width, height, label)?;
-        let mut passable = Vec::with_capacity(width * height);
+        check_size(width, height, label).map_err(|e| relocate(e, size_line))?;
+        // never more than the text holds: a header may claim any size
+        let mut passable = Vec::with_capacity((width * height).min(text.len()));
         let mut rows = 0;
         for (no, line) in lines {
             if rows == height {
@@ -187,7 +217,7 @@ impl Grid {
                     format!("row has {n} cells, width is {width}"),
                 ));
             }
-            passable.extend(line.chars().map(is_passable_char));
+            push_row(&mut passable, line, label, no)?;
             rows += 1;
         }
         if rows != height {
@@ -303,18 +333,64 @@ pub fn is_passable_char(c: char) -> bool {
     matches!(c, '.' | 'G' | 'S')
 }
 
+/// Whether a character is one of MovingAI's map characters: `.`, `G`, `S` (passable), `@`, `O`,
+/// `T`, `W` (blocked).
+pub fn is_map_char(c: char) -> bool {
+    matches!(c, '.' | 'G' | 'S' | '@' | 'O' | 'T' | 'W')
+}
+
+/// Appends one row's cells, refusing characters that are not map characters.
+fn push_row(passable: &mut Vec<bool>, row: &str, label: &Path, line: usize) -> Result<()> {
+    for (i, c) in row.chars().enumerate() {
+        if !is_map_char(c) {
+            return Err(parse_error(
+                label,
+                line,
+                i + 1,
+                format!("{c:?} is not a map character (. G S passable, @ O T W blocked)"),
+            ));
+        }
+        passable.push(is_passable_char(c));
+    }
+    Ok(())
+}
+
+/// A size error placed at `line` (the later of the `height` and `width` lines).
+fn relocate(e: DiscreteError, line: usize) -> DiscreteError {
+    match e {
+        DiscreteError::Parse {
+            file,
+            column,
+            message,
+            ..
+        } => DiscreteError::Parse {
+            file,
+            line,
+            column,
+            message,
+        },
+        other => other,
+    }
+}
+
 fn check_size(width: usize, height: usize, label: impl AsRef<Path>) -> Result<()> {
-    if width == 0
-        || height == 0
-        || width
-            .checked_mul(height)
-            .is_none_or(|n| n > u32::MAX as usize)
-    {
+    let cells = width.checked_mul(height);
+    if width == 0 || height == 0 {
         return Err(parse_error(
             label.as_ref(),
             0,
             0,
-            format!("map size {width} x {height} is empty or too large"),
+            format!("map size {width} x {height} is empty"),
+        ));
+    }
+    if cells.is_none_or(|n| n > MAX_MAP_CELLS) {
+        return Err(parse_error(
+            label.as_ref(),
+            0,
+            0,
+            format!(
+                "map size {width} x {height} exceeds the cap of {MAX_MAP_CELLS} cells (see docs/limits.md)"
+            ),
         ));
     }
     Ok(())
@@ -334,8 +410,9 @@ pub(crate) fn parse_error(
     }
 }
 
+/// Reads a text file under the workspace's file-size cap (`cpnav_conformal::input`).
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| DiscreteError::Io {
+    cpnav_conformal::input::read_text(path).map_err(|source| DiscreteError::Io {
         file: path.to_path_buf(),
         source,
     })
@@ -450,6 +527,53 @@ mod tests {
         assert!(Grid::parse_movingai("type octile\nheight 1\nwidth 1\nmap\n", "m").is_err());
         let ok = Grid::parse_movingai("type octile\nheight 1\nwidth 2\nmap\n.T\n", "m").unwrap();
         assert!(ok.is_passable(0, 0) && !ok.is_passable(1, 0));
+    }
+
+    #[test]
+    fn movingai_type_hex_missing_type_and_unknown_characters_are_errors() {
+        let e = Grid::parse_movingai("type hex\nheight 1\nwidth 1\nmap\n.\n", "h.map")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("h.map") && e.contains("line 1") && e.contains("hex"),
+            "{e}"
+        );
+        let e = Grid::parse_movingai("height 1\nwidth 1\nmap\n.\n", "t.map")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("type octile"), "{e}");
+        let e = Grid::parse_movingai("type octile\nheight 1\nwidth 3\nmap\n.x.\n", "c.map")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 5") && e.contains("column 2") && e.contains("'x'"),
+            "{e}"
+        );
+        let e = Grid::from_rows(&["..", ".#"], "<rows>")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2") && e.contains("column 2"), "{e}");
+        let all =
+            Grid::parse_movingai("type octile\nheight 1\nwidth 7\nmap\n.GS@OTW\n", "m").unwrap();
+        let passable: Vec<bool> = (0..7).map(|x| all.is_passable(x, 0)).collect();
+        assert_eq!(passable, [true, true, true, false, false, false, false]);
+    }
+
+    #[test]
+    fn movingai_header_65535_x_65535_is_refused_before_any_allocation() {
+        let e = Grid::parse_movingai("type octile\nheight 65535\nwidth 65535\nmap\n", "big.map")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("big.map") && e.contains("line 3") && e.contains("cap"),
+            "{e}"
+        );
+        // within the cap, a header that claims more rows than the text holds allocates
+        // only what the text holds and reports the missing rows
+        let e = Grid::parse_movingai("type octile\nheight 4096\nwidth 4096\nmap\n", "tall.map")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("0 rows, height is 4096"), "{e}");
     }
 
     #[test]

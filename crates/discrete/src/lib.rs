@@ -73,8 +73,13 @@ mod static_search;
 pub use astar::space_time_astar;
 pub use error::{DiscreteError, Result};
 pub use field::{BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, Run};
-pub use grid::{Connectivity, Grid, ScenEntry, is_passable_char, parse_scen, read_scen};
-pub use plan::{PlanOutput, Planner, plan, plan_with};
+pub use grid::{
+    Connectivity, Grid, MAX_MAP_CELLS, ScenEntry, is_map_char, is_passable_char, parse_scen,
+    read_scen,
+};
+pub use plan::{
+    DEFAULT_MAX_STATES, PlanLimits, PlanOutput, Planner, plan, plan_with, plan_with_limits,
+};
 pub use problem::{
     DiscObstacle, GoalMode, MAX_HORIZON, MinConfidence, PathReport, Problem, StepReport,
     obstacle_clearance,

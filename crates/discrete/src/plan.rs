@@ -32,6 +32,29 @@ impl Planner {
     }
 }
 
+/// The default state budget of a planning query (`docs/limits.md`): 4 million stored search
+/// states, about 400 MB for space-time A* (a node, its index entry and its heap entries) and
+/// less for CP-SIPP. Plans on the bundled maps store thousands (Berlin_1_256, H = 5000:
+/// under 100 k); only a search that must prove "no path" over a huge space-time graph
+/// reaches it.
+pub const DEFAULT_MAX_STATES: usize = 4_000_000;
+
+/// Resource budgets of one planning query.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanLimits {
+    /// The most search states one search may store; past it the query is a
+    /// [`crate::DiscreteError::Budget`] error. At most `u32::MAX - 1`.
+    pub max_states: usize,
+}
+
+impl Default for PlanLimits {
+    fn default() -> Self {
+        PlanLimits {
+            max_states: DEFAULT_MAX_STATES,
+        }
+    }
+}
+
 /// The outcome of [`plan`].
 #[derive(Debug, Clone)]
 pub struct PlanOutput {
@@ -60,11 +83,12 @@ pub struct PlanOutput {
     pub field_runs: usize,
 }
 
-/// Solves `problem` with `planner`.
+/// Solves `problem` with `planner` under the default [`PlanLimits`].
 ///
 /// # Errors
-/// [`crate::DiscreteError::Invalid`] if the problem is invalid ([`Problem::validate`]).
-/// No plan is not an error: `report` is `None`.
+/// [`crate::DiscreteError::Invalid`] if the problem is invalid ([`Problem::validate`]);
+/// [`crate::DiscreteError::Budget`] if a search stores [`DEFAULT_MAX_STATES`] states without
+/// deciding. No plan is not an error: `report` is `None`.
 ///
 /// # Example
 /// ```
@@ -103,7 +127,21 @@ pub fn plan(problem: &Problem, planner: Planner) -> Result<PlanOutput> {
 /// # Errors
 /// As [`plan`].
 pub fn plan_with(problem: &Problem, planner: Planner, mode: FieldMode) -> Result<PlanOutput> {
+    plan_with_limits(problem, planner, mode, PlanLimits::default())
+}
+
+/// [`plan_with`] under explicit resource budgets.
+///
+/// # Errors
+/// As [`plan`], with the budget of `limits`.
+pub fn plan_with_limits(
+    problem: &Problem,
+    planner: Planner,
+    mode: FieldMode,
+    limits: PlanLimits,
+) -> Result<PlanOutput> {
     problem.validate()?;
+    let max_states = limits.max_states.clamp(1, u32::MAX as usize - 1);
     let levels = &problem.levels;
     let field_levels = match problem.min_confidence {
         MinConfidence::Value(_) => problem.fixed_max_level_index(),
@@ -113,24 +151,30 @@ pub fn plan_with(problem: &Problem, planner: Planner, mode: FieldMode) -> Result
     let clock = Instant::now();
     let bfs = bfs_steps(&problem.grid, problem.goal_cell(), problem.connectivity);
     let search = |max_level: Option<usize>| match planner {
-        Planner::SpaceTimeAStar => space_time_astar(problem, &field, &bfs, max_level),
-        Planner::CpSipp => cp_sipp(problem, &field, &bfs, max_level),
+        Planner::SpaceTimeAStar => space_time_astar(problem, &field, &bfs, max_level, max_states),
+        Planner::CpSipp => cp_sipp(problem, &field, &bfs, max_level, max_states),
     };
     let mut expanded = 0;
     let mut generated = 0;
     let mut searches = 0;
-    let mut run = |max_level: Option<usize>| -> SearchResult {
+    let mut run = |max_level: Option<usize>| -> Result<SearchResult> {
         let r = search(max_level);
         expanded += r.expanded;
         generated += r.generated;
         searches += 1;
-        r
+        if r.exhausted {
+            return Err(crate::DiscreteError::Budget {
+                planner: planner.name(),
+                max_states,
+            });
+        }
+        Ok(r)
     };
     let (c_min, best) = match problem.min_confidence {
-        MinConfidence::Value(c) => (c, run(field_levels)),
+        MinConfidence::Value(c) => (c, run(field_levels)?),
         MinConfidence::Auto => {
             let m = levels.len();
-            let lowest = run(Some(m - 1));
+            let lowest = run(Some(m - 1))?;
             if lowest.path.is_none() {
                 (levels.get(m - 1), lowest)
             } else {
@@ -138,7 +182,7 @@ pub fn plan_with(problem: &Problem, planner: Planner, mode: FieldMode) -> Result
                 let (mut lo, mut hi, mut best) = (0usize, m - 1, lowest);
                 while lo < hi {
                     let mid = (lo + hi) / 2;
-                    let r = run(Some(mid));
+                    let r = run(Some(mid))?;
                     if r.path.is_some() {
                         hi = mid;
                         best = r;

@@ -30,11 +30,56 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// A number written as a TOML integer or float.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Copy)]
 enum Num {
     Int(i64),
     Float(f64),
+}
+
+/// Deserializes `Num` with a message that says what is expected (an untagged enum would
+/// print serde's internal name).
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Num;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Num, E> {
+                Ok(Num::Int(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Num, E> {
+                Ok(i64::try_from(v).map_or(Num::Float(v as f64), Num::Int))
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Num, E> {
+                Ok(Num::Float(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Exactly two numbers `[x, y]` (serde's fixed-size arrays would drop a third).
+fn pair<'de, D, T>(d: D) -> std::result::Result<[T; 2], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let v: Vec<T> = Vec::deserialize(d)?;
+    let n = v.len();
+    <[T; 2]>::try_from(v)
+        .map_err(|_| serde::de::Error::custom(format!("{n} coordinates, expected two ([x, y])")))
+}
+
+/// A point `[x, y]` of an obstacle path, exactly two numbers.
+#[derive(Debug, Clone, Copy)]
+struct Point([Num; 2]);
+
+impl<'de> Deserialize<'de> for Point {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        pair(d).map(Point)
+    }
 }
 
 impl Num {
@@ -68,7 +113,9 @@ struct RawMap {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRobot {
+    #[serde(deserialize_with = "pair")]
     start: [i64; 2],
+    #[serde(deserialize_with = "pair")]
     goal: [i64; 2],
     radius: Option<Num>,
 }
@@ -79,18 +126,67 @@ struct RawTime {
     horizon: i64,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug)]
 enum RawScores {
     File(String),
     Rows(Vec<Vec<Num>>),
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
+impl<'de> Deserialize<'de> for RawScores {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RawScores;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a scores file name (a string) or inline rows of numbers [[...], ...]")
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<RawScores, E> {
+                Ok(RawScores::File(v.to_string()))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RawScores, A::Error> {
+                let mut rows = Vec::new();
+                while let Some(row) = seq.next_element::<Vec<Num>>()? {
+                    rows.push(row);
+                }
+                Ok(RawScores::Rows(rows))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug)]
 enum RawMin {
     Value(Num),
     Text(String),
+}
+
+impl<'de> Deserialize<'de> for RawMin {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = RawMin;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number in [0, 1] or \"auto\"")
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Int(v)))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Float(v as f64)))
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Float(v)))
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Text(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -114,7 +210,7 @@ struct RawConformal {
 #[serde(deny_unknown_fields)]
 struct RawObstacle {
     radius: Num,
-    path: Vec<[Num; 2]>,
+    path: Vec<Point>,
 }
 
 /// Reads a scenario file into a validated [`Problem`]; relative `map.file` and
@@ -265,7 +361,11 @@ pub fn parse_scenario(
         .iter()
         .map(|o| DiscObstacle {
             radius: o.radius.get(),
-            path: o.path.iter().map(|p| [p[0].get(), p[1].get()]).collect(),
+            path: o
+                .path
+                .iter()
+                .map(|p| [p.0[0].get(), p.0[1].get()])
+                .collect(),
         })
         .collect();
     let problem = Problem {

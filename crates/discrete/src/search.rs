@@ -14,6 +14,9 @@ pub struct SearchResult {
     pub expanded: u64,
     /// Successor states generated (before duplicate detection).
     pub generated: u64,
+    /// The search stopped because it stored its budget of states, before finding a plan or
+    /// proving that none exists (`path` is then `None` and means nothing).
+    pub exhausted: bool,
 }
 
 /// For goal mode "stay": the smallest `s` in `1..=T+1` such that the goal is admissible at

@@ -48,12 +48,14 @@ const ROOT: u32 = u32::MAX;
 /// CP-SIPP for the levels with index `<= max_level`: a plan of minimum arrival time, or
 /// `None` (see the module docs for the state space, constraints and tie rule).
 ///
-/// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid.
+/// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid. The search stores
+/// at most `max_states` states; past that it stops with [`SearchResult::exhausted`] set.
 pub fn cp_sipp(
     problem: &Problem,
     field: &ConfidenceField<'_>,
     bfs: &[u32],
     max_level: Option<usize>,
+    max_states: usize,
 ) -> SearchResult {
     let mut result = SearchResult::default();
     let start = problem.start_cell();
@@ -167,6 +169,10 @@ pub fn cp_sipp(
                                 parent: ROOT,
                                 closed: false,
                             });
+                            if nodes.len() > max_states {
+                                result.exhausted = true;
+                                return result;
+                            }
                             let e = (nodes.len() - 1) as u32;
                             index.insert(k, e);
                             e

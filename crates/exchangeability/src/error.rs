@@ -48,6 +48,27 @@ pub enum ExchangeabilityError {
     /// The number of permutations is 0.
     #[error("number of permutations must be at least 1, got 0")]
     ZeroPermutations,
+    /// More permutations than [`crate::MAX_PERMUTATIONS`].
+    #[error("number of permutations {value} exceeds the cap of {max}")]
+    TooManyPermutations {
+        /// The number asked for.
+        value: usize,
+        /// [`crate::MAX_PERMUTATIONS`].
+        max: usize,
+    },
+    /// Permutations times pooled scores exceed [`crate::MAX_PERMUTATION_WORK`].
+    #[error(
+        "{permutations} permutations of {pooled} pooled scores exceed the work cap of {max} \
+         (permutations x scores)"
+    )]
+    TooMuchWork {
+        /// The number of permutations.
+        permutations: usize,
+        /// `n + m`.
+        pooled: usize,
+        /// [`crate::MAX_PERMUTATION_WORK`].
+        max: u64,
+    },
     /// The gate level `alpha_gate` is not in the open interval (0, 1) (or is NaN).
     #[error("gate level {0} is not in (0, 1)")]
     LevelOutOfRange(f64),

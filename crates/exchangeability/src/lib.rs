@@ -89,6 +89,14 @@ pub use permutation::{BlockPermutationTest, ExactOutcome, TestOutcome};
 /// exact KS numerators `|i m - j n| <= n m` fit in 64-bit integers.
 pub const MAX_POOLED: usize = 1 << 31;
 
+/// The most permutations one test runs (`docs/limits.md`): a p-value resolution of `1e-6`,
+/// three orders finer than any gate level in use, in about a second for 1000 scores.
+pub const MAX_PERMUTATIONS: usize = 1_000_000;
+
+/// The most work one test does: permutations times pooled scores (`docs/limits.md`). Each
+/// permutation costs `O(n + m)`; `10^9` is a few seconds on one core.
+pub const MAX_PERMUTATION_WORK: u64 = 1_000_000_000;
+
 /// The code examples of the crate's README, run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

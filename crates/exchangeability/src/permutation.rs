@@ -92,7 +92,8 @@ impl BlockPermutationTest {
     /// A test with block length `block` and `permutations` shuffles from `seed`.
     ///
     /// # Errors
-    /// [`ExchangeabilityError::ZeroBlock`], [`ExchangeabilityError::ZeroPermutations`].
+    /// [`ExchangeabilityError::ZeroBlock`], [`ExchangeabilityError::ZeroPermutations`],
+    /// [`ExchangeabilityError::TooManyPermutations`] (over [`crate::MAX_PERMUTATIONS`]).
     ///
     /// # Example
     /// ```
@@ -114,7 +115,8 @@ impl BlockPermutationTest {
         Ok(test)
     }
 
-    /// Checks `block >= 1` and `permutations >= 1` (the fields are public).
+    /// Checks `block >= 1` and `1 <= permutations <= MAX_PERMUTATIONS` (the fields are
+    /// public).
     ///
     /// # Errors
     /// As [`BlockPermutationTest::new`].
@@ -124,6 +126,12 @@ impl BlockPermutationTest {
         }
         if self.permutations == 0 {
             return Err(ExchangeabilityError::ZeroPermutations);
+        }
+        if self.permutations > crate::MAX_PERMUTATIONS {
+            return Err(ExchangeabilityError::TooManyPermutations {
+                value: self.permutations,
+                max: crate::MAX_PERMUTATIONS,
+            });
         }
         Ok(())
     }
@@ -135,7 +143,9 @@ impl BlockPermutationTest {
     ///
     /// # Errors
     /// The validation errors of [`BlockPermutationTest::new`]; an empty sample; a NaN or
-    /// infinite score (naming the sample and 0-based index); too many scores.
+    /// infinite score (naming the sample and 0-based index); too many scores;
+    /// [`ExchangeabilityError::TooMuchWork`] when permutations x (n + m) exceeds
+    /// [`crate::MAX_PERMUTATION_WORK`].
     pub fn run(
         &self,
         calibration: &[f64],
@@ -155,6 +165,14 @@ impl BlockPermutationTest {
     ) -> Result<ExactOutcome, ExchangeabilityError> {
         self.validate()?;
         check_pair(calibration, new)?;
+        let total = calibration.len() + new.len();
+        if (self.permutations as u64).saturating_mul(total as u64) > crate::MAX_PERMUTATION_WORK {
+            return Err(ExchangeabilityError::TooMuchWork {
+                permutations: self.permutations,
+                pooled: total,
+                max: crate::MAX_PERMUTATION_WORK,
+            });
+        }
         let pooled = Pooled::new(calibration, new);
         let mut counts = vec![0u32; pooled.distinct()];
         let observed = pooled.observed(&mut counts);

@@ -109,3 +109,24 @@ fn p_value_bounds_and_exact_counts() {
     assert_eq!(exact.ks, ks_distance_exact(&cal, &new).unwrap());
     assert_eq!((out.n_calibration, out.n_new), (40, 25));
 }
+
+#[test]
+fn gate_permutations_u64_max_is_refused_not_a_hang() {
+    use cpnav_exchangeability::{
+        BlockPermutationTest, ExchangeabilityError, MAX_PERMUTATION_WORK, MAX_PERMUTATIONS,
+    };
+    let e = BlockPermutationTest::new(1, usize::MAX, 0).unwrap_err();
+    assert!(matches!(
+        e,
+        ExchangeabilityError::TooManyPermutations { .. }
+    ));
+    assert!(BlockPermutationTest::new(1, MAX_PERMUTATIONS, 0).is_ok());
+    // within the count cap, the work cap bounds permutations x pooled scores
+    let big = vec![1.0; 1000];
+    let t = BlockPermutationTest::new(1, MAX_PERMUTATIONS, 0).unwrap();
+    let e = t.run(&big, &big).unwrap_err();
+    assert!(
+        matches!(e, ExchangeabilityError::TooMuchWork { max, .. } if max == MAX_PERMUTATION_WORK),
+        "{e}"
+    );
+}

@@ -353,25 +353,27 @@ impl OnlineConformal {
             Method::Gate { gate, .. } => {
                 if !(1..=horizons).contains(&gate.horizon) {
                     return Err(bad(
-                        "gate-horizon",
+                        "gate.horizon",
                         gate.horizon as f64,
                         "must be in 1..=horizons",
                     ));
                 }
                 if gate.window < 2 {
-                    return Err(bad("gate-window", gate.window as f64, "must be >= 2"));
+                    return Err(bad("gate.window", gate.window as f64, "must be >= 2"));
                 }
                 if !(gate.level > 0.0 && gate.level < 1.0) {
-                    return Err(bad("gate-level", gate.level, "must be in (0, 1)"));
+                    return Err(bad("gate.level", gate.level, "must be in (0, 1)"));
                 }
                 if gate.block == Some(0) {
-                    return Err(bad("block", 0.0, "must be >= 1"));
+                    return Err(bad("gate.block", 0.0, "must be >= 1"));
                 }
-                if gate.permutations == 0 || gate.permutations > 1_000_000 {
+                if gate.permutations == 0
+                    || gate.permutations > cpnav_exchangeability::MAX_PERMUTATIONS
+                {
                     return Err(bad(
-                        "permutations",
+                        "gate.permutations",
                         gate.permutations as f64,
-                        "must be in 1..=1000000",
+                        "must be in 1..=1000000 (the permutation cap, see docs/limits.md)",
                     ));
                 }
                 Some(Gate {

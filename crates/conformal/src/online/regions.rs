@@ -107,7 +107,7 @@ impl AciRegion {
     /// A step that is not finite and `> 0`.
     pub fn new(target: Miscoverage, step: f64) -> Result<Self> {
         if !(step.is_finite() && step > 0.0) {
-            return Err(bad("step-size", step, "must be finite and > 0"));
+            return Err(bad("step", step, "must be finite and > 0"));
         }
         Ok(AciRegion {
             target: target.value(),
@@ -169,23 +169,23 @@ impl AcpRegion {
     pub fn new(target: Miscoverage, settings: AcpSettings) -> Result<Self> {
         let s = settings;
         if !(s.step.is_finite() && s.step > 0.0) {
-            return Err(bad("step-size", s.step, "must be finite and > 0"));
+            return Err(bad("step", s.step, "must be finite and > 0"));
         }
         if !(s.lambda_min.is_finite() && s.lambda_min > 0.0) {
-            return Err(bad("lambda-min", s.lambda_min, "must be finite and > 0"));
+            return Err(bad("lambda_min", s.lambda_min, "must be finite and > 0"));
         }
         if !(s.lambda_max.is_finite() && s.lambda_max >= s.lambda_min) {
             return Err(bad(
-                "lambda-max",
+                "lambda_max",
                 s.lambda_max,
-                "must be finite and >= lambda-min",
+                "must be finite and >= lambda_min",
             ));
         }
         if !(s.lambda0 >= s.lambda_min && s.lambda0 <= s.lambda_max) {
             return Err(bad(
                 "lambda0",
                 s.lambda0,
-                "must lie in [lambda-min, lambda-max]",
+                "must lie in [lambda_min, lambda_max]",
             ));
         }
         Ok(AcpRegion {
@@ -330,10 +330,10 @@ impl PidRegion {
             return Err(bad("lr", settings.lr, "must be finite and >= 0"));
         }
         if !(settings.k_i.is_finite() && settings.k_i >= 0.0) {
-            return Err(bad("k-i", settings.k_i, "must be finite and >= 0"));
+            return Err(bad("k_i", settings.k_i, "must be finite and >= 0"));
         }
         if !(settings.c_sat.is_finite() && settings.c_sat > 0.0) {
-            return Err(bad("c-sat", settings.c_sat, "must be finite and > 0"));
+            return Err(bad("c_sat", settings.c_sat, "must be finite and > 0"));
         }
         Ok(PidRegion {
             target,
