@@ -2,13 +2,16 @@
 //!
 //! Every command takes `--help`; with `--json` it prints exactly one JSON object on stdout.
 //! Exit codes: 0 success, 2 bad input or usage (one line on stderr naming the file, line or
-//! option at fault), 1 any other failure. See `shared/interfaces.md` for the contract.
+//! option at fault), 1 any other failure, including a failed write to stdout (a closed pipe,
+//! a full disk). No input makes it panic; the panic hook turns a bug into one line and exit 1.
 
 mod cmd;
 mod error;
 
+use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 use error::CliError;
+use std::io::Write;
 use std::process::ExitCode;
 
 /// Time-aware motion planning among moving obstacles with conformal prediction.
@@ -69,25 +72,68 @@ fn one_line_usage_error(e: &clap::Error) -> String {
     parts.join(" ")
 }
 
+/// Writes one line on stderr; a closed stderr is ignored (there is nowhere left to say it).
+fn say(line: std::fmt::Arguments<'_>) {
+    let _ = writeln!(std::io::stderr(), "cpnav: {line}");
+}
+
+/// The last line of defence: a panic (a bug, never an input) prints one line and exits 1
+/// instead of a backtrace and exit 101. Commands return errors; this only catches what slips.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let message = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let place = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        say(format_args!(
+            "internal error: {}{place} (a bug: please report it)",
+            message.replace('\n', " ")
+        ));
+    }));
+}
+
 fn main() -> ExitCode {
+    install_panic_hook();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => {
-            // --help and --version: print to stdout, exit 0
+            // --help and --version: print to stdout, exit 0 (a closed stdout is exit 1)
+            return match e.print() {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(io) => {
+                    say(format_args!("{}", CliError::Stdout(io)));
+                    ExitCode::from(1)
+                }
+            };
+        }
+        Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            // bare `cpnav` (or a command without its subcommand): the help as clap lays it
+            // out, on stderr, exit 2
             let _ = e.print();
-            return ExitCode::SUCCESS;
+            return ExitCode::from(2);
         }
         Err(e) => {
             // a usage error: one line on stderr naming the option, exit 2
-            eprintln!("cpnav: {}", one_line_usage_error(&e));
+            say(format_args!("{}", one_line_usage_error(&e)));
             return ExitCode::from(2);
         }
     };
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("cpnav: {e}");
+    let result = std::panic::catch_unwind(|| {
+        run(cli).and_then(|()| std::io::stdout().flush().map_err(CliError::Stdout))
+    });
+    match result {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            say(format_args!("{e}"));
             ExitCode::from(e.exit_code())
         }
+        // the hook has said what happened
+        Err(_) => ExitCode::from(1),
     }
 }

@@ -38,6 +38,37 @@ pub const MAX_LINE_BYTES: usize = 1 << 20;
 /// map is 16.8 MB, a scenario with 200 obstacle paths of 5000 points about 20 MB.
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
 
+/// The error inside the [`io::Error`] of a [`LineLimit`] (find it with
+/// `e.get_ref().and_then(|e| e.downcast_ref::<LineTooLong>())`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LineTooLong {
+    /// The 1-based line that is too long.
+    pub line: u64,
+    /// The limit in bytes.
+    pub max: usize,
+}
+
+impl std::fmt::Display for LineTooLong {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "line {} is longer than {} bytes (the line-length cap, see docs/limits.md)",
+            self.line, self.max
+        )
+    }
+}
+
+impl std::error::Error for LineTooLong {}
+
+impl LineTooLong {
+    /// The [`LineTooLong`] inside an I/O error, if that is what it is.
+    pub fn of(e: &io::Error) -> Option<LineTooLong> {
+        e.get_ref()
+            .and_then(|inner| inner.downcast_ref::<LineTooLong>())
+            .copied()
+    }
+}
+
 /// A reader that fails once a line (the bytes between two `\n`) exceeds a length.
 #[derive(Debug)]
 pub struct LineLimit<R> {
@@ -76,16 +107,27 @@ impl<R: Read> Read for LineLimit<R> {
                 if self.current > self.max {
                     return Err(io::Error::new(
                         io::ErrorKind::InvalidData,
-                        format!(
-                            "line {} is longer than {} bytes (the line-length cap, see docs/limits.md)",
-                            self.line, self.max
-                        ),
+                        LineTooLong {
+                            line: self.line,
+                            max: self.max,
+                        },
                     ));
                 }
             }
         }
         Ok(n)
     }
+}
+
+/// Whether an I/O error reading a named input file is the input's fault rather than the
+/// machine's: a missing, unreadable or directory path, or content that breaks a cap or is
+/// not text. Front ends map the former to "bad input".
+pub fn is_input_io(kind: io::ErrorKind) -> bool {
+    use io::ErrorKind as K;
+    matches!(
+        kind,
+        K::NotFound | K::PermissionDenied | K::InvalidData | K::InvalidInput | K::IsADirectory
+    )
 }
 
 /// Reads a whole file of at most `max` bytes.
@@ -133,6 +175,13 @@ mod tests {
         let mut sink = Vec::new();
         let e = LineLimit::new(zero).read_to_end(&mut sink).unwrap_err();
         assert_eq!(e.kind(), io::ErrorKind::InvalidData);
+        assert_eq!(
+            LineTooLong::of(&e),
+            Some(LineTooLong {
+                line: 1,
+                max: MAX_LINE_BYTES
+            })
+        );
         assert!(sink.len() <= 2 * MAX_LINE_BYTES, "{}", sink.len());
     }
 

@@ -469,7 +469,14 @@ pub fn parse_scen(text: &str, label: impl AsRef<Path>) -> Result<Vec<ScenEntry>>
             .filter(|x: &f64| x.is_finite() && *x >= 0.0)
             .ok_or_else(|| parse_error(label, no, 9, format!("{:?} is not a length", fields[8])))?;
         out.push(ScenEntry {
-            bucket: num(0)? as u32,
+            bucket: fields[0].trim().parse().map_err(|_| {
+                parse_error(
+                    label,
+                    no,
+                    1,
+                    format!("{:?} is not a bucket number", fields[0]),
+                )
+            })?,
             map: fields[1].to_string(),
             size: (num(2)?, num(3)?),
             start: (num(4)?, num(5)?),

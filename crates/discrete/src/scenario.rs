@@ -279,7 +279,13 @@ pub fn parse_scenario(
         message,
     };
     let grid = match (&raw.map.file, &raw.map.rows) {
-        (Some(f), None) => Grid::read_movingai(base.join(f))?,
+        (Some(f), None) => Grid::read_movingai(base.join(f)).map_err(|e| match e {
+            // a map that cannot be read at all: say which key named it
+            DiscreteError::Io { file, source } => {
+                invalid("map.file", format!("{}: {source}", file.display()))
+            }
+            other => other,
+        })?,
         (None, Some(rows)) => Grid::from_rows(rows, label).map_err(|e| match e {
             DiscreteError::Parse { line, message, .. } => invalid(
                 "map.rows",

@@ -58,8 +58,8 @@ pub use error::{PredictError, Result};
 pub use external::ExternalPredictions;
 pub use named::PredictorName;
 pub use pipeline::{
-    Calibration, Coverage, DisplacementErrors, FrameSelection, PredictionSource, Sample,
-    SampleSpec, calibration_scores, coverage, evaluate, frame_scores, samples,
+    Calibration, Coverage, DisplacementErrors, FrameSelection, MAX_STEPS, PredictionSource, Sample,
+    SampleSpec, calibration_scores, check_steps, coverage, evaluate, frame_scores, samples,
 };
 pub use predictor::{ConstantVelocity, LinearFit, Predictor, check_input, check_output};
 pub use scene::{EXTRA_TRAINING_FILES, Scene, datasets_dir, eth_ucy_dir, models_dir};

@@ -36,6 +36,44 @@ pub struct SampleSpec {
     pub frame_step: i64,
 }
 
+/// The most positions a sample may observe or predict (`docs/limits.md`): 10,000 steps are
+/// 67 minutes of ETH/UCY data at 2.5 Hz, past any track in the bundled data.
+pub const MAX_STEPS: usize = 10_000;
+
+/// Checks `observe` and `horizon` against `1..=MAX_STEPS` and `frame_step >= 1`.
+///
+/// # Errors
+/// [`PredictError::Parameter`] naming `observe`, `horizon` or `frame_step`.
+pub fn check_steps(observe: usize, horizon: usize, frame_step: i64) -> Result<()> {
+    for (name, v) in [("observe", observe), ("horizon", horizon)] {
+        if !(1..=MAX_STEPS).contains(&v) {
+            return Err(PredictError::parameter(
+                name,
+                v,
+                format!("must be in 1..={MAX_STEPS} (see docs/limits.md)"),
+            ));
+        }
+    }
+    if frame_step < 1 {
+        return Err(PredictError::parameter(
+            "frame_step",
+            frame_step,
+            "must be >= 1",
+        ));
+    }
+    Ok(())
+}
+
+impl SampleSpec {
+    /// Checks the spec, see [`check_steps`].
+    ///
+    /// # Errors
+    /// [`PredictError::Parameter`] naming the field at fault.
+    pub fn validate(&self) -> Result<()> {
+        check_steps(self.observe, self.horizon, self.frame_step)
+    }
+}
+
 impl Default for SampleSpec {
     fn default() -> Self {
         SampleSpec {
@@ -223,8 +261,9 @@ pub fn frame_scores(
 /// The calibration scores of `tracks` over the selected frames, see the module docs.
 ///
 /// # Errors
-/// [`PredictError::Options`] for `stride == 0`, `horizon == 0` or `start > end`; a predictor's
-/// error.
+/// [`PredictError::Parameter`] for `selection.stride == 0`, a `horizon` or a model's
+/// `observe` outside `1..=MAX_STEPS`, `frame_step < 1`, or `selection.start > selection.end`;
+/// a predictor's error.
 pub fn calibration_scores(
     tracks: &Tracks,
     source: PredictionSource<'_>,
@@ -233,17 +272,25 @@ pub fn calibration_scores(
     selection: FrameSelection,
 ) -> Result<Calibration> {
     if selection.stride == 0 {
-        return Err(PredictError::Options("--frame-stride must be >= 1".into()));
+        return Err(PredictError::parameter(
+            "selection.stride",
+            0,
+            "must be >= 1",
+        ));
     }
-    if horizon == 0 {
-        return Err(PredictError::Options("--horizon must be >= 1".into()));
-    }
+    let observe = match source {
+        PredictionSource::Model { observe, .. } => observe,
+        PredictionSource::External(_) => 1,
+    };
+    check_steps(observe, horizon, frame_step)?;
     if let (Some(a), Some(b)) = (selection.start, selection.end)
         && a > b
     {
-        return Err(PredictError::Options(format!(
-            "--frame-start {a} is after --frame-end {b}"
-        )));
+        return Err(PredictError::parameter(
+            "selection.start",
+            a,
+            format!("is after selection.end = {b}"),
+        ));
     }
     let start = selection.start.unwrap_or(i64::MIN);
     let end = selection.end.unwrap_or(i64::MAX);

@@ -85,7 +85,7 @@ impl Tracks {
     }
 
     /// Parses tracks from a reader; `label` names it in errors. Blank lines and `#` comments
-    /// are skipped.
+    /// are skipped; a line longer than `cpnav_conformal::input::MAX_LINE_BYTES` is an error.
     ///
     /// # Errors
     /// As [`Tracks::read`].
@@ -102,10 +102,10 @@ impl Tracks {
     pub fn from_reader<R: Read>(reader: R, label: impl AsRef<Path>) -> Result<Self> {
         let label: PathBuf = label.as_ref().to_path_buf();
         let mut tracks = Tracks::default();
-        let reader = BufReader::new(reader);
+        let reader = BufReader::new(cpnav_conformal::input::LineLimit::new(reader));
         for (i, line) in reader.lines().enumerate() {
             let n = i as u64 + 1;
-            let line = line.map_err(|e| PredictError::parse(&label, n, e.to_string()))?;
+            let line = line.map_err(|e| crate::error::line_error(&label, n, e))?;
             let text = line.trim();
             if text.is_empty() || text.starts_with('#') {
                 continue;
@@ -165,7 +165,7 @@ impl Tracks {
     /// The `observe` positions of `ped` at frames `frame - step (observe - 1), ..., frame`, if
     /// every one is recorded.
     pub fn history(&self, ped: i64, frame: i64, observe: usize, step: i64) -> Option<Vec<Point2>> {
-        (0..observe as i64)
+        (0..i64::try_from(observe).ok()?)
             .rev()
             .map(|k| self.position(ped, frame.checked_sub(k.checked_mul(step)?)?))
             .collect()
@@ -174,7 +174,7 @@ impl Tracks {
     /// The `horizon` positions of `ped` at frames `frame + step h`, `h = 1..=horizon`, if every
     /// one is recorded.
     pub fn future(&self, ped: i64, frame: i64, horizon: usize, step: i64) -> Option<Vec<Point2>> {
-        (1..=horizon as i64)
+        (1..=i64::try_from(horizon).ok()?)
             .map(|h| self.position(ped, frame.checked_add(h.checked_mul(step)?)?))
             .collect()
     }

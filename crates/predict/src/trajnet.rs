@@ -68,10 +68,11 @@ impl TrajNet {
         let mut scenes = Vec::new();
         let mut rows = Vec::new();
         let mut lines = Vec::new();
-        for (i, line) in BufReader::new(reader).lines().enumerate() {
+        let reader = BufReader::new(cpnav_conformal::input::LineLimit::new(reader));
+        for (i, line) in reader.lines().enumerate() {
             let n = i as u64 + 1;
             let err = |m: String| PredictError::parse(label, n, m);
-            let line = line.map_err(|e| err(e.to_string()))?;
+            let line = line.map_err(|e| crate::error::line_error(label, n, e))?;
             if line.trim().is_empty() {
                 continue;
             }

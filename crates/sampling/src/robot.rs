@@ -228,8 +228,9 @@ fn circle_points(radius: f64, z0: f64) -> impl Iterator<Item = [f64; 3]> {
 /// (the one that is no joint's child).
 ///
 /// # Errors
-/// [`SamplingError::Urdf`] for a missing base link, no collision geometry, a mesh, a
-/// non-finite or negative size, or a footprint without area.
+/// [`SamplingError::Urdf`] for no links, a link or joint name used twice, a missing base
+/// link, no collision geometry, a mesh, a non-finite or negative size, or a footprint without
+/// area.
 pub fn footprint_from_urdf(robot: &urdf_rs::Robot, base_link: Option<&str>) -> Result<Footprint> {
     footprint_impl(robot, base_link, Path::new("<urdf>"))
 }
@@ -237,13 +238,50 @@ pub fn footprint_from_urdf(robot: &urdf_rs::Robot, base_link: Option<&str>) -> R
 /// [`footprint_from_urdf`] on a file.
 ///
 /// # Errors
-/// As [`footprint_from_urdf`], plus unreadable or malformed files.
+/// As [`footprint_from_urdf`], plus unreadable or malformed files: over the file-size cap
+/// (`cpnav_conformal::input::MAX_FILE_BYTES`), not UTF-8, a root element other than
+/// `<robot>` (HTML, another XML format), or XML that urdf-rs rejects.
 pub fn footprint_from_urdf_file(path: &Path, base_link: Option<&str>) -> Result<Footprint> {
-    let robot = urdf_rs::read_file(path).map_err(|e| SamplingError::Urdf {
+    let err = |reason: String| SamplingError::Urdf {
         file: path.to_path_buf(),
-        reason: e.to_string().replace('\n', " "),
-    })?;
+        reason,
+    };
+    let text = cpnav_conformal::input::read_text(path).map_err(|e| err(e.to_string()))?;
+    match root_element(&text) {
+        Some("robot") => {}
+        Some(other) => {
+            return Err(err(format!(
+                "the root element is <{other}>, not <robot>: not a URDF file"
+            )));
+        }
+        None => return Err(err("no XML element: not a URDF file".into())),
+    }
+    let robot =
+        urdf_rs::read_from_string(&text).map_err(|e| err(e.to_string().replace('\n', " ")))?;
     footprint_impl(&robot, base_link, path)
+}
+
+/// The name of the first element of an XML text, after the declaration, comments,
+/// processing instructions and a DOCTYPE; `None` when the text has no element.
+fn root_element(text: &str) -> Option<&str> {
+    let mut rest = text.trim_start_matches('\u{feff}');
+    loop {
+        rest = rest.trim_start();
+        if let Some(r) = rest.strip_prefix("<?") {
+            rest = &r[r.find("?>")? + 2..];
+        } else if let Some(r) = rest.strip_prefix("<!--") {
+            rest = &r[r.find("-->")? + 3..];
+        } else if let Some(r) = rest.strip_prefix("<!") {
+            rest = &r[r.find('>')? + 1..];
+        } else if let Some(r) = rest.strip_prefix('<') {
+            let end = r
+                .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+                .unwrap_or(r.len());
+            return Some(&r[..end]).filter(|n| !n.is_empty());
+        } else {
+            return None;
+        }
+    }
 }
 
 fn footprint_impl(
@@ -255,6 +293,17 @@ fn footprint_impl(
         file: file.to_path_buf(),
         reason,
     };
+    if robot.links.is_empty() {
+        return Err(err("the robot has no <link> elements".into()));
+    }
+    let mut names = std::collections::HashSet::new();
+    if let Some(l) = robot.links.iter().find(|l| !names.insert(l.name.as_str())) {
+        return Err(err(format!("link name {:?} appears twice", l.name)));
+    }
+    let mut names = std::collections::HashSet::new();
+    if let Some(j) = robot.joints.iter().find(|j| !names.insert(j.name.as_str())) {
+        return Err(err(format!("joint name {:?} appears twice", j.name)));
+    }
     let base = match base_link {
         Some(name) => name.to_string(),
         None => robot
@@ -339,9 +388,39 @@ fn footprint_impl(
     if points.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
         return Err(err("collision geometry with non-finite coordinates".into()));
     }
-    let polygon = ConvexPolygon::from_convex_hull(&points)
+    // parry's hull panics on collinear points: refuse them first
+    let polygon = has_area(&points)
+        .then(|| ConvexPolygon::from_convex_hull(&points))
+        .flatten()
         .ok_or_else(|| err("the collision geometry has no area in the ground plane".into()))?;
     Ok(Footprint::from_polygon(polygon))
+}
+
+/// Whether finite points span an area: not all (nearly) on one line. The tolerance is
+/// relative to the points' extent, so that a hull built from them exists.
+fn has_area(points: &[Vector]) -> bool {
+    let Some(&p0) = points.first() else {
+        return false;
+    };
+    let extent = points
+        .iter()
+        .map(|p| (p.x - p0.x).abs().max((p.y - p0.y).abs()))
+        .fold(0.0, f64::max);
+    if extent.is_nan() || extent <= 0.0 {
+        return false;
+    }
+    let tol = 1e-9 * extent;
+    let Some(&p1) = points
+        .iter()
+        .max_by(|a, b| (**a - p0).length().total_cmp(&(**b - p0).length()))
+    else {
+        return false;
+    };
+    let d = p1 - p0;
+    let len = d.length();
+    points
+        .iter()
+        .any(|&p| (d.x * (p.y - p0.y) - d.y * (p.x - p0.x)).abs() > tol * len)
 }
 
 fn check_sizes(what: &str, sizes: &[f64]) -> std::result::Result<(), String> {

@@ -1,6 +1,6 @@
 //! `cpnav acp`: the paper's calibration-free adaptive CP on a `score,base` stream.
 
-use super::{parse_miscoverage, print_json};
+use super::{outln, parse_miscoverage, print_json};
 use crate::error::CliError;
 use cpnav_conformal::{AdaptiveCp, read_numeric_csv};
 use std::path::PathBuf;
@@ -48,11 +48,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.lambda0,
         args.lambda_min,
         args.lambda_max,
-    )
-    .map_err(|e| CliError::input(format!("--{e}")))?;
+    )?;
     let file = std::fs::File::open(&args.stream)
         .map_err(|e| CliError::input(format!("{}: {e}", args.stream.display())))?;
-    let csv = read_numeric_csv(file, &args.stream, |_| true, "")?;
+    let csv = read_numeric_csv(
+        file,
+        &args.stream,
+        |x| x >= 0.0,
+        "scores and bases must be >= 0",
+    )?;
+    if csv.rows.is_empty() {
+        return Err(CliError::input(format!(
+            "{}: line {}: no rows after the header (need one score,base row per time step)",
+            args.stream.display(),
+            csv.header_line
+        )));
+    }
     let col = |name: &str| {
         csv.header.iter().position(|h| h == name).ok_or_else(|| {
             CliError::input(format!(
@@ -78,7 +89,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&out);
     }
-    println!(
+    outln!(
         "steps = {}, target miscoverage = {}, realized = {:.4}, final lambda = {:.4}",
         out.steps,
         args.miscoverage,

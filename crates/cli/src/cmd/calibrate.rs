@@ -1,7 +1,7 @@
 //! `cpnav calibrate`: tracks + a predictor (or a predictions CSV) -> a scores file.
 
-use super::print_json;
 use super::source::SourceArgs;
+use super::{outln, print_json};
 use crate::error::CliError;
 use std::path::PathBuf;
 
@@ -46,7 +46,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )));
     }
     let cal = args.source.samples()?;
-    let table = cal.table().map_err(CliError::input)?;
+    let table = cal.table()?;
     table.write_csv_file(&args.out)?;
     let out = Output {
         samples: table.samples(),
@@ -57,7 +57,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&out);
     }
-    println!(
+    outln!(
         "{} samples (frames {}..={}, {} pedestrian futures), {} horizons -> {}",
         out.samples,
         out.frames[0],

@@ -1,7 +1,6 @@
 //! `cpnav coverage`: per-horizon empirical coverage of calibration quantiles on test scores.
 
-use super::{fmt_opt, parse_miscoverage, print_json};
-use crate::cmd::source::predict_error;
+use super::{fmt_opt, outln, parse_miscoverage, print_json};
 use crate::error::CliError;
 use cpnav_conformal::ScoreTable;
 use std::path::PathBuf;
@@ -29,7 +28,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let cal = ScoreTable::read_csv(&args.calibration)?;
     let test = ScoreTable::read_csv(&args.test)?;
     let c = cpnav_predict::coverage(&cal, &test, a).map_err(|e| {
-        predict_error(e).with_prefix(&format!(
+        CliError::from(e).context(format_args!(
             "--calibration {} / --test {}",
             args.calibration.display(),
             args.test.display()
@@ -38,28 +37,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&c);
     }
-    println!(
+    outln!(
         "n_calibration = {}, n_test = {}, target coverage {}",
         c.n_calibration,
         c.n_test,
         a.confidence()
     );
-    println!("horizon  quantile  coverage");
+    outln!("horizon  quantile  coverage");
     for (t, (q, cov)) in c.quantiles.iter().zip(&c.coverage).enumerate() {
-        println!("{:>7}  {:>8}  {cov:.4}", t + 1, fmt_opt(q.finite()));
+        outln!("{:>7}  {:>8}  {cov:.4}", t + 1, fmt_opt(q.finite()));
     }
     Ok(())
-}
-
-trait WithPrefix {
-    fn with_prefix(self, prefix: &str) -> Self;
-}
-
-impl WithPrefix for CliError {
-    fn with_prefix(self, prefix: &str) -> Self {
-        match self {
-            CliError::Input(m) => CliError::Input(format!("{prefix}: {m}")),
-            other => other,
-        }
-    }
 }

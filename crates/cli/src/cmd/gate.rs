@@ -1,9 +1,9 @@
 //! `cpnav gate`: the exchangeability gate (block-permutation KS test) on two score files.
 
-use super::print_json;
+use super::{outln, print_json};
 use crate::error::CliError;
 use cpnav_conformal::read_numeric_csv;
-use cpnav_exchangeability::{BlockPermutationTest, ExchangeabilityError};
+use cpnav_exchangeability::BlockPermutationTest;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `cpnav gate`.
@@ -41,11 +41,12 @@ struct Output {
     n_new: usize,
 }
 
-/// Reads a one-column scores CSV, naming the file (and line) at fault.
+/// Reads a one-column scores CSV (scores finite and >= 0), naming the file (and line) at
+/// fault.
 fn read_scores(path: &Path) -> Result<Vec<f64>, CliError> {
     let file = std::fs::File::open(path)
         .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    let csv = read_numeric_csv(file, path, |_| true, "")?;
+    let csv = read_numeric_csv(file, path, |x| x >= 0.0, "a score must be >= 0")?;
     if csv.header.len() != 1 {
         return Err(CliError::input(format!(
             "{}: line {}: {} columns, expected one column of scores",
@@ -56,8 +57,9 @@ fn read_scores(path: &Path) -> Result<Vec<f64>, CliError> {
     }
     if csv.rows.is_empty() {
         return Err(CliError::input(format!(
-            "{}: no scores after the header row",
-            path.display()
+            "{}: line {}: no scores after the header row",
+            path.display(),
+            csv.header_line
         )));
     }
     Ok(csv.rows.into_iter().map(|row| row[0]).collect())
@@ -72,20 +74,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.level
         )));
     }
-    let test = BlockPermutationTest::new(args.block, args.permutations, args.seed).map_err(
-        |e| match e {
-            ExchangeabilityError::ZeroBlock => CliError::input(format!("--block 0: {e}")),
-            ExchangeabilityError::ZeroPermutations => {
-                CliError::input(format!("--permutations 0: {e}"))
-            }
-            other => CliError::input(other),
-        },
-    )?;
+    let test = BlockPermutationTest::new(args.block, args.permutations, args.seed)?;
     let calibration = read_scores(&args.calibration)?;
     let new = read_scores(&args.new)?;
-    let outcome = test
-        .run(&calibration, &new)
-        .map_err(|e| CliError::input(format!("{e}")))?;
+    let outcome = test.run(&calibration, &new)?;
     let out = Output {
         ks: outcome.ks,
         p_value: outcome.p_value,
@@ -96,15 +88,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&out);
     }
-    println!(
+    outln!(
         "n_calibration = {}, n_new = {}, KS distance D = {:.6}",
-        out.n_calibration, out.n_new, out.ks
+        out.n_calibration,
+        out.n_new,
+        out.ks
     );
-    println!(
+    outln!(
         "block L = {}, permutations N = {}, seed = {}: p = {:.6}",
-        args.block, args.permutations, args.seed, out.p_value
+        args.block,
+        args.permutations,
+        args.seed,
+        out.p_value
     );
-    println!(
+    outln!(
         "{} at level {}: {}",
         if out.reject {
             "reject"

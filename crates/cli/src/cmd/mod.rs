@@ -17,17 +17,34 @@ use std::io::Write;
 
 /// Parses a miscoverage option exactly from its text, naming the option on error.
 pub fn parse_miscoverage(option: &str, text: &str) -> Result<Miscoverage, CliError> {
-    text.parse()
-        .map_err(|e| CliError::input(format!("{option} {text}: {e}")))
+    text.parse::<Miscoverage>()
+        .map_err(|e| CliError::from(e).context(format_args!("{option} {text}")))
 }
 
-/// Prints one JSON object on stdout followed by a newline.
+/// Prints one JSON object on stdout followed by a newline; a failed write (a closed pipe, a
+/// full disk) is [`CliError::Stdout`], never a panic.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), CliError> {
-    let mut out = std::io::stdout().lock();
-    serde_json::to_writer(&mut out, value)?;
-    writeln!(out)?;
-    Ok(())
+    let text = serde_json::to_string(value).map_err(|e| CliError::Other(e.into()))?;
+    write_line(format_args!("{text}"))
 }
+
+/// Writes one line on stdout, returning a failed write as [`CliError::Stdout`] (`println!`
+/// would panic on a closed pipe or a full disk). Use it through [`outln!`].
+pub fn write_line(args: std::fmt::Arguments<'_>) -> Result<(), CliError> {
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(args)
+        .and_then(|()| out.write_all(b"\n"))
+        .map_err(CliError::Stdout)
+}
+
+/// `println!` that returns a failed write as [`CliError::Stdout`] from the enclosing function
+/// (a closed pipe or a full disk is exit 1, never a panic).
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cmd::write_line(format_args!($($arg)*))?
+    };
+}
+pub(crate) use outln;
 
 /// Formats an optional float for the readable summaries (`inf` for `None`).
 pub fn fmt_opt(x: Option<f64>) -> String {

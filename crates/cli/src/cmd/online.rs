@@ -5,8 +5,8 @@
 //! calibrate; every later sample gets a radius per horizon from what is known at its frame
 //! and is scored against it (`cpnav_conformal::online::replay`).
 
-use super::print_json;
 use super::source::SourceArgs;
+use super::{outln, print_json};
 use crate::cmd::parse_miscoverage;
 use crate::error::CliError;
 use cpnav_conformal::online::{
@@ -208,7 +208,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&report);
     }
-    println!(
+    outln!(
         "{} on {}: {} samples, {} scored (warm-up {}), target miscoverage {}",
         report.method,
         args.source.tracks.display(),
@@ -217,9 +217,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.warmup,
         report.miscoverage
     );
-    println!("horizon  realized  mean radius  hindsight  infinite");
+    outln!("horizon  realized  mean radius  hindsight  infinite");
     for h in 0..report.realized.len() {
-        println!(
+        outln!(
             "{:>7}  {:>8.4}  {:>11}  {:>9.4}  {:>8}",
             h + 1,
             report.realized[h],
@@ -229,7 +229,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
     }
     if let Some(j) = report.switched_at {
-        println!("the gate switched to ACP at sample {j}");
+        outln!("the gate switched to ACP at sample {j}");
     }
     Ok(())
 }

@@ -1,10 +1,10 @@
 //! `cpnav plan`: time-aware planning on a grid scenario (paper Sec. 3.1) with space-time A* or
 //! CP-SIPP; the JSON of `shared/interfaces.md`.
 
-use super::print_json;
+use super::{outln, print_json};
 use crate::error::CliError;
 use cpnav_conformal::ConfidenceForm;
-use cpnav_discrete::{Planner, load_scenario, plan};
+use cpnav_discrete::{FieldMode, PlanLimits, Planner, load_scenario, plan_with_limits};
 use std::path::PathBuf;
 
 /// The planner to run.
@@ -30,6 +30,10 @@ pub struct Args {
     /// Use the paper's confidence count / n instead of count / (n + 1).
     #[arg(long)]
     paper_confidence: bool,
+    /// The most search states one search may store before it gives up with exit 2 (the
+    /// memory budget, about 100 bytes a state; see docs/limits.md).
+    #[arg(long, default_value_t = cpnav_discrete::DEFAULT_MAX_STATES)]
+    max_states: usize,
 }
 
 #[derive(serde::Serialize)]
@@ -66,12 +70,6 @@ struct Output {
     stats: Stats,
 }
 
-impl From<cpnav_discrete::DiscreteError> for CliError {
-    fn from(e: cpnav_discrete::DiscreteError) -> Self {
-        CliError::Input(e.to_string())
-    }
-}
-
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
     let form = if args.paper_confidence {
@@ -84,7 +82,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerArg::StAstar => Planner::SpaceTimeAStar,
         PlannerArg::CpSipp => Planner::CpSipp,
     };
-    let out = plan(&problem, planner)?;
+    if args.max_states == 0 || args.max_states >= u32::MAX as usize {
+        return Err(CliError::input(format!(
+            "--max-states {}: must be in 1..{}",
+            args.max_states,
+            u32::MAX
+        )));
+    }
+    let limits = PlanLimits {
+        max_states: args.max_states,
+    };
+    let out = plan_with_limits(&problem, planner, FieldMode::Lazy, limits)?;
     let report = out.report.as_ref();
     let output = Output {
         status: if report.is_some() { "found" } else { "no_path" },
@@ -128,12 +136,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&output);
     }
-    println!(
+    outln!(
         "{}: {} (min_confidence {})",
-        output.planner, output.status, output.min_confidence
+        output.planner,
+        output.status,
+        output.min_confidence
     );
     if let Some(r) = report {
-        println!(
+        outln!(
             "arrival time {}, cost {:.6}, lowest confidence {:.6}, violation bound {:.6}",
             r.steps.len() - 1,
             r.cost,
@@ -145,11 +155,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .iter()
             .map(|s| format!("({},{})", s.x, s.y))
             .collect();
-        println!("path: {}", cells.join(" "));
+        outln!("path: {}", cells.join(" "));
     }
-    println!(
+    outln!(
         "expanded {}, generated {}, field {:.3} ms, search {:.3} ms",
-        out.expanded, out.generated, out.field_ms, out.search_ms
+        out.expanded,
+        out.generated,
+        out.field_ms,
+        out.search_ms
     );
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! `cpnav predict-eval`: ADE/FDE (metres) of a predictor on a tracks file.
 
-use super::print_json;
-use crate::cmd::source::{predict_error, predictor_name};
-use crate::error::CliError;
+use super::{outln, print_json};
+use crate::cmd::source::predictor_name;
+use crate::error::{CliError, predictor_error};
 use cpnav_predict::{PredictorName, SampleSpec, Tracks, evaluate, samples};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -40,17 +40,23 @@ struct Output {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
-    if args.observe < 2 || args.horizon == 0 {
-        return Err(CliError::input("--observe must be >= 2 and --horizon >= 1"));
-    }
-    let name: PredictorName = predictor_name(&args.predictor)?;
-    let tracks = Tracks::read(&args.tracks).map_err(predict_error)?;
-    let predictor = name.build(&args.tracks).map_err(predict_error)?;
     let spec = SampleSpec {
         observe: args.observe,
         horizon: args.horizon,
         ..SampleSpec::default()
     };
+    spec.validate()?;
+    if args.observe < 2 {
+        return Err(CliError::input(format!(
+            "--observe {}: must be >= 2 (a velocity needs two positions)",
+            args.observe
+        )));
+    }
+    let name: PredictorName = predictor_name(&args.predictor)?;
+    let tracks = Tracks::read(&args.tracks)?;
+    let predictor = name
+        .build(&args.tracks)
+        .map_err(|e| predictor_error(e, Some(&args.predictor), &args.tracks))?;
     let s = samples(&tracks, spec);
     if s.is_empty() {
         return Err(CliError::input(format!(
@@ -61,7 +67,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         )));
     }
     let t0 = Instant::now();
-    let e = evaluate(&s, predictor.as_ref()).map_err(predict_error)?;
+    let e = evaluate(&s, predictor.as_ref())
+        .map_err(|e| predictor_error(e, Some(&args.predictor), &args.tracks))?;
     let out = Output {
         predictor: args.predictor,
         samples: e.samples,
@@ -74,7 +81,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&out);
     }
-    println!(
+    outln!(
         "{} on {}: {} samples, ADE {:.3} m, FDE {:.3} m",
         out.predictor,
         args.tracks.display(),

@@ -1,6 +1,6 @@
 //! `cpnav quantiles`: per-horizon split-conformal quantiles of a scores file.
 
-use super::{fmt_opt, parse_miscoverage, print_json};
+use super::{fmt_opt, outln, parse_miscoverage, print_json};
 use crate::error::CliError;
 use cpnav_conformal::{CalibratedScores, Quantile, ScoreTable};
 use std::path::PathBuf;
@@ -41,7 +41,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&out);
     }
-    println!(
+    outln!(
         "n = {}, miscoverage = {}, rank = ceil((n+1)(1-a)) = {}{}",
         out.n,
         args.miscoverage,
@@ -52,9 +52,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             ""
         }
     );
-    println!("horizon  quantile");
+    outln!("horizon  quantile");
     for (t, q) in out.quantiles.iter().enumerate() {
-        println!("{:>7}  {}", t + 1, fmt_opt(q.finite()));
+        outln!("{:>7}  {}", t + 1, fmt_opt(q.finite()));
     }
     Ok(())
 }

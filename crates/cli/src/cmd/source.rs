@@ -1,10 +1,10 @@
 //! Tracks and predictions -> calibration samples: the options and the pipeline that
 //! `cpnav calibrate` and `cpnav online` share (same options, same samples).
 
-use crate::error::CliError;
+use crate::error::{CliError, predictor_error};
 use cpnav_predict::{
-    Calibration, ExternalPredictions, FrameSelection, PredictError, PredictionSource,
-    PredictorName, Tracks, calibration_scores,
+    Calibration, ExternalPredictions, FrameSelection, PredictionSource, PredictorName, Tracks,
+    calibration_scores, check_steps,
 };
 use std::path::PathBuf;
 
@@ -42,38 +42,22 @@ pub struct SourceArgs {
     pub frame_step: i64,
 }
 
-/// Maps a library error: bad input (exit 2) or another failure (exit 1).
-pub(crate) fn predict_error(e: PredictError) -> CliError {
-    if e.is_input() {
-        CliError::input(e)
-    } else {
-        CliError::Other(e.into())
-    }
-}
-
 /// Parses `--predictor`, naming the option on error.
 pub(crate) fn predictor_name(text: &str) -> Result<PredictorName, CliError> {
-    text.parse()
-        .map_err(|e| CliError::input(format!("--predictor: {e}")))
+    text.parse::<PredictorName>()
+        .map_err(|e| CliError::from(e).context("--predictor"))
 }
 
 impl SourceArgs {
-    /// The calibration samples of the tracks (see `cpnav calibrate` in docs/interfaces.md),
-    /// with at least one sample.
+    /// The calibration samples of the tracks (see `cpnav calibrate` in the interface
+    /// contract), with at least one sample.
     ///
     /// # Errors
     /// Bad options or files (exit 2), a predictor failure.
     pub fn samples(&self) -> Result<Calibration, CliError> {
-        if self.observe == 0 {
-            return Err(CliError::input("--observe must be >= 1"));
-        }
-        if self.horizon == 0 || self.horizon > 10_000 {
-            return Err(CliError::input("--horizon must be in 1..=10000"));
-        }
-        if self.frame_step <= 0 {
-            return Err(CliError::input("--frame-step must be >= 1"));
-        }
-        let tracks = Tracks::read(&self.tracks).map_err(predict_error)?;
+        // the options first: no file is read for a bad one
+        check_steps(self.observe, self.horizon, self.frame_step)?;
+        let tracks = Tracks::read(&self.tracks)?;
         let selection = FrameSelection {
             start: self.frame_start,
             end: self.frame_end,
@@ -85,37 +69,33 @@ impl SourceArgs {
             (Some(name), _) => {
                 model = predictor_name(name)?
                     .build(&self.tracks)
-                    .map_err(|e| match e {
-                        PredictError::Options(m) => CliError::input(format!("--predictor {m}")),
-                        other => predict_error(other),
-                    })?;
+                    .map_err(|e| predictor_error(e, Some(name), &self.tracks))?;
                 PredictionSource::Model {
                     predictor: model.as_ref(),
                     observe: self.observe,
                 }
             }
             (None, Some(csv)) => {
-                external = ExternalPredictions::read(csv).map_err(predict_error)?;
+                external = ExternalPredictions::read(csv)?;
                 PredictionSource::External(&external)
             }
             (None, None) => return Err(CliError::input("give --predictor or --predictions")),
         };
         let cal = calibration_scores(&tracks, source, self.horizon, self.frame_step, selection)
-            .map_err(|e| match e {
-                PredictError::BadInput(m) | PredictError::BadOutput(m) => CliError::input(format!(
-                    "--predictor {} on {}: {m}",
-                    self.predictor.as_deref().unwrap_or("(predictions file)"),
-                    self.tracks.display()
-                )),
-                other => predict_error(other),
-            })?;
+            .map_err(|e| predictor_error(e, self.predictor.as_deref(), &self.tracks))?;
         if cal.rows.is_empty() {
+            let predictions = self
+                .predictions
+                .as_ref()
+                .map(|p| format!(" with --predictions {}", p.display()))
+                .unwrap_or_default();
+            let range = |f: Option<i64>| f.map_or_else(|| "-".to_string(), |f| f.to_string());
             return Err(CliError::input(format!(
-                "{}: no frame in the range has a pedestrian with a prediction and a true \
-                 position at every horizon (frames {:?}..{:?}, --observe {}, --horizon {})",
+                "{}{predictions}: no frame in the range has a pedestrian with a prediction and \
+                 a true position at every horizon (frames {}..{}, --observe {}, --horizon {})",
                 self.tracks.display(),
-                self.frame_start,
-                self.frame_end,
+                range(self.frame_start),
+                range(self.frame_end),
                 self.observe,
                 self.horizon
             )));

@@ -473,10 +473,12 @@ impl LstmPredictor {
     /// a tensor of another shape or type, or a non-finite weight.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| PredictError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let bytes =
+            cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES)
+                .map_err(|source| PredictError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                })?;
         Self::from_bytes(&bytes, path)
     }
 

@@ -1,0 +1,1 @@
+<robot name="r"><link name="base"><collision><geometry><box size="0.6 0.4 0.1"/></geometry></collision></link><link name="base"><collision><geometry><box size="0.6 0.4 0.1"/></geometry></collision></link></robot>

@@ -1,0 +1,1 @@
+<robot name="r"><link name="a"><collision><geometry><box size="0.6 0.4 0.1"/></geometry></collision></link><link name="b"><collision><geometry><box size="0.6 0.4 0.1"/></geometry></collision></link><joint name="j1" type="fixed"><parent link="a"/><child link="b"/></joint><joint name="j2" type="fixed"><parent link="b"/><child link="a"/></joint></robot>

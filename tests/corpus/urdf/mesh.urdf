@@ -1,0 +1,1 @@
+<robot name="r"><link name="base"><collision><geometry><mesh filename="base.stl"/></geometry></collision></link></robot>
