@@ -111,3 +111,32 @@ fn disc(c: [f64; 2], r: f64, color: RGBAColor) -> Polygon<(f64, f64)> {
         .collect::<Vec<_>>();
     Polygon::new(pts, color.filled())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The repro task run twice gives identical bytes: the same figure, and the same data
+    /// but for the two run-stamp fields (git revision and time).
+    #[test]
+    fn repro_cp_sipp_is_byte_identical_across_runs() {
+        let root = crate::meta::workspace_root();
+        let scenario = root.join("datasets/scenarios/room-32-32-4.toml");
+        let base = std::env::temp_dir().join(format!("cpnav-repro-{}", std::process::id()));
+        let outs = [base.join("a"), base.join("b")];
+        for out in &outs {
+            run(&scenario, out).expect("repro cp-sipp");
+        }
+        let read = |out: &Path, name: &str| std::fs::read(out.join(name)).expect("written");
+        assert_eq!(read(&outs[0], "frames.png"), read(&outs[1], "frames.png"));
+        let data = |out: &Path| {
+            let mut v: serde_json::Value =
+                serde_json::from_slice(&read(out, "plan.json")).expect("json");
+            let m = v.as_object_mut().expect("an object");
+            assert!(m.remove("git_revision").is_some() && m.remove("timestamp_unix_s").is_some());
+            v
+        };
+        assert_eq!(data(&outs[0]), data(&outs[1]));
+        std::fs::remove_dir_all(&base).expect("cleanup");
+    }
+}

@@ -34,6 +34,10 @@ pub struct Args {
     /// memory budget, about 100 bytes a state; see docs/limits.md).
     #[arg(long, default_value_t = cpnav_discrete::DEFAULT_MAX_STATES)]
     max_states: usize,
+    /// Report `field_ms` and `search_ms` as null, so that equal inputs give byte-identical
+    /// output (the timings are the only part that varies between runs).
+    #[arg(long)]
+    no_timings: bool,
 }
 
 #[derive(serde::Serialize)]
@@ -49,8 +53,8 @@ struct Step {
 struct Stats {
     expanded: u64,
     generated: u64,
-    field_ms: f64,
-    search_ms: f64,
+    field_ms: Option<f64>,
+    search_ms: Option<f64>,
     searches: usize,
     field_stamped: u64,
     field_runs: usize,
@@ -121,8 +125,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         stats: Stats {
             expanded: out.expanded,
             generated: out.generated,
-            field_ms: out.field_ms,
-            search_ms: out.search_ms,
+            field_ms: (!args.no_timings).then_some(out.field_ms),
+            search_ms: (!args.no_timings).then_some(out.search_ms),
             searches: out.searches,
             field_stamped: out.field_stamped,
             field_runs: out.field_runs,
@@ -157,12 +161,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .collect();
         outln!("path: {}", cells.join(" "));
     }
-    outln!(
-        "expanded {}, generated {}, field {:.3} ms, search {:.3} ms",
-        out.expanded,
-        out.generated,
-        out.field_ms,
-        out.search_ms
-    );
+    if args.no_timings {
+        outln!("expanded {}, generated {}", out.expanded, out.generated);
+    } else {
+        outln!(
+            "expanded {}, generated {}, field {:.3} ms, search {:.3} ms",
+            out.expanded,
+            out.generated,
+            out.field_ms,
+            out.search_ms
+        );
+    }
     Ok(())
 }
