@@ -3,7 +3,8 @@
 use crate::cargo;
 use anyhow::Result;
 
-/// Runs rustfmt, clippy (warnings denied) and the README's test command.
+/// Runs rustfmt, clippy (warnings denied), rustdoc (warnings denied) and the README's test
+/// command.
 pub fn run() -> Result<()> {
     cargo(&["fmt", "--all", "--check"])?;
     cargo(&[
@@ -14,5 +15,12 @@ pub fn run() -> Result<()> {
         "-D",
         "warnings",
     ])?;
+    // rustdoc with warnings denied (broken intra-doc links, bad code blocks), as .ci/run
+    let status =
+        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args(["doc", "--workspace", "--no-deps"])
+            .env("RUSTDOCFLAGS", "-D warnings")
+            .status()?;
+    anyhow::ensure!(status.success(), "cargo doc failed ({status})");
     cargo(&["test", "--workspace"])
 }

@@ -72,3 +72,8 @@ pub use weighted::{recency_weights, weighted_quantile};
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
+
+/// The code example of the workspace README (`Use as a library`), run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct WorkspaceReadmeDoctests;

@@ -80,7 +80,10 @@ pub use error::{Result, SamplingError};
 pub use gate::{exchangeability_gate, status_of};
 pub use obstacles::{MovingObstacle, ObstacleMotion, Shift, TrueTrajectory, read_track};
 pub use predict::{ConstantVelocity, ObstaclePredictor};
-pub use robot::{CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file};
+pub use robot::{
+    CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file,
+    footprint_from_urdf_text,
+};
 pub use rrt::{
     ESCAPE_HEADINGS, Goal, Node, Plan, PlanStatus, PredictedObstacle, Problem, RrtConfig,
     escape_step, motion_avoids_predictions, motion_is_kinematic, motion_is_valid, plan,

@@ -242,12 +242,28 @@ pub fn footprint_from_urdf(robot: &urdf_rs::Robot, base_link: Option<&str>) -> R
 /// (`cpnav_conformal::input::MAX_FILE_BYTES`), not UTF-8, a root element other than
 /// `<robot>` (HTML, another XML format), or XML that urdf-rs rejects.
 pub fn footprint_from_urdf_file(path: &Path, base_link: Option<&str>) -> Result<Footprint> {
+    let text = cpnav_conformal::input::read_text(path).map_err(|e| SamplingError::Urdf {
+        file: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    footprint_from_urdf_text(&text, path, base_link)
+}
+
+/// [`footprint_from_urdf_file`] on the text of a URDF file; `label` names it in errors.
+///
+/// # Errors
+/// As [`footprint_from_urdf_file`].
+pub fn footprint_from_urdf_text(
+    text: &str,
+    label: &Path,
+    base_link: Option<&str>,
+) -> Result<Footprint> {
+    let path = label;
     let err = |reason: String| SamplingError::Urdf {
         file: path.to_path_buf(),
         reason,
     };
-    let text = cpnav_conformal::input::read_text(path).map_err(|e| err(e.to_string()))?;
-    match root_element(&text) {
+    match root_element(text) {
         Some("robot") => {}
         Some(other) => {
             return Err(err(format!(
@@ -257,7 +273,7 @@ pub fn footprint_from_urdf_file(path: &Path, base_link: Option<&str>) -> Result<
         None => return Err(err("no XML element: not a URDF file".into())),
     }
     let robot =
-        urdf_rs::read_from_string(&text).map_err(|e| err(e.to_string().replace('\n', " ")))?;
+        urdf_rs::read_from_string(text).map_err(|e| err(e.to_string().replace('\n', " ")))?;
     footprint_impl(&robot, base_link, path)
 }
 

@@ -5,8 +5,8 @@
 //! `t` and confidence levels `1 - a`; [`quantile_table_figure`] draws it (one curve per level,
 //! radius in metres against the horizon), to PNG or SVG by the file extension.
 //!
-//! Scenes (grids with inflated obstacles, RRT trees) are drawn by the planner crates' tools on
-//! top of [`Canvas`], which fixes the colours and the output formats used everywhere.
+//! Scenes (grids with inflated obstacles, RRT trees) are drawn by the xtask figure tasks with
+//! plotters directly; [`Format`] is the output format chosen by the file extension.
 //!
 //! ```no_run
 //! use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};

@@ -23,7 +23,7 @@
 //! weights (`(E+H) x 4H`), then the gate nonlinearities over contiguous gate blocks, all in
 //! `f32` like the trained model. It depends on faer and safetensors only.
 //!
-//! **Training** (`train` feature, burn 0.22 flex backend on the CPU, [`train()`]): the loss is
+//! **Training** (`train` feature, burn 0.22 flex backend on the CPU, `train()`): the loss is
 //! the mean squared position error over the `K` horizons; Adam with a cosine learning-rate
 //! decay, gradient-norm clipping and random rotations of every sample, every random choice
 //! from one seed. The trained weights come back as an [`LstmPredictor`].
