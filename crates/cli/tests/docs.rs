@@ -7,7 +7,10 @@
 //!
 //! (The README's ```rust block runs as a doctest of `cpnav-conformal`.)
 
-#[expect(dead_code, reason = "the docs tests need the binary and the root, not the datasets")]
+#[expect(
+    dead_code,
+    reason = "the docs tests need the binary and the root, not the datasets"
+)]
 mod common;
 
 use common::{cpnav, workspace_root};

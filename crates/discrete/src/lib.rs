@@ -81,8 +81,8 @@ pub use plan::{
     DEFAULT_MAX_STATES, PlanLimits, PlanOutput, Planner, plan, plan_with, plan_with_limits,
 };
 pub use problem::{
-    DiscObstacle, GoalMode, MAX_HORIZON, MinConfidence, PathReport, Problem, StepReport,
-    obstacle_clearance,
+    DiscObstacle, GoalMode, MAX_HORIZON, MAX_OBSTACLE_STEPS, MinConfidence, PathReport, Problem,
+    StepReport, obstacle_clearance,
 };
 pub use scenario::{load_scenario, parse_scenario};
 pub use search::SearchResult;

@@ -19,6 +19,11 @@ use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, union_
 /// The largest supported horizon `T`.
 pub const MAX_HORIZON: usize = 10_000_000;
 
+/// The most obstacle-steps (obstacles x horizon) a problem may have (`docs/limits.md`): the
+/// confidence field's index visits every obstacle at every time step, so this bounds its
+/// build to well under a second. Berlin_1_256 with 200 obstacles and `H = 5000` is 10^6.
+pub const MAX_OBSTACLE_STEPS: usize = 50_000_000;
+
 /// A disc obstacle with a predicted centre trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiscObstacle {
@@ -163,6 +168,22 @@ impl Problem {
                 "time.horizon",
                 format!(
                     "{} is larger than the supported {MAX_HORIZON}",
+                    self.horizon
+                ),
+            );
+        }
+        if self
+            .obstacles
+            .len()
+            .checked_mul(self.horizon.max(1))
+            .is_none_or(|n| n > MAX_OBSTACLE_STEPS)
+        {
+            return bad(
+                "obstacles",
+                format!(
+                    "{} obstacles over the horizon {} exceed the cap of {MAX_OBSTACLE_STEPS} \
+                     obstacle-steps (obstacles x horizon, see docs/limits.md)",
+                    self.obstacles.len(),
                     self.horizon
                 ),
             );

@@ -173,3 +173,21 @@ fn berlin_1_256_with_h_5000_plans_under_the_default_budget() {
         );
     }
 }
+
+#[test]
+fn fifty_thousand_obstacles_over_h_10m_are_refused_not_a_hang() {
+    let mut p = never_admissible(MAX_HORIZON);
+    p.obstacles = (0..50_000)
+        .map(|i| DiscObstacle {
+            radius: 0.3,
+            path: vec![[(i % 30) as f64, (i / 30 % 30) as f64 + 0.5]],
+        })
+        .collect();
+    let e = plan(&p, Planner::CpSipp).unwrap_err().to_string();
+    assert!(
+        e.contains("obstacles") && e.contains("obstacle-steps"),
+        "{e}"
+    );
+    // the largest legitimate use is far inside the cap
+    const { assert!(200 * 5000 < cpnav_discrete::MAX_OBSTACLE_STEPS) };
+}
