@@ -90,7 +90,10 @@ pub use error::{Result, SamplingError};
 pub use obstacles::{
     MovingObstacle, ObstacleMotion, ReplaySource, Shift, TrueTrajectory, replay_track,
 };
-pub use robot::{CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file};
+pub use robot::{
+    CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file,
+    footprint_from_urdf_text,
+};
 pub use rrt::{
     ESCAPE_HEADINGS, Goal, Node, Plan, PlanStatus, PredictedObstacle, Problem, RrtConfig,
     escape_step, motion_avoids_predictions, motion_is_kinematic, motion_is_valid, plan,

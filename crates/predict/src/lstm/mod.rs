@@ -23,7 +23,7 @@
 //! weights (`(E+H) x 4H`), then the gate nonlinearities over contiguous gate blocks, all in
 //! `f32` like the trained model. It depends on faer and safetensors only.
 //!
-//! **Training** (`train` feature, burn 0.22 flex backend on the CPU, [`train()`]): the loss is
+//! **Training** (`train` feature, burn 0.22 flex backend on the CPU, `train()`): the loss is
 //! the mean squared position error over the `K` horizons; Adam with a cosine learning-rate
 //! decay, gradient-norm clipping and random rotations of every sample, every random choice
 //! from one seed. The trained weights come back as an [`LstmPredictor`].
@@ -473,10 +473,12 @@ impl LstmPredictor {
     /// a tensor of another shape or type, or a non-finite weight.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| PredictError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let bytes =
+            cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES)
+                .map_err(|source| PredictError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                })?;
         Self::from_bytes(&bytes, path)
     }
 
