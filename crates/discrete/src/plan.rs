@@ -30,6 +30,36 @@ impl Planner {
             Planner::CpSipp => "cp-sipp",
         }
     }
+
+    /// What the planner minimises: `cost` (`J`) or `arrival_time`.
+    pub fn objective(self) -> &'static str {
+        match self {
+            Planner::SpaceTimeAStar => "cost",
+            Planner::CpSipp => "arrival_time",
+        }
+    }
+}
+
+impl std::str::FromStr for Planner {
+    type Err = String;
+
+    /// Parses the CLI name.
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_discrete::Planner;
+    /// assert_eq!("cp-sipp".parse::<Planner>(), Ok(Planner::CpSipp));
+    /// assert!("rrt".parse::<Planner>().is_err());
+    /// ```
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "st-astar" => Ok(Planner::SpaceTimeAStar),
+            "cp-sipp" => Ok(Planner::CpSipp),
+            other => Err(format!(
+                "unknown planner {other:?}: expected st-astar or cp-sipp"
+            )),
+        }
+    }
 }
 
 /// The outcome of [`plan`].
@@ -58,6 +88,83 @@ pub struct PlanOutput {
     pub field_stamped: u64,
     /// Runs stored by the field.
     pub field_runs: usize,
+}
+
+/// The JSON object of `cpnav plan --json`: `status`, `planner`, `objective`,
+/// `min_confidence`, `arrival_time`, `cost`, `path` (one `{x, y, t, confidence, level}` per
+/// `t = 0..=k`), `lowest_confidence`, `violation_bound` (all `null` without a plan) and
+/// `stats`. The command line and the Python bindings both print this, so they agree field for
+/// field.
+impl serde::Serialize for PlanOutput {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        let report = self.report.as_ref();
+        PlanJson {
+            status: if report.is_some() { "found" } else { "no_path" },
+            planner: self.planner.name(),
+            objective: self.planner.objective(),
+            min_confidence: self.min_confidence,
+            arrival_time: report.map(|r| r.steps.len() - 1),
+            cost: report.map(|r| r.cost),
+            path: report.map(|r| {
+                r.steps
+                    .iter()
+                    .map(|s| StepJson {
+                        x: s.x,
+                        y: s.y,
+                        t: s.t,
+                        confidence: s.confidence,
+                        level: s.level,
+                    })
+                    .collect()
+            }),
+            lowest_confidence: report.map(|r| r.lowest_confidence),
+            violation_bound: report.map(|r| r.violation_bound),
+            stats: StatsJson {
+                expanded: self.expanded,
+                generated: self.generated,
+                field_ms: self.field_ms,
+                search_ms: self.search_ms,
+                searches: self.searches,
+                field_stamped: self.field_stamped,
+                field_runs: self.field_runs,
+            },
+        }
+        .serialize(s)
+    }
+}
+
+#[derive(serde::Serialize)]
+struct StepJson {
+    x: usize,
+    y: usize,
+    t: usize,
+    confidence: f64,
+    level: Option<f64>,
+}
+
+#[derive(serde::Serialize)]
+struct StatsJson {
+    expanded: u64,
+    generated: u64,
+    field_ms: f64,
+    search_ms: f64,
+    searches: usize,
+    field_stamped: u64,
+    field_runs: usize,
+}
+
+#[derive(serde::Serialize)]
+struct PlanJson {
+    status: &'static str,
+    planner: &'static str,
+    objective: &'static str,
+    min_confidence: f64,
+    arrival_time: Option<usize>,
+    cost: Option<f64>,
+    path: Option<Vec<StepJson>>,
+    lowest_confidence: Option<f64>,
+    violation_bound: Option<f64>,
+    stats: StatsJson,
 }
 
 /// Solves `problem` with `planner`.

@@ -32,40 +32,6 @@ pub struct Args {
     paper_confidence: bool,
 }
 
-#[derive(serde::Serialize)]
-struct Step {
-    x: usize,
-    y: usize,
-    t: usize,
-    confidence: f64,
-    level: Option<f64>,
-}
-
-#[derive(serde::Serialize)]
-struct Stats {
-    expanded: u64,
-    generated: u64,
-    field_ms: f64,
-    search_ms: f64,
-    searches: usize,
-    field_stamped: u64,
-    field_runs: usize,
-}
-
-#[derive(serde::Serialize)]
-struct Output {
-    status: &'static str,
-    planner: &'static str,
-    objective: &'static str,
-    min_confidence: f64,
-    arrival_time: Option<usize>,
-    cost: Option<f64>,
-    path: Option<Vec<Step>>,
-    lowest_confidence: Option<f64>,
-    violation_bound: Option<f64>,
-    stats: Stats,
-}
-
 impl From<cpnav_discrete::DiscreteError> for CliError {
     fn from(e: cpnav_discrete::DiscreteError) -> Self {
         CliError::Input(e.to_string())
@@ -86,51 +52,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     let out = plan(&problem, planner)?;
     let report = out.report.as_ref();
-    let output = Output {
-        status: if report.is_some() { "found" } else { "no_path" },
-        planner: planner.name(),
-        objective: match planner {
-            Planner::SpaceTimeAStar => "cost",
-            Planner::CpSipp => "arrival_time",
-        },
-        min_confidence: out.min_confidence,
-        arrival_time: report.map(|r| r.steps.len() - 1),
-        cost: report.map(|r| r.cost),
-        path: report.map(|r| {
-            r.steps
-                .iter()
-                .map(|s| Step {
-                    x: s.x,
-                    y: s.y,
-                    t: s.t,
-                    confidence: s.confidence,
-                    level: s.level,
-                })
-                .collect()
-        }),
-        lowest_confidence: report.map(|r| r.lowest_confidence),
-        violation_bound: report.map(|r| r.violation_bound),
-        stats: Stats {
-            expanded: out.expanded,
-            generated: out.generated,
-            field_ms: out.field_ms,
-            search_ms: out.search_ms,
-            searches: out.searches,
-            field_stamped: out.field_stamped,
-            field_runs: out.field_runs,
-        },
-    };
     if let Some(fault) = report.and_then(|r| r.fault.as_ref()) {
         return Err(CliError::Other(anyhow::anyhow!(
             "internal error: the plan fails its own check: {fault}"
         )));
     }
     if args.json {
-        return print_json(&output);
+        // the JSON is cpnav-discrete's, so the Python bindings print the same object
+        return print_json(&out);
     }
     println!(
         "{}: {} (min_confidence {})",
-        output.planner, output.status, output.min_confidence
+        planner.name(),
+        if report.is_some() { "found" } else { "no_path" },
+        out.min_confidence
     );
     if let Some(r) = report {
         println!(
