@@ -1,0 +1,189 @@
+//! The exchangeability gate (`cpnav-exchangeability`): the exact two-sample KS distance, the
+//! block-permutation test, the automatic block length and the warm-up gate.
+
+use crate::arrays;
+use crate::errors;
+use cpnav_exchangeability::{
+    BlockPermutationTest, ExchangeabilityError, ExchangeabilityGate, GateConfig,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard};
+
+/// The two-sample Kolmogorov-Smirnov distance ``sup_x |F_a(x) - F_b(x)|`` of the empirical
+/// CDFs, computed exactly (ties included).
+///
+/// Raises:
+///     InputError: an empty sample, a NaN or infinite value.
+///
+/// Example:
+///     >>> cpnav.ks_distance([1.0, 2.0, 3.0, 4.0], [3.5, 4.5])
+///     0.75
+#[pyfunction]
+#[pyo3(signature = (a, b))]
+pub fn ks_distance(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let a = arrays::vector(a, "a")?;
+    let b = arrays::vector(b, "b")?;
+    cpnav_exchangeability::ks_distance(&a, &b).map_err(errors::exchangeability)
+}
+
+/// Maps a test-construction error to the argument at fault, as ``cpnav gate`` does.
+fn test_error(e: ExchangeabilityError) -> PyErr {
+    match e {
+        ExchangeabilityError::ZeroBlock => errors::input(format!("block 0: {e}")),
+        ExchangeabilityError::ZeroPermutations => errors::input(format!("permutations 0: {e}")),
+        other => errors::input(other),
+    }
+}
+
+/// The exchangeability gate on two samples, as ``cpnav gate``: the KS distance ``D`` of the
+/// calibration and new scores and its block-permutation p-value. Pool ``Z = (calibration,
+/// new)``, cut it into consecutive blocks of ``block`` values (the last may be shorter),
+/// shuffle the blocks, split back into the first ``n`` and last ``m`` values and recompute the
+/// distance, ``permutations`` times: ``p = (1 + #{D* >= D}) / (permutations + 1)``.
+///
+/// Args:
+///     calibration: ``(n,)`` calibration scores.
+///     new: ``(m,)`` new scores.
+///     block: block length ``L >= 1`` (1: the ordinary permutation test).
+///     permutations: ``N >= 1``.
+///     seed: seed of the permutations (same seed, same p-value).
+///     level: the gate level in (0, 1); ``reject`` is ``p < level``.
+///
+/// Returns:
+///     The dict of ``cpnav gate --json``: ``{"ks", "p_value", "reject", "n_calibration",
+///     "n_new"}``.
+///
+/// Example:
+///     >>> out = cpnav.gate([1.0, 2.0, 3.0, 4.0], [10.0, 11.0, 12.0, 13.0], permutations=199, seed=7)
+///     >>> out["ks"], out["reject"]
+///     (1.0, True)
+#[pyfunction]
+#[pyo3(signature = (calibration, new, *, block = 1, permutations = 999, seed = 0, level = 0.05))]
+pub fn gate<'py>(
+    py: Python<'py>,
+    calibration: &Bound<'py, PyAny>,
+    new: &Bound<'py, PyAny>,
+    block: usize,
+    permutations: usize,
+    seed: u64,
+    level: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    if !(level > 0.0 && level < 1.0) {
+        return Err(errors::input(format!("level {level}: must be in (0, 1)")));
+    }
+    let test = BlockPermutationTest::new(block, permutations, seed).map_err(test_error)?;
+    let calibration = arrays::vector(calibration, "calibration")?;
+    let new = arrays::vector(new, "new")?;
+    let outcome = py
+        .detach(|| test.run(&calibration, &new))
+        .map_err(errors::exchangeability)?;
+    let out = PyDict::new(py);
+    out.set_item("ks", outcome.ks)?;
+    out.set_item("p_value", outcome.p_value)?;
+    out.set_item("reject", outcome.reject(level))?;
+    out.set_item("n_calibration", outcome.n_calibration)?;
+    out.set_item("n_new", outcome.n_new)?;
+    Ok(out)
+}
+
+/// The automatic block length of a dependent series (Politis and White's estimate, scaled
+/// and capped at ``len(x) / 4``), what the online gate uses when no block is given.
+///
+/// Example:
+///     >>> cpnav.automatic_block_length([0.5] * 100)
+///     1
+#[pyfunction]
+#[pyo3(signature = (x))]
+pub fn automatic_block_length(x: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let x = arrays::vector(x, "x")?;
+    cpnav_exchangeability::automatic_block_length(&x).map_err(errors::exchangeability)
+}
+
+/// The warm-up exchangeability gate (the paper's Sec. 3.2.1): collects ``warmup`` new scores,
+/// tests them once against the calibration scores with the block-permutation KS test, and
+/// keeps its decision.
+///
+/// Args:
+///     calibration: ``(n,)`` calibration scores.
+///     warmup: ``W0 >= 1`` new scores to collect.
+///     level: the gate level in (0, 1): reject when ``p < level``.
+///     block: block length ``>= 1``.
+///     permutations: ``>= 1``.
+///     seed: seed of the permutations.
+///
+/// Example:
+///     >>> g = cpnav.ExchangeabilityGate(np.arange(100) / 100, warmup=3, permutations=199, seed=42)
+///     >>> g.push(5.0)
+///     {'state': 'undecided', 'collected': 1, 'needed': 3}
+///     >>> _ = g.push(6.0); g.push(7.0)["state"]
+///     'not_exchangeable'
+///     >>> g.uses_calibrated_cp
+///     False
+#[pyclass(module = "cpnav", name = "ExchangeabilityGate", frozen)]
+pub struct PyGate {
+    inner: Mutex<ExchangeabilityGate>,
+}
+
+impl PyGate {
+    fn lock(&self) -> PyResult<MutexGuard<'_, ExchangeabilityGate>> {
+        self.inner
+            .lock()
+            .map_err(|_| errors::internal("the gate was poisoned by a panic"))
+    }
+}
+
+#[pymethods]
+impl PyGate {
+    #[new]
+    #[pyo3(signature = (calibration, *, warmup = 50, level = 0.05, block = 1, permutations = 999, seed = 0))]
+    fn new(
+        calibration: &Bound<'_, PyAny>,
+        warmup: usize,
+        level: f64,
+        block: usize,
+        permutations: usize,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let calibration = arrays::vector(calibration, "calibration")?;
+        let config = GateConfig {
+            warmup,
+            level,
+            block,
+            permutations,
+            seed,
+        };
+        let gate = ExchangeabilityGate::new(calibration, config).map_err(test_error)?;
+        Ok(PyGate {
+            inner: Mutex::new(gate),
+        })
+    }
+
+    /// Feeds one new score and returns the decision: ``{"state": "undecided", "collected",
+    /// "needed"}`` while collecting, then ``{"state": "exchangeable" | "not_exchangeable",
+    /// "ks", "p_value", "n_calibration", "n_new"}``.
+    fn push<'py>(&self, py: Python<'py>, score: f64) -> PyResult<Bound<'py, PyAny>> {
+        let mut gate = self.lock()?;
+        let decision = gate.push(score).map_err(errors::exchangeability)?;
+        arrays::json(py, decision)
+    }
+
+    /// The current decision (as :meth:`push` returns it).
+    #[getter]
+    fn decision<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        arrays::json(py, self.lock()?.decision())
+    }
+
+    /// Whether to use the calibrated quantiles: true while undecided or exchangeable, false
+    /// once the gate has rejected (then use adaptive CP).
+    #[getter]
+    fn uses_calibrated_cp(&self) -> PyResult<bool> {
+        Ok(self.lock()?.uses_calibrated_cp())
+    }
+
+    /// How many finite scores have been pushed, including those after the decision.
+    #[getter]
+    fn pushed(&self) -> PyResult<usize> {
+        Ok(self.lock()?.pushed())
+    }
+}

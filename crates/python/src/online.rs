@@ -1,0 +1,554 @@
+//! Online conformal regions with delayed feedback (`cpnav_conformal::online`): the methods,
+//! a region object with an internal clock, and the replay of a whole stream.
+
+use crate::arrays;
+use crate::errors;
+use cpnav_conformal::Miscoverage;
+use cpnav_conformal::online::{
+    AcpBase, AcpSettings, GateSettings, Method, OnlineConformal, PidSettings, Tally, replay,
+};
+use pyo3::prelude::*;
+use std::sync::{Mutex, MutexGuard};
+
+/// An online conformal method and its parameters; build one with the static methods
+/// :meth:`split`, :meth:`aci`, :meth:`acp`, :meth:`pid` or :meth:`gate`.
+///
+/// With target miscoverage ``a``, per horizon ``h``::
+///
+///     split  r = the split-conformal quantile of the calibration scores (fixed)
+///     aci    r = the quantile at a_t of the known scores, a_{t+1} = a_t + step (a - e_t)
+///     acp    r = lambda_t * base_t, lambda_{t+1} = clip(lambda_t exp(step (e_t - a)))
+///     pid    r = q_t + r_t(E_t): quantile tracking with an integrator (conformal PID)
+///     gate   split until the exchangeability gate rejects, then acp
+///
+/// where ``e_t = 1`` when the score exceeded the radius that was handed out for it.
+///
+/// Example:
+///     >>> cpnav.Method.aci(step=0.05).name
+///     'aci'
+///     >>> cpnav.Method.acp(step=0).name
+///     Traceback (most recent call last):
+///     ...
+///     cpnav.InputError: parameter step-size = 0: must be finite and > 0
+#[pyclass(module = "cpnav", name = "Method", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct PyMethod(pub Method);
+
+fn acp_base(base: &str, window: usize) -> PyResult<AcpBase> {
+    Ok(match base {
+        "calibrated" => AcpBase::Calibrated,
+        "running" => AcpBase::Running,
+        "window" => AcpBase::Window(window),
+        "external" => AcpBase::External,
+        other => {
+            return Err(errors::input(format!(
+                "base {other:?}: expected calibrated, running, window or external"
+            )));
+        }
+    })
+}
+
+impl PyMethod {
+    /// Checks the parameters by building the method once (the same checks as every use).
+    fn checked(method: Method) -> PyResult<Self> {
+        let horizons = match method {
+            Method::Gate { gate, .. } => gate.horizon.max(1),
+            _ => 1,
+        };
+        let a = Miscoverage::from_ratio(1, 10).map_err(errors::conformal)?;
+        OnlineConformal::new(method, &[a], horizons, 1).map_err(errors::conformal)?;
+        Ok(PyMethod(method))
+    }
+}
+
+#[pymethods]
+impl PyMethod {
+    /// Fixed split-conformal quantiles of the calibration scores.
+    #[staticmethod]
+    fn split() -> Self {
+        PyMethod(Method::Split)
+    }
+
+    /// Gibbs and Candes' adaptive conformal inference: ``a_{t+1} = a_t + step (a - e_t)``,
+    /// radius the quantile at ``a_t`` of every known score (infinite while ``a_t <= 0``).
+    ///
+    /// Args:
+    ///     step: the step ``gamma > 0``.
+    #[staticmethod]
+    #[pyo3(signature = (step = 0.05))]
+    fn aci(step: f64) -> PyResult<Self> {
+        Self::checked(Method::Aci { step })
+    }
+
+    /// The paper's calibration-free adaptive CP: radius ``lambda * base``,
+    /// ``lambda <- clip(lambda exp(step (e - a)), lambda_min, lambda_max)``.
+    ///
+    /// Args:
+    ///     step: the step ``kappa > 0``.
+    ///     lambda0: ``lambda_1``, in ``[lambda_min, lambda_max]``.
+    ///     lambda_min: lower clip, ``> 0``.
+    ///     lambda_max: upper clip.
+    ///     base: what ``lambda`` multiplies: ``"calibrated"`` (the split quantile of the
+    ///         calibration scores), ``"running"`` (of every known score), ``"window"`` (of
+    ///         the latest ``window`` known scores) or ``"external"`` (set by
+    ///         :meth:`OnlineConformal.set_base` before each step, the paper's ``d_min``).
+    ///     window: the window of ``base="window"``.
+    #[staticmethod]
+    #[pyo3(signature = (step = 0.1, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window = 100))]
+    fn acp(
+        step: f64,
+        lambda0: f64,
+        lambda_min: f64,
+        lambda_max: f64,
+        base: &str,
+        window: usize,
+    ) -> PyResult<Self> {
+        Self::checked(Method::Acp(AcpSettings {
+            step,
+            lambda0,
+            lambda_min,
+            lambda_max,
+            base: acp_base(base, window)?,
+        }))
+    }
+
+    /// Conformal PID control (Angelopoulos, Candes and Tibshirani 2023): quantile tracking
+    /// ``q_{t+1} = q_t + eta (e_t - a)`` plus the integrator ``K_I tan(E_t ln t / (t c_sat))``,
+    /// with ``eta = lr * scale`` and ``K_I = k_i * scale`` relative to the calibrated quantile.
+    ///
+    /// Args:
+    ///     lr: quantile-tracking step (relative), ``>= 0``.
+    ///     k_i: integrator gain (relative), ``>= 0``; 0 turns it off.
+    ///     c_sat: the saturation constant, ``> 0``.
+    #[staticmethod]
+    #[pyo3(signature = (lr = 0.1, k_i = 1.0, c_sat = 1.0))]
+    fn pid(lr: f64, k_i: f64, c_sat: f64) -> PyResult<Self> {
+        Self::checked(Method::Pid(PidSettings { lr, k_i, c_sat }))
+    }
+
+    /// Split until the exchangeability gate rejects, then ACP (the paper's pipeline). The
+    /// gate tests the calibration scores of ``horizon`` against consecutive batches of
+    /// ``window`` newly known scores with the block-permutation KS test, batch ``k`` at level
+    /// ``level / 2**k``; the ACP regions learn in the shadow until the switch.
+    ///
+    /// Args:
+    ///     horizon: the horizon whose scores are tested.
+    ///     window: newly known scores per test, ``>= 2``.
+    ///     level: the gate's level ``alpha_gate`` in (0, 1).
+    ///     block: block length of the permutations, or ``None`` for the automatic choice.
+    ///     permutations: permutations per test.
+    ///     seed: seed of the permutations.
+    ///     step, lambda0, lambda_min, lambda_max, base, window_base: ACP after the switch, as
+    ///         for :meth:`acp` (``window_base`` is its ``window``).
+    #[staticmethod]
+    #[pyo3(signature = (horizon = 1, window = 50, level = 0.05, block = None, permutations = 999, seed = 0, step = 0.1, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window_base = 100))]
+    #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
+    fn gate(
+        horizon: usize,
+        window: usize,
+        level: f64,
+        block: Option<usize>,
+        permutations: usize,
+        seed: u64,
+        step: f64,
+        lambda0: f64,
+        lambda_min: f64,
+        lambda_max: f64,
+        base: &str,
+        window_base: usize,
+    ) -> PyResult<Self> {
+        Self::checked(Method::Gate {
+            gate: GateSettings {
+                horizon,
+                window,
+                level,
+                block,
+                permutations,
+                seed,
+            },
+            acp: AcpSettings {
+                step,
+                lambda0,
+                lambda_min,
+                lambda_max,
+                base: acp_base(base, window_base)?,
+            },
+        })
+    }
+
+    /// The method's name as ``cpnav online --method`` spells it.
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    /// The parameters as a dict (``{"method": name, ...}``).
+    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        arrays::json(py, &self.0)
+    }
+
+    fn __repr__(&self) -> String {
+        let acp = |s: &AcpSettings| {
+            let base = match s.base {
+                AcpBase::Calibrated => "'calibrated'".to_string(),
+                AcpBase::Running => "'running'".to_string(),
+                AcpBase::Window(n) => format!("'window', window={n}"),
+                AcpBase::External => "'external'".to_string(),
+            };
+            format!(
+                "step={:?}, lambda0={:?}, lambda_min={:?}, lambda_max={:?}, base={base}",
+                s.step, s.lambda0, s.lambda_min, s.lambda_max
+            )
+        };
+        let args = match &self.0 {
+            Method::Split => String::new(),
+            Method::Aci { step } => format!("step={step:?}"),
+            Method::Acp(s) => acp(s),
+            Method::Pid(p) => format!("lr={:?}, k_i={:?}, c_sat={:?}", p.lr, p.k_i, p.c_sat),
+            Method::Gate { gate: g, acp: s } => format!(
+                "horizon={}, window={}, level={:?}, block={}, permutations={}, seed={}, {}",
+                g.horizon,
+                g.window,
+                g.level,
+                g.block.map_or("None".to_string(), |b| b.to_string()),
+                g.permutations,
+                g.seed,
+                acp(s).replace("window=", "window_base=")
+            ),
+        };
+        format!("cpnav.Method.{}({args})", self.0.name())
+    }
+}
+
+/// The state behind [`PyOnline`].
+#[derive(Debug)]
+struct Online {
+    oc: OnlineConformal,
+    miscoverage: Miscoverage,
+    /// The clock `t`.
+    now: i64,
+    /// The radii handed out at `now`, if any.
+    issued: Option<Vec<f64>>,
+    /// Per horizon, the last step at which its score was observed.
+    observed: Vec<Option<i64>>,
+}
+
+impl Online {
+    fn check_h(&self, h: usize) -> PyResult<usize> {
+        if (1..=self.oc.horizons()).contains(&h) {
+            Ok(h)
+        } else {
+            Err(errors::input(format!(
+                "h {h}: must be in 1..={}",
+                self.oc.horizons()
+            )))
+        }
+    }
+
+    /// Hands out this step's radii, once.
+    fn issue(&mut self) -> PyResult<&[f64]> {
+        if self.issued.is_none() {
+            let issued = self.oc.issue(self.now).map_err(errors::conformal)?;
+            self.issued = issued.radii.into_iter().next();
+        }
+        Ok(self.issued.as_deref().unwrap_or_default())
+    }
+
+    fn calibrate(&mut self, table: &[Vec<f64>]) -> PyResult<()> {
+        let k = self.oc.horizons();
+        if let Some(row) = table.iter().find(|r| r.len() != k) {
+            return Err(errors::input(format!(
+                "calibration: {} columns, the regions have {k} horizons",
+                row.len()
+            )));
+        }
+        for h in 1..=k {
+            let column: Vec<f64> = table.iter().map(|r| r[h - 1]).collect();
+            self.oc.calibrate(h, &column).map_err(errors::conformal)?;
+        }
+        Ok(())
+    }
+
+    fn tallies(&self) -> &[Tally] {
+        &self.oc.tallies()[0]
+    }
+}
+
+/// Online conformal regions for horizons ``1..K`` with delayed feedback, on an internal clock
+/// ``t = 0, 1, 2, ...`` (one step per prediction).
+///
+/// At every step ``t`` a robot predicts each obstacle ``h = 1..K`` steps ahead and plans with
+/// a region of radius :meth:`radius` ``(h)`` around each prediction; the score of that
+/// prediction (its largest error) is known only at step ``t + h``, when the truth exists. The
+/// loop is::
+///
+///     for t in range(T):
+///         for h in 1..K:  oc.observe(score of the prediction made at t - h, h)
+///         radii = oc.radii()          # the regions of the prediction made now
+///         ...plan with radii...
+///         oc.step()                   # t -> t + 1
+///
+/// * :meth:`radius` / :meth:`radii` hand out the regions of the prediction made at the
+///   current step, all horizons at once, on the first call of the step; later calls in the
+///   same step return the same values. Observe this step's scores first so that they count.
+/// * :meth:`observe` ``(score, h)`` is the score of horizon ``h`` of the prediction made
+///   ``h`` steps before the current step. Its error ``1{score > r}`` is measured against the
+///   radius that was handed out for that prediction; a prediction that was never handed out
+///   (before the first step, or a step without :meth:`radius`) only calibrates.
+/// * No method ever sees a score before its truth exists.
+///
+/// Args:
+///     method: a :class:`Method`.
+///     miscoverage: the target ``a`` in (0, 1), as for :func:`quantiles`.
+///     horizons: ``K >= 1``.
+///     calibration: optional ``(n, K)`` scores known from the start.
+///
+/// Example:
+///     >>> oc = cpnav.OnlineConformal(cpnav.Method.split(), 0.2, 1,
+///     ...                            calibration=np.arange(1, 10.0).reshape(9, 1))
+///     >>> oc.radius(1)
+///     8.0
+///     >>> oc.step(); oc.observe(9.0, 1)   # the prediction of t = 0 missed
+///     >>> oc.realized
+///     array([1.])
+#[pyclass(module = "cpnav", name = "OnlineConformal", frozen)]
+pub struct PyOnline {
+    inner: Mutex<Online>,
+}
+
+impl PyOnline {
+    fn lock(&self) -> PyResult<MutexGuard<'_, Online>> {
+        self.inner
+            .lock()
+            .map_err(|_| errors::internal("the regions were poisoned by a panic"))
+    }
+}
+
+#[pymethods]
+impl PyOnline {
+    #[new]
+    #[pyo3(signature = (method, miscoverage, horizons, calibration = None))]
+    fn new(
+        method: &Bound<'_, PyMethod>,
+        miscoverage: &Bound<'_, PyAny>,
+        horizons: usize,
+        calibration: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let a = arrays::miscoverage(miscoverage, "miscoverage")?;
+        let mut oc =
+            OnlineConformal::new(method.get().0, &[a], horizons, 1).map_err(errors::conformal)?;
+        oc.advance(0).map_err(errors::conformal)?;
+        let mut online = Online {
+            oc,
+            miscoverage: a,
+            now: 0,
+            issued: None,
+            observed: vec![None; horizons],
+        };
+        if let Some(c) = calibration {
+            online.calibrate(&arrays::rows(c, "calibration", "(n, K)")?)?;
+        }
+        Ok(PyOnline {
+            inner: Mutex::new(online),
+        })
+    }
+
+    /// Adds ``(n, K)`` calibration scores known from the start (historical data).
+    fn calibrate(&self, scores: &Bound<'_, PyAny>) -> PyResult<()> {
+        let rows = arrays::rows(scores, "scores", "(n, K)")?;
+        self.lock()?.calibrate(&rows)
+    }
+
+    /// The radius of horizon ``h`` handed out for the prediction made at the current step
+    /// (``inf`` when no finite radius is valid yet).
+    fn radius(&self, h: usize) -> PyResult<f64> {
+        let mut s = self.lock()?;
+        let h = s.check_h(h)?;
+        Ok(s.issue()?[h - 1])
+    }
+
+    /// The radii of horizons ``1..K`` handed out for the prediction made at the current step.
+    fn radii<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut s = self.lock()?;
+        Ok(arrays::to_vector(py, s.issue()?.to_vec()))
+    }
+
+    /// Records the score of horizon ``h`` of the prediction made ``h`` steps ago (its truth
+    /// exists now); the regions learn from it at once.
+    ///
+    /// Raises:
+    ///     InputError: a NaN, infinite or negative score, ``h`` outside ``1..K``, or a second
+    ///         score for the same horizon in one step.
+    fn observe(&self, score: f64, h: usize) -> PyResult<()> {
+        let mut s = self.lock()?;
+        let h = s.check_h(h)?;
+        if s.observed[h - 1] == Some(s.now) {
+            return Err(errors::input(format!(
+                "h {h}: the score of this horizon was already observed at step {}",
+                s.now
+            )));
+        }
+        let made_at = s.now - h as i64;
+        s.oc.record(made_at, h, score).map_err(errors::conformal)?;
+        s.observed[h - 1] = Some(s.now);
+        Ok(())
+    }
+
+    /// Moves the clock one step on (``t -> t + 1``).
+    fn step(&self) -> PyResult<()> {
+        let mut s = self.lock()?;
+        let next = s.now + 1;
+        s.oc.advance(next).map_err(errors::conformal)?;
+        s.now = next;
+        s.issued = None;
+        Ok(())
+    }
+
+    /// Sets the ACP base of horizon ``h`` for the regions handed out from now on (methods
+    /// with ``base="external"``; ignored otherwise).
+    fn set_base(&self, h: usize, base: f64) -> PyResult<()> {
+        let mut s = self.lock()?;
+        let h = s.check_h(h)?;
+        s.oc.set_base(0, h, base).map_err(errors::conformal)
+    }
+
+    /// The clock: the current step ``t``.
+    #[getter]
+    fn t(&self) -> PyResult<i64> {
+        Ok(self.lock()?.now)
+    }
+
+    /// The number of horizons ``K``.
+    #[getter]
+    fn horizons(&self) -> PyResult<usize> {
+        Ok(self.lock()?.oc.horizons())
+    }
+
+    /// The target miscoverage.
+    #[getter]
+    fn miscoverage(&self) -> PyResult<f64> {
+        Ok(self.lock()?.miscoverage.value())
+    }
+
+    /// The method.
+    #[getter]
+    fn method(&self) -> PyResult<PyMethod> {
+        Ok(PyMethod(self.lock()?.oc.method()))
+    }
+
+    /// Whether the regions in use are ACP's (always for ``acp``, after the switch for
+    /// ``gate``).
+    #[getter]
+    fn adaptive(&self) -> PyResult<bool> {
+        Ok(self.lock()?.oc.adaptive())
+    }
+
+    /// Per horizon, the realised miscoverage of the handed-out regions whose score is known
+    /// (``nan`` before the first).
+    #[getter]
+    fn realized<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.lock()?;
+        let v = s
+            .tallies()
+            .iter()
+            .map(|t| t.realized().unwrap_or(f64::NAN))
+            .collect();
+        Ok(arrays::to_vector(py, v))
+    }
+
+    /// Per horizon, the number of handed-out regions whose score is known.
+    #[getter]
+    fn scored(&self) -> PyResult<Vec<usize>> {
+        Ok(self.lock()?.tallies().iter().map(|t| t.scored).collect())
+    }
+
+    /// Per horizon, the mean finite radius handed out (``nan`` if none was finite).
+    #[getter]
+    fn mean_radius<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.lock()?;
+        let v = s
+            .tallies()
+            .iter()
+            .map(|t| t.mean_radius().unwrap_or(f64::NAN))
+            .collect();
+        Ok(arrays::to_vector(py, v))
+    }
+
+    /// Per horizon, ACP's current ``lambda`` (``acp`` and ``gate``; ``None`` otherwise).
+    #[getter]
+    fn lambdas<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let s = self.lock()?;
+        let regions = s.oc.acp_regions();
+        let row = regions.first().filter(|r| !r.is_empty());
+        Ok(row.map(|r| arrays::to_vector(py, r.iter().map(|x| x.lambda()).collect())))
+    }
+
+    /// The gate's state (``gate`` only, else ``None``): ``{"tests", "block", "last":
+    /// [ks, p_value] or None, "switched_at": step or None}``.
+    #[getter]
+    fn gate<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let state = self.lock()?.oc.gate_state();
+        state.map(|g| arrays::json(py, &g)).transpose()
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        let s = self.lock()?;
+        Ok(format!(
+            "cpnav.OnlineConformal({}, miscoverage={}, horizons={}, t={})",
+            s.oc.method().name(),
+            s.miscoverage.value(),
+            s.oc.horizons(),
+            s.now
+        ))
+    }
+}
+
+/// Replays a stream of score rows the way a robot meets it, as ``cpnav online``: sample ``j``
+/// is predicted at ``times[j]`` (strictly increasing), its score of horizon ``h``
+/// (``scores[j, h-1]``) becomes known at ``times[j] + h * delay``; the first ``warmup``
+/// samples only calibrate, every later one is handed a region per horizon from what is known
+/// at its time and scored against it.
+///
+/// Args:
+///     times: ``(n,)`` integer times (frames for ETH/UCY, ``delay=10``).
+///     scores: ``(n, K)`` scores.
+///     method: a :class:`Method`.
+///     miscoverage: the target, as for :func:`quantiles`.
+///     warmup: samples that only calibrate.
+///     delay: clock units per horizon step.
+///
+/// Returns:
+///     The dict of ``cpnav online --json``: ``method``, ``samples``, ``scored``,
+///     ``miscoverage``, ``realized``, ``mean_radius``, ``infinite``, ``switched_at``,
+///     ``hindsight_radius`` (and ``gate`` for the gate).
+///
+/// Example:
+///     >>> cal = cpnav.calibrate("datasets/eth-ucy/biwi_hotel.txt", "cv")
+///     >>> out = cpnav.replay(cal["frames"], cal["scores"], cpnav.Method.aci(), 0.1, delay=10)
+///     >>> out["scored"], bool(abs(out["realized"][0] - 0.1) < 0.05)
+///     (395, True)
+#[pyfunction(name = "replay")]
+#[pyo3(signature = (times, scores, method, miscoverage, *, warmup = 50, delay = 1))]
+pub fn replay_stream<'py>(
+    py: Python<'py>,
+    times: Vec<i64>,
+    scores: &Bound<'py, PyAny>,
+    method: &Bound<'py, PyMethod>,
+    miscoverage: &Bound<'py, PyAny>,
+    warmup: usize,
+    delay: i64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = arrays::miscoverage(miscoverage, "miscoverage")?;
+    let rows = arrays::rows(scores, "scores", "(n, K)")?;
+    if warmup >= rows.len() {
+        return Err(errors::input(format!(
+            "warmup {warmup} leaves none of the {} samples to score",
+            rows.len()
+        )));
+    }
+    let method = method.get().0;
+    let report = py
+        .detach(|| replay(&times, &rows, warmup, method, a, delay))
+        .map_err(errors::conformal)?;
+    arrays::json(py, &report)
+}
