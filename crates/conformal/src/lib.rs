@@ -43,6 +43,7 @@
 mod adaptive;
 mod bound;
 mod calibrated;
+mod csv_number;
 mod error;
 mod levels;
 mod miscoverage;
@@ -53,6 +54,7 @@ mod weighted;
 pub use adaptive::{AdaptiveConformalInference, AdaptiveCp};
 pub use bound::union_bound;
 pub use calibrated::{CalibratedScores, QuantileTable};
+pub use csv_number::{parse_csv_integer, parse_csv_number};
 pub use error::{ConformalError, Result};
 pub use levels::{ConfidenceForm, ConfidenceLevels, min_count};
 pub use miscoverage::Miscoverage;

@@ -1,8 +1,10 @@
 //! Nonconformity scores (paper Sec. 2.1): `R(t) = max_i |pred_i(t) - true_i(t)|`.
 //!
 //! A [`ScoreTable`] holds `n` calibration samples by `K` horizons; row `j`, column `t` is
-//! `R_j(t)`. It reads and writes the scores CSV of `shared/interfaces.md`.
+//! `R_j(t)`. It reads and writes the scores CSV: one header row (names are free, e.g.
+//! `h1,...,hK`), one row per sample, one column per horizon `t = 1..K`, `#` comment lines allowed.
 
+use crate::csv_number::parse_csv_number;
 use crate::error::{ConformalError, Result};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -254,8 +256,9 @@ pub struct NumericCsv {
     pub lines: Vec<u64>,
 }
 
-/// Reads a CSV of numbers with one header row and `#` comment lines (the format of
-/// `shared/interfaces.md`): every value must parse as a finite `f64` and pass `check`.
+/// Reads a CSV of numbers with one header row and `#` comment lines: every value must parse
+/// as a finite `f64` (read by [`crate::parse_csv_number`], fields trimmed of ASCII spaces) and
+/// pass `check`.
 ///
 /// # Errors
 /// [`ConformalError::Csv`] naming line and column (1-based) of the first fault.
@@ -269,7 +272,7 @@ pub fn read_numeric_csv<R: Read>(
         .comment(Some(b'#'))
         .has_headers(true)
         .flexible(true)
-        .trim(csv::Trim::All)
+        .trim(csv::Trim::Headers)
         .from_reader(reader);
     let header_line;
     let header: Vec<String> = match rdr.headers() {
@@ -291,11 +294,18 @@ pub fn read_numeric_csv<R: Read>(
     }
     let mut rows = Vec::new();
     let mut lines = Vec::new();
-    for record in rdr.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            csv_error(label, line, 0, e.to_string())
-        })?;
+    // byte records and `parse_csv_number`: the values are ASCII numbers, and a scores file has
+    // ~10^5 of them (a `StringRecord` re-validates UTF-8 and `from_str` was most of the time)
+    let mut record = csv::ByteRecord::new();
+    loop {
+        match rdr.read_byte_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => {
+                let line = e.position().map(|p| p.line()).unwrap_or(0);
+                return Err(csv_error(label, line, 0, e.to_string()));
+            }
+        }
         let line = record.position().map(|p| p.line()).unwrap_or(0);
         if record.len() != header.len() {
             return Err(csv_error(
@@ -307,12 +317,14 @@ pub fn read_numeric_csv<R: Read>(
         }
         let mut row = Vec::with_capacity(record.len());
         for (c, cell) in record.iter().enumerate() {
-            let x: f64 = cell.parse().map_err(|_| {
+            let cell = cell.trim_ascii();
+            let shown = || String::from_utf8_lossy(cell);
+            let x = parse_csv_number(cell).ok_or_else(|| {
                 csv_error(
                     label,
                     line,
                     c + 1,
-                    format!("{cell:?} ({}) is not a number", header[c]),
+                    format!("{:?} ({}) is not a number", shown(), header[c]),
                 )
             })?;
             if !x.is_finite() {
@@ -320,7 +332,7 @@ pub fn read_numeric_csv<R: Read>(
                     label,
                     line,
                     c + 1,
-                    format!("{cell} ({}) is not finite", header[c]),
+                    format!("{} ({}) is not finite", shown(), header[c]),
                 ));
             }
             if !check(x) {
@@ -328,7 +340,7 @@ pub fn read_numeric_csv<R: Read>(
                     label,
                     line,
                     c + 1,
-                    format!("{cell} ({}): {check_message}", header[c]),
+                    format!("{} ({}): {check_message}", shown(), header[c]),
                 ));
             }
             row.push(x);
