@@ -11,7 +11,8 @@
 //!    checked against their optimal lengths.
 //! 2. **Problem** ([`Problem`], [`load_scenario`]): start, goal, horizon `T`, robot radius,
 //!    disc obstacles with predicted centres, calibration scores, levels `c^1 > ... > c^m`, `c_min`
-//!    (or auto), `gamma`, goal mode. The exact semantics of `shared/interfaces.md`:
+//!    (or auto), `gamma`, goal mode; obstacles from `[[obstacles]]` tables or a CSV
+//!    ([`read_obstacles_csv`]). The exact semantics (`docs/discrete.md`):
 //!    ```text
 //!    d(s, t) = min_i (|s - p_i(t)| - radius_i) - robot_radius
 //!    c(s, t) = #{ j : R_j(min(t, K)) <= d(s, t) } / (n + 1)          (paper Sec. 2.1)
@@ -63,6 +64,7 @@ mod astar;
 mod error;
 mod field;
 mod grid;
+mod obstacle_csv;
 mod plan;
 mod problem;
 mod scenario;
@@ -74,6 +76,7 @@ pub use astar::space_time_astar;
 pub use error::{DiscreteError, Result};
 pub use field::{BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, Run};
 pub use grid::{Connectivity, Grid, ScenEntry, is_passable_char, parse_scen, read_scen};
+pub use obstacle_csv::{parse_obstacles_csv, read_obstacles_csv};
 pub use plan::{PlanOutput, Planner, plan, plan_with};
 pub use problem::{
     DiscObstacle, GoalMode, MAX_HORIZON, MinConfidence, PathReport, Problem, StepReport,

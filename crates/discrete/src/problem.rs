@@ -1,5 +1,5 @@
 //! The planning problem of paper Problem 1 on a grid, and the exact per-step semantics of
-//! `shared/interfaces.md` (clearance, confidence, level, admissibility, cost).
+//! `docs/discrete.md` (clearance, confidence, level, admissibility, cost).
 //!
 //! ```text
 //! d(s, t) = min_i ( |s - p_i(t)| - radius_i ) - robot_radius

@@ -1,6 +1,8 @@
-//! The grid scenario file (TOML) of `shared/interfaces.md`, read into a [`Problem`].
+//! The grid scenario file (TOML) of `cpnav plan`, read into a [`Problem`]; the format is
+//! documented in full in `docs/discrete.md` ("Scenario file").
 //!
 //! ```toml
+//! obstacles_csv = "paths.csv" # optional, top level: obstacles from a CSV instead of tables
 //! [map]
 //! file = "room-32-32-4.map"   # MovingAI .map, relative to this file; or rows = ["..@.", ...]
 //! connectivity = 8            # 4 or 8
@@ -16,14 +18,24 @@
 //! min_confidence = 0.8        # or "auto"
 //! gamma = 0.0
 //! goal_mode = "arrive"        # or "stay"
-//! [[obstacles]]
+//! [[obstacles]]               # predicted centre at t = 0, 1, 2, ..., held after the end
 //! radius = 0.5
 //! path = [[10.0, 4.0], [10.5, 4.0]]
 //! ```
-//! Every error names the file and the key (or line and column) at fault.
+//!
+//! **`obstacles_csv`** (for many obstacles or long horizons, where a TOML array of arrays is
+//! slow to parse): a CSV file, relative to the scenario and not together with `[[obstacles]]`,
+//! with header `id,radius,t,x,y` and one row per obstacle and time; each id's rows have
+//! `t = 0, 1, 2, ...` in order and one radius. It means exactly what the same `[[obstacles]]`
+//! tables mean. Rows of different ids may interleave; obstacle `i` is the `i`-th id to appear.
+//! See [`crate::read_obstacles_csv`] for the rules and errors.
+//!
+//! Every error names the file and the key (or line and column) at fault; a fault in the obstacles
+//! CSV names the CSV file, its line and column.
 
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
+use crate::obstacle_csv::read_obstacles_csv;
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
@@ -49,12 +61,12 @@ impl Num {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
+    obstacles_csv: Option<String>,
     map: RawMap,
     robot: RawRobot,
     time: RawTime,
     conformal: RawConformal,
-    #[serde(default)]
-    obstacles: Vec<RawObstacle>,
+    obstacles: Option<Vec<RawObstacle>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -117,13 +129,14 @@ struct RawObstacle {
     path: Vec<[Num; 2]>,
 }
 
-/// Reads a scenario file into a validated [`Problem`]; relative `map.file` and
-/// `conformal.scores` paths are resolved against the scenario's folder.
+/// Reads a scenario file into a validated [`Problem`]; relative `map.file`,
+/// `conformal.scores` and `obstacles_csv` paths are resolved against the scenario's folder.
 ///
 /// # Errors
 /// [`DiscreteError`] naming the file and the key, line or column at fault: bad TOML, a missing
-/// or unknown key, a value out of range, a bad map or scores file, a start or goal outside the
-/// map or blocked, a start in collision at `t = 0`.
+/// or unknown key, a value out of range, a bad map, scores or obstacles file (see
+/// [`crate::read_obstacles_csv`]), both `obstacles_csv` and `[[obstacles]]`, a start or goal
+/// outside the map or blocked, a start in collision at `t = 0`.
 pub fn load_scenario(path: impl AsRef<Path>, form: ConfidenceForm) -> Result<Problem> {
     let path = path.as_ref();
     let text = read_text(path)?;
@@ -177,6 +190,70 @@ pub fn parse_scenario(
             message: e.message().trim().replace('\n', " "),
         }
     })?;
+    let mut raw = raw;
+    let tables = raw.obstacles.take();
+    let csv_file = match (&raw.obstacles_csv, &tables) {
+        (Some(_), Some(_)) => {
+            return Err(DiscreteError::Invalid {
+                file: label.to_path_buf(),
+                key: "obstacles_csv".into(),
+                message: "give either `obstacles_csv` or `[[obstacles]]` tables, not both".into(),
+            });
+        }
+        (Some(f), None) => Some(base.join(f)),
+        (None, _) => None,
+    };
+    // The obstacles CSV, often by far the largest input, is read on a thread of its own while
+    // the map and the scores are read here; a fault in those is still reported first.
+    let (problem, csv_obstacles) = std::thread::scope(|scope| {
+        let job = csv_file.as_deref().map(|f| {
+            let thread = std::thread::Builder::new()
+                .name("obstacles_csv".into())
+                .spawn_scoped(scope, move || read_obstacles_csv(f));
+            (f, thread.ok())
+        });
+        let problem = problem_without_obstacles(&raw, label, base, form);
+        let obstacles = job.map(|(f, thread)| match thread {
+            Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+            // no thread to be had: read it here
+            None => read_obstacles_csv(f),
+        });
+        (problem, obstacles)
+    });
+    let mut problem = problem?;
+    problem.obstacles = match csv_obstacles {
+        Some(obstacles) => obstacles?,
+        None => tables
+            .unwrap_or_default()
+            .into_iter()
+            .map(|o| DiscObstacle {
+                radius: o.radius.get(),
+                path: o
+                    .path
+                    .into_iter()
+                    .map(|p| [p[0].get(), p[1].get()])
+                    .collect(),
+            })
+            .collect(),
+    };
+    problem.validate().map_err(|e| match e {
+        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
+            file: label.to_path_buf(),
+            key,
+            message,
+        },
+        other => other,
+    })?;
+    Ok(problem)
+}
+
+/// Everything of the scenario but its obstacles (not validated yet).
+fn problem_without_obstacles(
+    raw: &RawScenario,
+    label: &Path,
+    base: &Path,
+    form: ConfidenceForm,
+) -> Result<Problem> {
     let invalid = |key: &str, message: String| DiscreteError::Invalid {
         file: label.to_path_buf(),
         key: key.to_string(),
@@ -260,15 +337,7 @@ pub fn parse_scenario(
             ));
         }
     };
-    let obstacles = raw
-        .obstacles
-        .iter()
-        .map(|o| DiscObstacle {
-            radius: o.radius.get(),
-            path: o.path.iter().map(|p| [p[0].get(), p[1].get()]).collect(),
-        })
-        .collect();
-    let problem = Problem {
+    Ok(Problem {
         grid,
         connectivity,
         start,
@@ -283,18 +352,9 @@ pub fn parse_scenario(
             None | Some(RawGoalMode::Arrive) => GoalMode::Arrive,
             Some(RawGoalMode::Stay) => GoalMode::Stay,
         },
-        obstacles,
+        obstacles: Vec::new(),
         form,
-    };
-    problem.validate().map_err(|e| match e {
-        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
-            file: label.to_path_buf(),
-            key,
-            message,
-        },
-        other => other,
-    })?;
-    Ok(problem)
+    })
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {

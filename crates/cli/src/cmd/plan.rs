@@ -1,5 +1,5 @@
 //! `cpnav plan`: time-aware planning on a grid scenario (paper Sec. 3.1) with space-time A* or
-//! CP-SIPP; the JSON of `shared/interfaces.md`.
+//! CP-SIPP; scenario format and JSON in `docs/discrete.md`.
 
 use super::print_json;
 use crate::error::CliError;
@@ -19,7 +19,7 @@ pub enum PlannerArg {
 /// Arguments of `cpnav plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Grid scenario file (TOML), see shared/interfaces.md.
+    /// Grid scenario file (TOML; obstacles inline or from `obstacles_csv`), see docs/discrete.md.
     scenario: PathBuf,
     /// Which planner to run.
     #[arg(long, value_enum)]

@@ -1,6 +1,6 @@
 //! Shared test support: a raw problem description, an independent brute-force space-time
 //! Dijkstra over `(x, y, t)` and an independent plan checker, both written straight from the
-//! semantics of `shared/interfaces.md` (no crate code but the problem constructor).
+//! semantics of `docs/discrete.md` (no crate code but the problem constructor).
 
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use cpnav_discrete::{Connectivity, DiscObstacle, GoalMode, Grid, MinConfidence, Problem};
