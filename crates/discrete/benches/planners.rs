@@ -10,70 +10,24 @@
 //!
 //! Before measuring, each setup prints one line with the arrival time, expansions and the
 //! field's stamped cell-times, so the expansion comparison comes from the same instances.
+//!
+//! The instances come from `setups/` (shared with `examples/make_example_scenario.rs`, whose
+//! `--berlin DIR` writes the Berlin instance as scenario files for whole-process timings).
+
+mod setups;
 
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use cpnav_discrete::{
-    ConfidenceField, Connectivity, DiscObstacle, FieldMode, GoalMode, Grid, MinConfidence, Planner,
-    Problem, plan, plan_with,
+    ConfidenceField, Connectivity, FieldMode, GoalMode, Grid, MinConfidence, Planner, Problem,
+    plan, plan_with,
 };
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::rngs::ChaCha8Rng;
-use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use setups::{Berlin, instance_rng, obstacles, score_rows};
 use std::hint::black_box;
-use std::path::PathBuf;
 
-/// 100 scores per horizon `1..=horizon`: `R = |e|`, `e ~ N(0, s_t^2 I)`, `s_t = 0.05 sqrt(t)`.
 fn scores(horizon: usize, rng: &mut ChaCha8Rng) -> CalibratedScores {
-    let rows: Vec<Vec<f64>> = (0..100)
-        .map(|_| {
-            (1..=horizon)
-                .map(|t| {
-                    let s = 0.05 * (t as f64).sqrt();
-                    let n = Normal::new(0.0, s).expect("positive sigma");
-                    n.sample(rng).hypot(n.sample(rng))
-                })
-                .collect()
-        })
-        .collect();
-    CalibratedScores::new(&ScoreTable::from_rows(&rows).expect("valid scores"))
-}
-
-/// Straight-line obstacles with velocities in [-0.3, 0.3]^2, reflected at the map borders,
-/// starting on passable cells at least 2 cells from the start.
-fn obstacles(
-    grid: &Grid,
-    count: usize,
-    horizon: usize,
-    start: (usize, usize),
-    rng: &mut ChaCha8Rng,
-) -> Vec<DiscObstacle> {
-    let (w, h) = (grid.width() as f64 - 1.0, grid.height() as f64 - 1.0);
-    let reflect = |x: f64, hi: f64| {
-        let period = 2.0 * hi;
-        let m = x.rem_euclid(period);
-        if m > hi { period - m } else { m }
-    };
-    let mut out = Vec::with_capacity(count);
-    while out.len() < count {
-        let x0 = rng.random_range(0.0..w);
-        let y0 = rng.random_range(0.0..h);
-        if !grid.is_passable(x0.round() as i64, y0.round() as i64)
-            || (x0 - start.0 as f64).hypot(y0 - start.1 as f64) < 2.0
-        {
-            continue;
-        }
-        let vx = rng.random_range(-0.3..0.3);
-        let vy = rng.random_range(-0.3..0.3);
-        let path = (0..=horizon)
-            .map(|t| {
-                let t = t as f64;
-                [reflect(x0 + vx * t, w), reflect(y0 + vy * t, h)]
-            })
-            .collect();
-        out.push(DiscObstacle { radius: 0.5, path });
-    }
-    out
+    CalibratedScores::new(&ScoreTable::from_rows(&score_rows(horizon, rng)).expect("valid scores"))
 }
 
 fn problem(
@@ -84,7 +38,7 @@ fn problem(
     horizon: usize,
     seed: u64,
 ) -> Problem {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = instance_rng(seed);
     let obstacles = obstacles(&grid, count, horizon, start, &mut rng);
     Problem {
         grid,
@@ -115,11 +69,15 @@ fn empty64(count: usize, horizon: usize) -> Problem {
 }
 
 fn berlin() -> Problem {
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../datasets/movingai/Berlin_1_256.map");
-    let grid = Grid::read_movingai(path).expect("Berlin map");
-    // a row of Berlin_1_256-even-1.scen: (87, 83) -> (107, 246), octile length 171.28
-    problem(grid, (87, 83), (107, 246), 200, 1000, 7)
+    let grid = Grid::read_movingai(Berlin::map_path()).expect("Berlin map");
+    problem(
+        grid,
+        Berlin::START,
+        Berlin::GOAL,
+        Berlin::OBSTACLES,
+        Berlin::HORIZON,
+        Berlin::SEED,
+    )
 }
 
 fn describe(name: &str, p: &Problem) {
