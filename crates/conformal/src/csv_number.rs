@@ -53,6 +53,18 @@ pub fn parse_csv_integer(field: &[u8]) -> Option<i64> {
     if digits.is_empty() {
         return None;
     }
+    if digits.len() <= 18 {
+        // below 10^18 < 2^63: no overflow to check
+        let mut v: i64 = 0;
+        for &b in digits {
+            let d = b.wrapping_sub(b'0');
+            if d >= 10 {
+                return None;
+            }
+            v = v * 10 + i64::from(d);
+        }
+        return Some(if negative { -v } else { v });
+    }
     // accumulate negatively so that i64::MIN parses too
     let mut v: i64 = 0;
     for &b in digits {
@@ -132,6 +144,10 @@ mod tests {
             "+7",
             "007",
             "-12",
+            "999999999999999999",
+            "-999999999999999999",
+            "1000000000000000000",
+            "000000000000000000000000001",
             "9223372036854775807",
             "-9223372036854775808",
             "9223372036854775808",

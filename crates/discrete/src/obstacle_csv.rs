@@ -29,28 +29,32 @@
 //! on its own (values, `t` consecutive, one radius); a merge then appends the segments, in file
 //! order, to their ids' paths, checking that each continues its id (`t0` = the path's length, the
 //! same radius). So the first fault in file order is the one reported, and interleaved ids cost
-//! nothing special. A large file (over 1 MiB, no `"` in it) is split at line ends into one part
-//! per available core, parsed in parallel into segments, and merged in order: the same result
-//! and the same first error as one part, since a part boundary only splits a segment in two and
-//! the merge checks the second half like any other segment.
+//! nothing special. Input over 1 MiB is cut at line ends into one part per available core,
+//! each parsed on its own thread (a file part streams its byte range through its own handle; the
+//! file is never held whole) and merged in order: the same result and the same first error as
+//! one part, since a cut only splits a segment in two and the merge checks the second half like
+//! any other segment. A quoted field may hold a line end, so if a part sees a `"` the text is
+//! parsed again as one part. The line of an error is counted only when there is one (for a file,
+//! by reading it again).
 
 use crate::error::{DiscreteError, Result};
 use crate::problem::DiscObstacle;
 use cpnav_conformal::{parse_csv_integer, parse_csv_number};
 use rustc_hash::FxHashMap;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 /// The required header.
 const HEADER: [&str; 5] = ["id", "radius", "t", "x", "y"];
 
 /// Files at least this large are parsed in parallel parts ...
-const PARALLEL_BYTES: usize = 1 << 20;
+const PARALLEL_BYTES: u64 = 1 << 20;
 
 /// ... of at least this many bytes each.
-const PART_BYTES: usize = 1 << 19;
+const PART_BYTES: u64 = 1 << 19;
 
 /// Reads an obstacles CSV file (format in the module docs) into obstacles, in order of first
-/// appearance of their ids.
+/// appearance of their ids. The file is streamed, in parallel parts when it is large.
 ///
 /// # Errors
 /// [`DiscreteError::Io`] if the file cannot be read; [`DiscreteError::Parse`] naming the file,
@@ -59,11 +63,12 @@ const PART_BYTES: usize = 1 << 19;
 /// finite, a negative radius, or a radius that differs from the id's first one.
 pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
     let path = path.as_ref();
-    let data = std::fs::read(path).map_err(|source| DiscreteError::Io {
+    let io = |source| DiscreteError::Io {
         file: path.to_path_buf(),
         source,
-    })?;
-    parse_obstacles_csv(&data, path)
+    };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    parse_source(Source::File(path), path, parts_for(len))
 }
 
 /// Parses the text of an obstacles CSV (format in the module docs); `label` names it in errors.
@@ -86,19 +91,99 @@ pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
 /// # Ok::<(), cpnav_discrete::DiscreteError>(())
 /// ```
 pub fn parse_obstacles_csv(data: &[u8], label: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
-    let parts = if data.len() >= PARALLEL_BYTES {
-        std::thread::available_parallelism()
-            .map_or(1, usize::from)
-            .min(data.len() / PART_BYTES)
-    } else {
-        1
-    };
-    parse_in_parts(data, label.as_ref(), parts)
+    parse_source(
+        Source::Bytes(data),
+        label.as_ref(),
+        parts_for(data.len() as u64),
+    )
+}
+
+/// How many parts to parse `len` bytes in: one per available core for large inputs.
+fn parts_for(len: u64) -> usize {
+    if len < PARALLEL_BYTES {
+        return 1;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    cores.min(usize::try_from(len / PART_BYTES).unwrap_or(usize::MAX))
+}
+
+/// Where the text comes from.
+#[derive(Clone, Copy)]
+enum Source<'a> {
+    /// In memory.
+    Bytes(&'a [u8]),
+    /// A file, opened once per part and streamed (never held whole).
+    File(&'a Path),
+}
+
+impl<'a> Source<'a> {
+    /// A reader of bytes `from..to` (`None`: to the end).
+    fn open(self, from: u64, to: Option<u64>) -> std::io::Result<Box<dyn Read + Send + 'a>> {
+        match self {
+            Source::Bytes(data) => {
+                let end = data.len() as u64;
+                let (from, to) = (from.min(end), to.map_or(end, |t| t.min(end)));
+                // both within data.len(), so the conversions are exact
+                let (from, to) = (from as usize, (to as usize).max(from as usize));
+                Ok(Box::new(&data[from..to]))
+            }
+            Source::File(path) => {
+                let mut file = std::fs::File::open(path)?;
+                file.seek(SeekFrom::Start(from))?;
+                Ok(match to {
+                    Some(to) => Box::new(file.take(to.saturating_sub(from))),
+                    None => Box::new(file),
+                })
+            }
+        }
+    }
+
+    /// The first byte after the first line end at or after `at`, if there is one.
+    fn line_start_after(self, at: u64) -> std::io::Result<Option<u64>> {
+        let mut reader = self.open(at, None)?;
+        let mut buf = vec![0; 1 << 12];
+        let mut pos = at;
+        loop {
+            let n = reader.read(&mut buf)?;
+            if n == 0 {
+                return Ok(None);
+            }
+            if let Some(i) = buf[..n].iter().position(|&b| b == b'\n') {
+                return Ok(Some(pos + i as u64 + 1));
+            }
+            pos += n as u64;
+        }
+    }
+
+    /// The line of the record read from byte `offset` on (0 if the file cannot be read again).
+    fn line_of(self, offset: u64) -> usize {
+        let offset = usize::try_from(offset).unwrap_or(usize::MAX);
+        match self {
+            Source::Bytes(data) => record_line(data, offset),
+            // an error only: read the file again to count its lines
+            Source::File(path) => std::fs::read(path).map_or(0, |data| record_line(&data, offset)),
+        }
+    }
+}
+
+/// A reader that notes whether a `"` went through it (a quoted field may hold a line end, so
+/// parts cut at line ends are only right for text without quotes).
+struct QuoteWatch<R> {
+    inner: R,
+    quoted: bool,
+}
+
+impl<R: Read> Read for QuoteWatch<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.quoted |= buf[..n].contains(&b'"');
+        Ok(n)
+    }
 }
 
 /// A fault at the record read from byte `offset` on (see [`record_line`]).
 struct Fault {
-    offset: usize,
+    offset: u64,
     column: usize,
     message: String,
 }
@@ -110,7 +195,7 @@ struct Segment {
     radius: f64,
     t0: u64,
     /// Where the reader stood before the segment's first row.
-    offset: usize,
+    offset: u64,
     points: Vec<[f64; 2]>,
 }
 
@@ -120,59 +205,118 @@ struct Part {
     fault: Option<Fault>,
 }
 
-/// The body of [`parse_obstacles_csv`] with the number of parts given (tests use many).
-fn parse_in_parts(data: &[u8], label: &Path, parts: usize) -> Result<Vec<DiscObstacle>> {
+/// Reads the header and the rows of `source`, in `parts` parallel parts if it is worth it.
+fn parse_source(source: Source<'_>, label: &Path, parts: usize) -> Result<Vec<DiscObstacle>> {
+    let io = |source| DiscreteError::Io {
+        file: label.to_path_buf(),
+        source,
+    };
     let fail = |f: Fault| DiscreteError::Parse {
         file: label.to_path_buf(),
-        line: record_line(data, f.offset),
+        line: source.line_of(f.offset),
         column: f.column,
         message: f.message,
     };
-    let body = header_end(data).map_err(fail)?;
-    let bounds = part_bounds(data, body, parts);
-    let parsed: Vec<Part> = if bounds.len() <= 2 {
-        vec![parse_part(data, body, data.len())]
+    let mut rdr = csv_reader(source.open(0, None).map_err(io)?);
+    read_header(&mut rdr).map_err(fail)?;
+    let bounds = if parts > 1 {
+        part_bounds(source, rdr.position().byte(), parts).map_err(io)?
     } else {
-        std::thread::scope(|scope| {
-            let spawned: Vec<_> = bounds
-                .windows(2)
-                .skip(1)
-                .map(|w| {
-                    let (a, b) = (w[0], w[1]);
-                    let job = move || parse_part(data, a, b);
-                    (
-                        a,
-                        b,
-                        std::thread::Builder::new().spawn_scoped(scope, job).ok(),
-                    )
-                })
-                .collect();
-            let mut parsed = vec![parse_part(data, bounds[0], bounds[1])];
-            for (a, b, handle) in spawned {
-                parsed.push(match handle {
-                    Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
-                    // no thread to be had: parse it here
-                    None => parse_part(data, a, b),
-                });
+        Vec::new()
+    };
+    let parsed = if bounds.len() > 2 {
+        drop(rdr);
+        match parse_parts(source, &bounds) {
+            Some(parsed) => parsed,
+            // a quote (or a part that could not be opened): one part after all
+            None => {
+                let mut rdr = csv_reader(source.open(0, None).map_err(io)?);
+                read_header(&mut rdr).map_err(fail)?;
+                vec![parse_rows(&mut rdr, 0)]
             }
-            parsed
-        })
+        }
+    } else {
+        vec![parse_rows(&mut rdr, 0)]
     };
     merge(parsed).map_err(fail)
 }
 
-/// Reads the header; returns the byte where the rows begin.
-fn header_end(data: &[u8]) -> Result<usize, Fault> {
-    let mut rdr = reader(data);
+/// Part boundaries `[body, ..., len]`: up to `parts` pieces, each cut just after a line end.
+fn part_bounds(source: Source<'_>, body: u64, parts: usize) -> std::io::Result<Vec<u64>> {
+    let len = match source {
+        Source::Bytes(data) => data.len() as u64,
+        Source::File(path) => std::fs::metadata(path)?.len(),
+    };
+    let mut bounds = vec![body];
+    for k in 1..parts as u64 {
+        let last = bounds[bounds.len() - 1];
+        let aim = (body + (len.saturating_sub(body)) * k / parts as u64).max(last);
+        match source.line_start_after(aim)? {
+            Some(cut) if cut < len && cut > last => bounds.push(cut),
+            Some(_) => {}
+            None => break,
+        }
+    }
+    bounds.push(len.max(body));
+    Ok(bounds)
+}
+
+/// Parses the parts `bounds[k]..bounds[k + 1]` on threads of their own (the first here); `None`
+/// if a part held a quote or could not be opened.
+fn parse_parts(source: Source<'_>, bounds: &[u64]) -> Option<Vec<Part>> {
+    let job = move |from: u64, to: u64| -> Option<Part> {
+        let watch = QuoteWatch {
+            inner: source.open(from, Some(to)).ok()?,
+            quoted: false,
+        };
+        let mut rdr = csv_reader(watch);
+        let part = parse_rows(&mut rdr, from);
+        (!rdr.into_inner().quoted).then_some(part)
+    };
+    std::thread::scope(|scope| {
+        let spawned: Vec<_> = bounds[1..]
+            .windows(2)
+            .map(|w| {
+                let (from, to) = (w[0], w[1]);
+                let thread = std::thread::Builder::new()
+                    .name("obstacles_csv part".into())
+                    .spawn_scoped(scope, move || job(from, to));
+                (from, to, thread.ok())
+            })
+            .collect();
+        let mut parsed = vec![job(bounds[0], bounds[1])];
+        for (from, to, thread) in spawned {
+            parsed.push(match thread {
+                Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                // no thread to be had: parse it here
+                None => job(from, to),
+            });
+        }
+        parsed.into_iter().collect()
+    })
+}
+
+/// A `csv` reader with the project's conventions (`#` comments; the header is checked by hand).
+fn csv_reader<R: Read>(reader: R) -> csv::Reader<R> {
+    csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .has_headers(false)
+        .flexible(true)
+        .buffer_capacity(1 << 16)
+        .from_reader(reader)
+}
+
+/// Reads and checks the header row.
+fn read_header<R: Read>(rdr: &mut csv::Reader<R>) -> Result<(), Fault> {
     let mut record = csv::ByteRecord::new();
     let read = rdr.read_byte_record(&mut record).map_err(|e| Fault {
-        offset: 0,
+        offset: e.position().map_or(0, csv::Position::byte),
         column: 0,
         message: e.to_string(),
     })?;
     if !read {
         return Err(Fault {
-            offset: data.len(),
+            offset: rdr.position().byte(),
             column: 0,
             message: format!("no header row (expected `{}`)", HEADER.join(",")),
         });
@@ -182,89 +326,50 @@ fn header_end(data: &[u8]) -> Result<usize, Fault> {
             .iter()
             .zip(HEADER)
             .all(|(got, want)| got.trim_ascii() == want.as_bytes());
-    if !header_ok {
-        let got: Vec<String> = record
-            .iter()
-            .map(|f| String::from_utf8_lossy(f.trim_ascii()).into_owned())
-            .collect();
-        return Err(Fault {
-            offset: offset_of(&record),
-            column: 0,
-            message: format!(
-                "header `{}`, expected `{}`",
-                got.join(","),
-                HEADER.join(",")
-            ),
-        });
+    if header_ok {
+        return Ok(());
     }
-    Ok(usize::try_from(rdr.position().byte()).map_or(data.len(), |b| b.min(data.len())))
+    let got: Vec<String> = record
+        .iter()
+        .map(|f| String::from_utf8_lossy(f.trim_ascii()).into_owned())
+        .collect();
+    Err(Fault {
+        offset: offset_of(&record),
+        column: 0,
+        message: format!(
+            "header `{}`, expected `{}`",
+            got.join(","),
+            HEADER.join(",")
+        ),
+    })
 }
 
-/// Part boundaries `[body, ..., data.len()]`: up to `parts` pieces cut just after a line end.
-/// One piece if the rows contain a quote (a quoted field may hold a line end).
-fn part_bounds(data: &[u8], body: usize, parts: usize) -> Vec<usize> {
-    let rows = &data[body..];
-    if parts <= 1 || rows.contains(&b'"') {
-        return vec![body, data.len()];
-    }
-    let mut bounds = vec![body];
-    for k in 1..parts {
-        let aim = (body + rows.len() * k / parts).max(bounds[bounds.len() - 1]);
-        if let Some(nl) = data[aim..].iter().position(|&b| b == b'\n') {
-            let cut = aim + nl + 1;
-            if cut < data.len() && cut > bounds[bounds.len() - 1] {
-                bounds.push(cut);
-            }
-        }
-    }
-    bounds.push(data.len());
-    bounds
+/// Where the reader stood before `record`.
+fn offset_of(record: &csv::ByteRecord) -> u64 {
+    record.position().map_or(0, csv::Position::byte)
 }
 
-/// A `csv` reader with the project's conventions (`#` comments; the header is checked by hand).
-fn reader(data: &[u8]) -> csv::Reader<&[u8]> {
-    csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .has_headers(false)
-        .flexible(true)
-        .buffer_capacity(1 << 16)
-        .from_reader(data)
-}
-
-/// Where the reader stood before `record` (a byte offset of the text it reads).
-fn offset_of(record: &csv::ByteRecord) -> usize {
-    record
-        .position()
-        .and_then(|p| usize::try_from(p.byte()).ok())
-        .unwrap_or(0)
-}
-
-/// Parses the rows in `data[from..to]` (whole lines) into segments.
-fn parse_part(data: &[u8], from: usize, to: usize) -> Part {
+/// Parses the remaining rows of `rdr` into segments; `base` is the source offset of its start.
+fn parse_rows<R: Read>(rdr: &mut csv::Reader<R>, base: u64) -> Part {
     let mut part = Part {
         segments: Vec::new(),
         fault: None,
     };
-    let mut rdr = reader(&data[from..to]);
     let mut record = csv::ByteRecord::new();
     loop {
         match rdr.read_byte_record(&mut record) {
             Ok(true) => {}
             Ok(false) => break,
             Err(e) => {
-                let at = e
-                    .position()
-                    .and_then(|p| usize::try_from(p.byte()).ok())
-                    .unwrap_or(0);
                 part.fault = Some(Fault {
-                    offset: from + at,
+                    offset: base + e.position().map_or(0, csv::Position::byte),
                     column: 0,
                     message: e.to_string(),
                 });
                 break;
             }
         }
-        let offset = from + offset_of(&record);
+        let offset = base + offset_of(&record);
         if let Err(fault) = add_row(&mut part, &record, offset) {
             part.fault = Some(fault);
             break;
@@ -274,26 +379,21 @@ fn parse_part(data: &[u8], from: usize, to: usize) -> Part {
 }
 
 /// Checks one row and appends it to the part's current segment or a new one.
-fn add_row(part: &mut Part, record: &csv::ByteRecord, offset: usize) -> Result<(), Fault> {
+fn add_row(part: &mut Part, record: &csv::ByteRecord, offset: u64) -> Result<(), Fault> {
     let fault = |column: usize, message: String| Fault {
         offset,
         column,
         message,
     };
-    let mut fields = record.iter().map(<[u8]>::trim_ascii);
-    let (Some(id_text), Some(radius_text), Some(t_text), Some(x_text), Some(y_text), None) = (
-        fields.next(),
-        fields.next(),
-        fields.next(),
-        fields.next(),
-        fields.next(),
-        fields.next(),
-    ) else {
+    if record.len() != HEADER.len() {
         return Err(fault(
             0,
             format!("{} values, the header has {}", record.len(), HEADER.len()),
         ));
-    };
+    }
+    let field = |i| trim(record.get(i).unwrap_or_default());
+    let (id_text, radius_text, t_text, x_text, y_text) =
+        (field(0), field(1), field(2), field(3), field(4));
     let id = parse_csv_integer(id_text)
         .ok_or_else(|| fault(1, format!("{} (id) is not an integer", show(id_text))))?;
     let t = parse_csv_integer(t_text)
@@ -304,7 +404,11 @@ fn add_row(part: &mut Part, record: &csv::ByteRecord, offset: usize) -> Result<(
                 format!("{} (t) is not a non-negative integer", show(t_text)),
             )
         })?;
-    let numbers = [radius_text, x_text, y_text].map(parse_csv_number);
+    let numbers = [
+        parse_csv_number(radius_text),
+        parse_csv_number(x_text),
+        parse_csv_number(y_text),
+    ];
     let [Some(radius), Some(x), Some(y)] = numbers else {
         return Err(number_fault(offset, [radius_text, x_text, y_text], numbers));
     };
@@ -344,7 +448,7 @@ fn add_row(part: &mut Part, record: &csv::ByteRecord, offset: usize) -> Result<(
 
 /// The fault of the first of radius, x, y (columns 2, 4, 5) that is not a finite number.
 #[cold]
-fn number_fault(offset: usize, texts: [&[u8]; 3], numbers: [Option<f64>; 3]) -> Fault {
+fn number_fault(offset: u64, texts: [&[u8]; 3], numbers: [Option<f64>; 3]) -> Fault {
     let columns = [2, 4, 5];
     let (i, what) = numbers
         .iter()
@@ -437,6 +541,16 @@ fn record_line(data: &[u8], offset: usize) -> usize {
         }
     }
     1 + data[..at].iter().filter(|&&b| b == b'\n').count()
+}
+
+/// `field.trim_ascii()`, quicker for the usual field without spaces (every ASCII space is
+/// `<= b' '`).
+#[inline]
+fn trim(field: &[u8]) -> &[u8] {
+    match (field.first(), field.last()) {
+        (Some(&a), Some(&b)) if a > b' ' && b > b' ' => field,
+        _ => field.trim_ascii(),
+    }
 }
 
 /// A field for an error message.
@@ -615,8 +729,9 @@ mod tests {
         );
     }
 
-    /// `parse_in_parts` with every number of parts gives what one part gives, on valid
-    /// files (grouped, interleaved, with comments) and on faulty ones (the same first error).
+    /// `parse_source` with every number of parts, from memory and from a file, gives what one
+    /// part from memory gives, on valid files (grouped, interleaved, with comments, with quotes)
+    /// and on faulty ones (the same first error, at the same line).
     #[test]
     fn parts_give_the_same_obstacles_and_the_same_first_error() {
         let mut grouped = String::from("# c\nid,radius,t,x,y\n");
@@ -644,19 +759,39 @@ mod tests {
         texts.push(interleaved.replace("9, 1 ,7,", "9, 1 ,9,"));
         texts.push(interleaved.replace("-2, 1 ,8,", "-2, 2 ,8,"));
         texts.push(format!("{interleaved}4,1,9,1\n"));
-        let label = Path::new("p.csv");
+        // a quoted field holding a line end (split parts would be wrong: one part is used)
+        texts.push(grouped.replace("4,0.4,2,8.25,-2.5", "4,0.4,2,\"8.25\",\"-2\n.5\""));
+        texts.push(grouped.replace("4,0.4,2,8.25,-2.5", "4,0.4,2,\"8.25\",-2.5"));
+        let file = std::env::temp_dir().join(format!("cpnav-parts-{}.csv", std::process::id()));
+        let label = file.as_path();
+        let bytes = |text: &str, parts| {
+            parse_source(Source::Bytes(text.as_bytes()), label, parts).map_err(|e| e.to_string())
+        };
         for text in &texts {
-            let one = parse_in_parts(text.as_bytes(), label, 1).map_err(|e| e.to_string());
-            for parts in 2..=12 {
-                let many = parse_in_parts(text.as_bytes(), label, parts).map_err(|e| e.to_string());
-                assert_eq!(many, one, "{parts} parts of {text:?}");
+            let one = bytes(text, 1);
+            std::fs::write(&file, text).unwrap();
+            for parts in 1..=12 {
+                assert_eq!(bytes(text, parts), one, "{parts} parts of {text:?}");
+                let streamed = parse_source(Source::File(label), label, parts);
+                assert_eq!(
+                    streamed.map_err(|e| e.to_string()),
+                    one,
+                    "{parts} file parts"
+                );
             }
         }
-        assert_eq!(
-            parse_in_parts(grouped.as_bytes(), label, 1).unwrap().len(),
-            7
+        let _ = std::fs::remove_file(&file);
+        assert!(
+            bytes(&texts[texts.len() - 2], 1)
+                .unwrap_err()
+                .contains("is not a number")
         );
-        let o = parse_in_parts(interleaved.as_bytes(), label, 5).unwrap();
+        assert_eq!(
+            bytes(&texts[texts.len() - 1], 3).unwrap()[4].path[2],
+            [8.25, -2.5]
+        );
+        assert_eq!(bytes(&grouped, 1).unwrap().len(), 7);
+        let o = bytes(&interleaved, 5).unwrap();
         assert_eq!(o.len(), 3);
         assert!(o.iter().all(|o| o.path.len() == 9 && o.radius == 1.0));
         assert_eq!(o[1].path[8], [8.5, -2.0]);
