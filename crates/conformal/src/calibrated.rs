@@ -17,6 +17,20 @@ use crate::miscoverage::Miscoverage;
 use crate::quantile::{Quantile, order_statistic};
 use crate::scores::ScoreTable;
 
+/// Sorts like `sort_unstable_by(f64::total_cmp)`, by sorting the integer keys that
+/// `f64::total_cmp` compares (flip every bit but the sign of negatives): cheaper per comparison.
+fn sort_total(column: &mut [f64]) {
+    fn key(bits: i64) -> i64 {
+        // an involution: the sign bit is kept, so applying it again gives the bits back
+        bits ^ ((((bits >> 63) as u64) >> 1) as i64)
+    }
+    let mut keys: Vec<i64> = column.iter().map(|x| key(x.to_bits() as i64)).collect();
+    keys.sort_unstable();
+    for (x, k) in column.iter_mut().zip(keys) {
+        *x = f64::from_bits(key(k) as u64);
+    }
+}
+
 /// Calibration scores with every horizon's column sorted ascending.
 #[derive(Debug, Clone)]
 pub struct CalibratedScores {
@@ -37,7 +51,7 @@ impl CalibratedScores {
             }
         }
         for column in &mut columns {
-            column.sort_unstable_by(f64::total_cmp);
+            sort_total(column);
         }
         Self {
             columns,
@@ -146,5 +160,43 @@ impl QuantileTable {
     /// Number of horizons.
     pub fn horizons(&self) -> usize {
         self.values.first().map(Vec::len).unwrap_or(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn sort_total_sorts_exactly_as_total_cmp() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::INFINITY,
+        ];
+        for len in [0, 1, 2, 7, 100, 257] {
+            let mut a: Vec<f64> = (0..len)
+                .map(|i| match next() % 4 {
+                    0 => special[i % special.len()],
+                    1 => (next() % 1000) as f64 / 100.0,
+                    _ => f64::from_bits(next()),
+                })
+                .collect();
+            let mut b = a.clone();
+            super::sort_total(&mut a);
+            b.sort_unstable_by(f64::total_cmp);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "{len}");
+        }
     }
 }

@@ -29,13 +29,13 @@
 //! on its own (values, `t` consecutive, one radius); a merge then appends the segments, in file
 //! order, to their ids' paths, checking that each continues its id (`t0` = the path's length, the
 //! same radius). So the first fault in file order is the one reported, and interleaved ids cost
-//! nothing special. Input over 1 MiB is cut at line ends into one part per available core,
-//! each parsed on its own thread (a file part streams its byte range through its own handle; the
-//! file is never held whole) and merged in order: the same result and the same first error as
-//! one part, since a cut only splits a segment in two and the merge checks the second half like
-//! any other segment. A quoted field may hold a line end, so if a part sees a `"` the text is
-//! parsed again as one part. The line of an error is counted only when there is one (for a file,
-//! by reading it again).
+//! nothing special. The rows are cut at line ends into chunks of about 256 KiB, which the
+//! calling thread and one helper thread per further core take in turn (each chunk streams its
+//! byte range through a file handle of its own: the file is never held whole); the merge takes
+//! them in file order. The result and the first error are those of one chunk, since a cut only
+//! splits a segment in two and the merge checks the second half like any other segment. A quoted
+//! field may hold a line end, so if a chunk sees a `"` the rows are parsed again as one chunk.
+//! The line of an error is counted only when there is one (for a file, by reading it again).
 
 use crate::error::{DiscreteError, Result};
 use crate::problem::DiscObstacle;
@@ -43,15 +43,14 @@ use cpnav_conformal::{parse_csv_integer, parse_csv_number};
 use rustc_hash::FxHashMap;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The required header.
 const HEADER: [&str; 5] = ["id", "radius", "t", "x", "y"];
 
-/// Files at least this large are parsed in parallel parts ...
-const PARALLEL_BYTES: u64 = 1 << 20;
-
-/// ... of at least this many bytes each.
-const PART_BYTES: u64 = 1 << 19;
+/// Input is cut into chunks of about this many bytes (the last may be shorter), parsed by as
+/// many threads as there are cores (so input under 2 chunks is parsed by the caller alone).
+pub(crate) const CSV_CHUNK_BYTES: u64 = 1 << 18;
 
 /// Reads an obstacles CSV file (format in the module docs) into obstacles, in order of first
 /// appearance of their ids. The file is streamed, in parallel parts when it is large.
@@ -63,12 +62,7 @@ const PART_BYTES: u64 = 1 << 19;
 /// finite, a negative radius, or a radius that differs from the id's first one.
 pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
     let path = path.as_ref();
-    let io = |source| DiscreteError::Io {
-        file: path.to_path_buf(),
-        source,
-    };
-    let len = std::fs::metadata(path).map_err(io)?.len();
-    parse_source(Source::File(path), path, parts_for(len))
+    CsvJob::open(Source::File(path), path, CSV_CHUNK_BYTES)?.run_with_helpers()
 }
 
 /// Parses the text of an obstacles CSV (format in the module docs); `label` names it in errors.
@@ -91,25 +85,12 @@ pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
 /// # Ok::<(), cpnav_discrete::DiscreteError>(())
 /// ```
 pub fn parse_obstacles_csv(data: &[u8], label: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
-    parse_source(
-        Source::Bytes(data),
-        label.as_ref(),
-        parts_for(data.len() as u64),
-    )
-}
-
-/// How many parts to parse `len` bytes in: one per available core for large inputs.
-fn parts_for(len: u64) -> usize {
-    if len < PARALLEL_BYTES {
-        return 1;
-    }
-    let cores = std::thread::available_parallelism().map_or(1, usize::from);
-    cores.min(usize::try_from(len / PART_BYTES).unwrap_or(usize::MAX))
+    CsvJob::open(Source::Bytes(data), label.as_ref(), CSV_CHUNK_BYTES)?.run_with_helpers()
 }
 
 /// Where the text comes from.
 #[derive(Clone, Copy)]
-enum Source<'a> {
+pub(crate) enum Source<'a> {
     /// In memory.
     Bytes(&'a [u8]),
     /// A file, opened once per part and streamed (never held whole).
@@ -135,6 +116,14 @@ impl<'a> Source<'a> {
                     None => Box::new(file),
                 })
             }
+        }
+    }
+
+    /// The length in bytes.
+    fn len(self) -> std::io::Result<u64> {
+        match self {
+            Source::Bytes(data) => Ok(data.len() as u64),
+            Source::File(path) => Ok(std::fs::metadata(path)?.len()),
         }
     }
 
@@ -200,100 +189,146 @@ struct Segment {
 }
 
 /// One part of the file, parsed: its segments in file order and the fault that ended it, if any.
-struct Part {
+pub(crate) struct Part {
     segments: Vec<Segment>,
     fault: Option<Fault>,
 }
 
-/// Reads the header and the rows of `source`, in `parts` parallel parts if it is worth it.
-fn parse_source(source: Source<'_>, label: &Path, parts: usize) -> Result<Vec<DiscObstacle>> {
-    let io = |source| DiscreteError::Io {
-        file: label.to_path_buf(),
-        source,
-    };
-    let fail = |f: Fault| DiscreteError::Parse {
-        file: label.to_path_buf(),
-        line: source.line_of(f.offset),
-        column: f.column,
-        message: f.message,
-    };
-    let mut rdr = csv_reader(source.open(0, None).map_err(io)?);
-    read_header(&mut rdr).map_err(fail)?;
-    let bounds = if parts > 1 {
-        part_bounds(source, rdr.position().byte(), parts).map_err(io)?
-    } else {
-        Vec::new()
-    };
-    let parsed = if bounds.len() > 2 {
+/// The parse of one obstacles CSV, cut into chunks at line ends that any number of threads
+/// take in turn ([`CsvJob::work`]); [`CsvJob::finish`] merges them in file order. So a caller
+/// with other work (the scenario reader, with the map and the scores) starts helpers, does its
+/// own work, then helps with the chunks left.
+pub(crate) struct CsvJob<'a> {
+    source: Source<'a>,
+    label: &'a Path,
+    /// Chunk `k` is bytes `bounds[k]..bounds[k + 1]`; `bounds[0]` is the first byte after the
+    /// header.
+    bounds: Vec<u64>,
+    next: AtomicUsize,
+}
+
+/// Chunk `k` parsed, or `None` if it held a quote or could not be opened.
+pub(crate) type Chunk = (usize, Option<Part>);
+
+impl<'a> CsvJob<'a> {
+    /// Reads the header and cuts the rows into chunks of about `chunk_bytes`.
+    ///
+    /// # Errors
+    /// The header's fault ([`DiscreteError::Parse`]) or an I/O error ([`DiscreteError::Io`]).
+    pub(crate) fn open(source: Source<'a>, label: &'a Path, chunk_bytes: u64) -> Result<Self> {
+        let mut job = Self {
+            source,
+            label,
+            bounds: Vec::new(),
+            next: AtomicUsize::new(0),
+        };
+        let mut rdr = csv_reader(source.open(0, None).map_err(|e| job.io(e))?);
+        read_header(&mut rdr).map_err(|f| job.fail(f))?;
+        let body = rdr.position().byte();
         drop(rdr);
-        match parse_parts(source, &bounds) {
-            Some(parsed) => parsed,
-            // a quote (or a part that could not be opened): one part after all
-            None => {
-                let mut rdr = csv_reader(source.open(0, None).map_err(io)?);
-                read_header(&mut rdr).map_err(fail)?;
-                vec![parse_rows(&mut rdr, 0)]
+        let len = source.len().map_err(|e| job.io(e))?.max(body);
+        job.bounds.push(body);
+        let mut aim = body.saturating_add(chunk_bytes.max(1));
+        while aim < len {
+            match source.line_start_after(aim).map_err(|e| job.io(e))? {
+                Some(cut) if cut < len => {
+                    job.bounds.push(cut);
+                    aim = cut.saturating_add(chunk_bytes.max(1));
+                }
+                _ => break,
             }
         }
-    } else {
-        vec![parse_rows(&mut rdr, 0)]
-    };
-    merge(parsed).map_err(fail)
-}
+        job.bounds.push(len);
+        Ok(job)
+    }
 
-/// Part boundaries `[body, ..., len]`: up to `parts` pieces, each cut just after a line end.
-fn part_bounds(source: Source<'_>, body: u64, parts: usize) -> std::io::Result<Vec<u64>> {
-    let len = match source {
-        Source::Bytes(data) => data.len() as u64,
-        Source::File(path) => std::fs::metadata(path)?.len(),
-    };
-    let mut bounds = vec![body];
-    for k in 1..parts as u64 {
-        let last = bounds[bounds.len() - 1];
-        let aim = (body + (len.saturating_sub(body)) * k / parts as u64).max(last);
-        match source.line_start_after(aim)? {
-            Some(cut) if cut < len && cut > last => bounds.push(cut),
-            Some(_) => {}
-            None => break,
+    /// Threads worth starting besides the caller: one per further core, at most one per chunk.
+    pub(crate) fn helpers(&self) -> usize {
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        (cores - 1).min(self.bounds.len().saturating_sub(2))
+    }
+
+    /// Parses chunks not taken yet until none is left.
+    pub(crate) fn work(&self) -> Vec<Chunk> {
+        let mut done = Vec::new();
+        loop {
+            let k = self.next.fetch_add(1, Ordering::Relaxed);
+            let (Some(&from), Some(&to)) = (self.bounds.get(k), self.bounds.get(k + 1)) else {
+                return done;
+            };
+            done.push((k, self.parse_chunk(from, to)));
         }
     }
-    bounds.push(len.max(body));
-    Ok(bounds)
-}
 
-/// Parses the parts `bounds[k]..bounds[k + 1]` on threads of their own (the first here); `None`
-/// if a part held a quote or could not be opened.
-fn parse_parts(source: Source<'_>, bounds: &[u64]) -> Option<Vec<Part>> {
-    let job = move |from: u64, to: u64| -> Option<Part> {
+    /// Parses bytes `from..to`, noting quotes.
+    fn parse_chunk(&self, from: u64, to: u64) -> Option<Part> {
         let watch = QuoteWatch {
-            inner: source.open(from, Some(to)).ok()?,
+            inner: self.source.open(from, Some(to)).ok()?,
             quoted: false,
         };
         let mut rdr = csv_reader(watch);
         let part = parse_rows(&mut rdr, from);
         (!rdr.into_inner().quoted).then_some(part)
-    };
-    std::thread::scope(|scope| {
-        let spawned: Vec<_> = bounds[1..]
-            .windows(2)
-            .map(|w| {
-                let (from, to) = (w[0], w[1]);
-                let thread = std::thread::Builder::new()
-                    .name("obstacles_csv part".into())
-                    .spawn_scoped(scope, move || job(from, to));
-                (from, to, thread.ok())
-            })
-            .collect();
-        let mut parsed = vec![job(bounds[0], bounds[1])];
-        for (from, to, thread) in spawned {
-            parsed.push(match thread {
-                Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
-                // no thread to be had: parse it here
-                None => job(from, to),
-            });
+    }
+
+    /// Merges the chunks parsed by every thread (all of them, after [`CsvJob::work`] returned
+    /// on each); if one held a quote, parses the rows again as one chunk.
+    ///
+    /// # Errors
+    /// The first fault in file order ([`DiscreteError::Parse`]), or an I/O error.
+    pub(crate) fn finish(&self, mut chunks: Vec<Chunk>) -> Result<Vec<DiscObstacle>> {
+        chunks.sort_unstable_by_key(|c| c.0);
+        let whole = chunks.len() == self.bounds.len() - 1
+            && chunks
+                .iter()
+                .enumerate()
+                .all(|(k, c)| c.0 == k && c.1.is_some());
+        let parts: Vec<Part> = if whole {
+            chunks.into_iter().filter_map(|c| c.1).collect()
+        } else {
+            // a quote (a quoted field may hold a line end), or a chunk that could not be opened
+            let mut rdr = csv_reader(self.source.open(0, None).map_err(|e| self.io(e))?);
+            read_header(&mut rdr).map_err(|f| self.fail(f))?;
+            vec![parse_rows(&mut rdr, 0)]
+        };
+        merge(parts).map_err(|f| self.fail(f))
+    }
+
+    /// [`CsvJob::work`] on [`CsvJob::helpers`] threads and this one, then [`CsvJob::finish`].
+    pub(crate) fn run_with_helpers(&self) -> Result<Vec<DiscObstacle>> {
+        let chunks = std::thread::scope(|scope| {
+            let helpers: Vec<_> = (0..self.helpers())
+                .filter_map(|_| {
+                    std::thread::Builder::new()
+                        .name("obstacles_csv".into())
+                        .spawn_scoped(scope, || self.work())
+                        .ok()
+                })
+                .collect();
+            let mut chunks = self.work();
+            for h in helpers {
+                chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+            }
+            chunks
+        });
+        self.finish(chunks)
+    }
+
+    fn io(&self, source: std::io::Error) -> DiscreteError {
+        DiscreteError::Io {
+            file: self.label.to_path_buf(),
+            source,
         }
-        parsed.into_iter().collect()
-    })
+    }
+
+    fn fail(&self, f: Fault) -> DiscreteError {
+        DiscreteError::Parse {
+            file: self.label.to_path_buf(),
+            line: self.source.line_of(f.offset),
+            column: f.column,
+            message: f.message,
+        }
+    }
 }
 
 /// A `csv` reader with the project's conventions (`#` comments; the header is checked by hand).
@@ -729,8 +764,27 @@ mod tests {
         );
     }
 
-    /// `parse_source` with every number of parts, from memory and from a file, gives what one
-    /// part from memory gives, on valid files (grouped, interleaved, with comments, with quotes)
+    /// [`CsvJob::open`] + [`CsvJob::work`] on `threads` threads + [`CsvJob::finish`].
+    fn parse_with(
+        source: Source<'_>,
+        label: &Path,
+        chunk_bytes: u64,
+        threads: usize,
+    ) -> Result<Vec<DiscObstacle>> {
+        let job = CsvJob::open(source, label, chunk_bytes)?;
+        let chunks = std::thread::scope(|scope| {
+            let helpers: Vec<_> = (1..threads).map(|_| scope.spawn(|| job.work())).collect();
+            let mut chunks = job.work();
+            for h in helpers {
+                chunks.extend(h.join().unwrap());
+            }
+            chunks
+        });
+        job.finish(chunks)
+    }
+
+    /// Chunks of every size, on 1 to 3 threads, from memory and from a file, give what one
+    /// chunk from memory gives, on valid files (grouped, interleaved, with comments, with quotes)
     /// and on faulty ones (the same first error, at the same line).
     #[test]
     fn parts_give_the_same_obstacles_and_the_same_first_error() {
@@ -764,34 +818,34 @@ mod tests {
         texts.push(grouped.replace("4,0.4,2,8.25,-2.5", "4,0.4,2,\"8.25\",-2.5"));
         let file = std::env::temp_dir().join(format!("cpnav-parts-{}.csv", std::process::id()));
         let label = file.as_path();
-        let bytes = |text: &str, parts| {
-            parse_source(Source::Bytes(text.as_bytes()), label, parts).map_err(|e| e.to_string())
+        let bytes = |text: &str, chunk_bytes, threads| {
+            parse_with(Source::Bytes(text.as_bytes()), label, chunk_bytes, threads)
+                .map_err(|e| e.to_string())
         };
         for text in &texts {
-            let one = bytes(text, 1);
+            let one = bytes(text, u64::MAX, 1);
             std::fs::write(&file, text).unwrap();
-            for parts in 1..=12 {
-                assert_eq!(bytes(text, parts), one, "{parts} parts of {text:?}");
-                let streamed = parse_source(Source::File(label), label, parts);
-                assert_eq!(
-                    streamed.map_err(|e| e.to_string()),
-                    one,
-                    "{parts} file parts"
-                );
+            for chunk_bytes in [1, 2, 3, 5, 8, 13, 21, 34, 55, 89, 144, 1000] {
+                for threads in 1..=3 {
+                    let got = bytes(text, chunk_bytes, threads);
+                    assert_eq!(
+                        got, one,
+                        "{chunk_bytes}-byte chunks, {threads} threads: {text:?}"
+                    );
+                    let streamed = parse_with(Source::File(label), label, chunk_bytes, threads);
+                    assert_eq!(streamed.map_err(|e| e.to_string()), one, "from the file");
+                }
             }
         }
         let _ = std::fs::remove_file(&file);
-        assert!(
-            bytes(&texts[texts.len() - 2], 1)
-                .unwrap_err()
-                .contains("is not a number")
-        );
+        let quoted = bytes(&texts[texts.len() - 2], 20, 2);
+        assert!(quoted.unwrap_err().contains("is not a number"));
         assert_eq!(
-            bytes(&texts[texts.len() - 1], 3).unwrap()[4].path[2],
+            bytes(&texts[texts.len() - 1], 20, 2).unwrap()[4].path[2],
             [8.25, -2.5]
         );
-        assert_eq!(bytes(&grouped, 1).unwrap().len(), 7);
-        let o = bytes(&interleaved, 5).unwrap();
+        assert_eq!(bytes(&grouped, 30, 2).unwrap().len(), 7);
+        let o = bytes(&interleaved, 30, 3).unwrap();
         assert_eq!(o.len(), 3);
         assert!(o.iter().all(|o| o.path.len() == 9 && o.radius == 1.0));
         assert_eq!(o[1].path[8], [8.5, -2.0]);

@@ -35,7 +35,7 @@
 
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
-use crate::obstacle_csv::read_obstacles_csv;
+use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source};
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
@@ -203,24 +203,39 @@ pub fn parse_scenario(
         (Some(f), None) => Some(base.join(f)),
         (None, _) => None,
     };
-    // The obstacles CSV, often by far the largest input, is read on a thread of its own while
-    // the map and the scores are read here; a fault in those is still reported first.
+    // The obstacles CSV, often by far the largest input, is parsed in chunks by helper threads
+    // (one per further core) while the map and the scores are read here; then this thread helps
+    // with the chunks left. A fault in the map or the scores is still reported first.
+    let csv_job = csv_file
+        .as_deref()
+        .map(|f| CsvJob::open(Source::File(f), f, CSV_CHUNK_BYTES));
     let (problem, csv_obstacles) = std::thread::scope(|scope| {
-        let job = csv_file.as_deref().map(|f| {
-            let thread = std::thread::Builder::new()
-                .name("obstacles_csv".into())
-                .spawn_scoped(scope, move || read_obstacles_csv(f));
-            (f, thread.ok())
-        });
+        let job = csv_job.as_ref().and_then(|job| job.as_ref().ok());
+        let count = job.map_or(0, CsvJob::helpers);
+        let helpers: Vec<_> = (0..count)
+            .filter_map(|_| {
+                let job = job?;
+                std::thread::Builder::new()
+                    .name("obstacles_csv".into())
+                    .spawn_scoped(scope, move || job.work())
+                    .ok()
+            })
+            .collect();
         let problem = problem_without_obstacles(&raw, label, base, form);
-        let obstacles = job.map(|(f, thread)| match thread {
-            Some(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
-            // no thread to be had: read it here
-            None => read_obstacles_csv(f),
+        let chunks = job.map(|job| {
+            let mut chunks = job.work();
+            for h in helpers {
+                chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+            }
+            chunks
         });
-        (problem, obstacles)
+        (problem, chunks)
     });
     let mut problem = problem?;
+    let csv_obstacles = match (csv_job, csv_obstacles) {
+        (Some(job), chunks) => Some(job.and_then(|job| job.finish(chunks.unwrap_or_default()))),
+        (None, _) => None,
+    };
     problem.obstacles = match csv_obstacles {
         Some(obstacles) => obstacles?,
         None => tables
