@@ -202,12 +202,44 @@ mod tests {
             "0x10",
             "1_000",
             "1,2",
+            "9999999999999999",
+            "999999999999999.9",
+            ".999999999999999",
+            "0000000000000000",
+            "9007199254740993",
+            "900719925474099.3",
+            "1234567890123456",
+            "123456789012345.6",
+            ".",
+            "..",
+            "5.",
+            "-5.",
+            "0.5",
+            "40.24",
             "--1",
             "1-",
             " 1",
             "1 ",
         ] {
             same(text);
+        }
+    }
+
+    #[test]
+    fn random_short_texts_parse_exactly_as_from_str() {
+        let alphabet = b"0123456789012345678901234567890123456789....+-eE x/:";
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..300_000 {
+            let len = rng.random_range(0..=20usize);
+            let text: String = (0..len)
+                .map(|_| char::from(alphabet[rng.random_range(0..alphabet.len())]))
+                .collect();
+            same(&text);
+            assert_eq!(
+                parse_csv_integer(text.as_bytes()),
+                text.parse::<i64>().ok(),
+                "{text:?}"
+            );
         }
     }
 
