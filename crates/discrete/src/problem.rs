@@ -177,10 +177,19 @@ impl Problem {
             if o.path.is_empty() {
                 return bad(&format!("obstacles[{i}].path"), "is empty".into());
             }
-            if let Some(t) = o
+            // one branch-free pass (paths can hold 10^5 points and more); find the point only
+            // when there is one to report
+            let finite = o
                 .path
                 .iter()
-                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                .fold(true, |ok, p| ok & p[0].is_finite() & p[1].is_finite());
+            if let Some(t) = (!finite)
+                .then(|| {
+                    o.path
+                        .iter()
+                        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                })
+                .flatten()
             {
                 return bad(
                     &format!("obstacles[{i}].path[{t}]"),
