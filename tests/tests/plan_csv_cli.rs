@@ -3,13 +3,14 @@
 //! bad CSV exits 2 with one line naming the CSV file and line.
 
 use cpnav_conformal::ConfidenceForm;
-use cpnav_integration::{cpnav, workspace_root};
+use cpnav_integration::cpnav;
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn scenarios() -> PathBuf {
-    workspace_root().join("datasets/scenarios")
+    // this file's own manifest folder (`tests/`), not a path compiled into a shared library
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../datasets/scenarios")
 }
 
 /// The JSON of `cpnav plan` without the wall-clock fields.
