@@ -1,5 +1,5 @@
 //! The planning problem of paper Problem 1 on a grid, and the exact per-step semantics of
-//! `docs/interfaces.md` (clearance, confidence, level, admissibility, cost).
+//! `docs/discrete.md` (clearance, confidence, level, admissibility, cost).
 //!
 //! ```text
 //! d(s, t) = min_i ( |s - p_i(t)| - radius_i ) - robot_radius
@@ -198,10 +198,19 @@ impl Problem {
             if o.path.is_empty() {
                 return bad(&format!("obstacles[{i}].path"), "is empty".into());
             }
-            if let Some(t) = o
+            // one branch-free pass (paths can hold 10^5 points and more); find the point only
+            // when there is one to report
+            let finite = o
                 .path
                 .iter()
-                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                .fold(true, |ok, p| ok & p[0].is_finite() & p[1].is_finite());
+            if let Some(t) = (!finite)
+                .then(|| {
+                    o.path
+                        .iter()
+                        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                })
+                .flatten()
             {
                 return bad(
                     &format!("obstacles[{i}].path[{t}]"),
