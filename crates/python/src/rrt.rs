@@ -3,14 +3,13 @@
 //!
 //! Only the crate's top-level entry points are used, as `cpnav rrt` uses them, so that this
 //! file is all that follows a change of that crate: [`load_scenario`], [`run_closed_loop`]
-//! with [`PlannerKind`], [`RunOptions`] and [`ConstantVelocity`], the report's `log` and
+//! with [`PlannerKind`] and [`RunOptions`] (the predictor is the scenario's `[predictor]`), the report's `log` and
 //! `snapshots`, and [`SamplingError`].
 
 use crate::arrays;
 use crate::errors;
 use cpnav_sampling::{
-    ConstantVelocity, PlannerKind, RunOptions, RunReport, SamplingError, load_scenario,
-    run_closed_loop,
+    PlannerKind, RunOptions, RunReport, SamplingError, load_scenario, run_closed_loop,
 };
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -37,7 +36,7 @@ fn run(
         .parse()
         .map_err(|e: String| errors::input(format!("planner: {e}")))?;
     let scenario = load_scenario(path).map_err(sampling_error)?;
-    py.detach(|| run_closed_loop(&scenario, kind, seed, &ConstantVelocity, options))
+    py.detach(|| run_closed_loop(&scenario, kind, seed, options))
         .map_err(|e| match e {
             SamplingError::BadParameter { .. } => errors::input(format!("{}: {e}", path.display())),
             other => sampling_error(other),
@@ -46,8 +45,8 @@ fn run(
 
 /// The receding-horizon closed loop with ACP-RRT (``"acp-rrt"``: every edge checked against
 /// the conformally inflated predictions) or the baseline RRT (``"rrt"``: raw predictions,
-/// confidence checked after planning), as ``cpnav rrt``. Obstacles are predicted with
-/// constant velocity.
+/// confidence checked after planning), as ``cpnav rrt``. Obstacles are predicted by the
+/// scenario's ``[predictor]`` (constant velocity unless it names another).
 ///
 /// Args:
 ///     scenario: an RRT scenario file (TOML, see ``docs/rrt-scenario.md``).
@@ -128,6 +127,7 @@ pub fn rrt_replan<'py>(
     let options = RunOptions {
         timings: false,
         snapshots: true,
+        ..RunOptions::default()
     };
     let report = run(py, &scenario, planner, seed, options)?;
     let (Some(snap), Some(step)) = (report.snapshots.get(t), report.log.get(t)) else {

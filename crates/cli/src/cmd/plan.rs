@@ -71,7 +71,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     if args.json {
         // the JSON is cpnav-discrete's, so the Python bindings print the same object
-        let mut json = serde_json::to_value(&out).map_err(anyhow::Error::from)?;
+        let mut json = serde_json::to_value(&out).map_err(|e| CliError::Other(e.into()))?;
         if args.no_timings {
             json["stats"]["field_ms"] = serde_json::Value::Null;
             json["stats"]["search_ms"] = serde_json::Value::Null;

@@ -32,6 +32,28 @@ impl PlannerKind {
     }
 }
 
+impl std::str::FromStr for PlannerKind {
+    type Err = String;
+
+    /// Parses the command line's name.
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_sampling::PlannerKind;
+    /// assert_eq!("acp-rrt".parse::<PlannerKind>(), Ok(PlannerKind::AcpRrt));
+    /// assert!("cp-sipp".parse::<PlannerKind>().is_err());
+    /// ```
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "acp-rrt" => Ok(PlannerKind::AcpRrt),
+            "rrt" => Ok(PlannerKind::Rrt),
+            other => Err(format!(
+                "unknown planner {other:?}: expected acp-rrt or rrt"
+            )),
+        }
+    }
+}
+
 /// Exchangeability-gate settings of a scenario (the gate's seed comes from the run's seed).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct GateSpec {

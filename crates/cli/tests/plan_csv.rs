@@ -3,14 +3,15 @@
 //! bad CSV exits 2 with one line naming the CSV file and line.
 
 use cpnav_conformal::ConfidenceForm;
-use cpnav_integration::cpnav;
+mod common;
+
+use common::{cpnav, dataset};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn scenarios() -> PathBuf {
-    // this file's own manifest folder (`tests/`), not a path compiled into a shared library
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../datasets/scenarios")
+    dataset("scenarios")
 }
 
 /// The JSON of `cpnav plan` without the wall-clock fields.
