@@ -88,11 +88,11 @@ struct Dense {
     bias: Vec<f32>,
 }
 
-/// One LSTM cell: the stacked gate weights `[W_x; W_h]` (`(E+H) x 4H`, column-major for
-/// faer) and the gate bias.
+/// One LSTM cell: the stacked gate weights `[W_x; W_h]^T` (`4H x (E+H)`, column-major for
+/// faer, so a GEMM runs along the 4H gates) and the gate bias.
 #[derive(Debug, Clone, PartialEq)]
 struct Cell {
-    /// Column-major `(E + H) x 4H`.
+    /// Column-major `4H x (E + H)`: entry `(g, j)` at `g + 4H j`.
     stacked: Vec<f32>,
     /// `W_x` row-major `[E, 4H]` as in the file.
     input: Vec<f32>,
@@ -109,15 +109,15 @@ impl Cell {
         recurrent: Vec<f32>,
         bias: Vec<f32>,
     ) -> Self {
-        let (rows, cols) = (embed + hidden, 4 * hidden);
-        let mut stacked = vec![0.0; rows * cols];
-        for j in 0..cols {
-            for r in 0..embed {
-                stacked[j * rows + r] = input[r * cols + j];
-            }
-            for r in 0..hidden {
-                stacked[j * rows + embed + r] = recurrent[r * cols + j];
-            }
+        let gates = 4 * hidden;
+        let mut stacked = vec![0.0; gates * (embed + hidden)];
+        for j in 0..embed + hidden {
+            let row = if j < embed {
+                &input[j * gates..(j + 1) * gates]
+            } else {
+                &recurrent[(j - embed) * gates..(j - embed + 1) * gates]
+            };
+            stacked[j * gates..(j + 1) * gates].copy_from_slice(row);
         }
         Cell {
             stacked,
@@ -139,66 +139,75 @@ struct Network {
     head: Dense,
 }
 
-/// Working memory of one batched forward pass (all column-major, `B` rows).
+/// Working memory of one batched forward pass, one contiguous column per pedestrian (all
+/// column-major with `B` columns).
 struct Buffers {
     b: usize,
-    /// `[x h]`: `B x (E + H)`.
+    /// `[x; h]` per pedestrian: `(E + H) x B`.
     z: Vec<f32>,
-    /// Gates: `B x 4H`.
+    /// Gates `[i f g o]` per pedestrian: `4H x B`.
     gates: Vec<f32>,
-    /// Cell state: `B x H`.
+    /// Cell state: `H x B`.
     c: Vec<f32>,
 }
 
 impl Network {
-    /// `dense(x)` with ReLU into the first `E` columns of `z`; `x` is `B x 2` row-major.
-    fn embed(dense: &Dense, x: &[[f32; 2]], z: &mut [f32]) {
-        let b = x.len();
-        for j in 0..dense.d_out {
-            let (w0, w1, bj) = (
-                dense.weight[j],
-                dense.weight[dense.d_out + j],
-                dense.bias[j],
-            );
-            for (zr, xr) in z[j * b..(j + 1) * b].iter_mut().zip(x) {
-                *zr = (xr[0] * w0 + xr[1] * w1 + bj).max(0.0);
+    /// `relu(dense(x))` into the first `E` rows of every column of `z`.
+    fn embed(&self, dense: &Dense, x: &[[f32; 2]], z: &mut [f32]) {
+        let rows = self.arch.embed + self.arch.hidden;
+        let (w0, w1) = dense.weight.split_at(dense.d_out);
+        for (col, xr) in z.chunks_exact_mut(rows).zip(x) {
+            for (((zj, a), b), bias) in col[..dense.d_out]
+                .iter_mut()
+                .zip(w0)
+                .zip(w1)
+                .zip(&dense.bias)
+            {
+                *zj = (xr[0] * a + xr[1] * b + bias).max(0.0);
             }
         }
     }
 
-    /// One cell step on the `[x h]` block of `buf`, updating `c` and the `h` columns of `z`.
+    /// One cell step on the `[x; h]` columns of `buf`, updating `c` and the `h` rows of `z`.
     fn step(&self, cell: &Cell, buf: &mut Buffers) {
         let (b, e, h) = (buf.b, self.arch.embed, self.arch.hidden);
-        let bh = b * h;
-        // gates = bias, then += [x h] [W_x; W_h]: one GEMM for all four gate blocks
-        for (j, col) in buf.gates.chunks_exact_mut(b).enumerate() {
-            col.fill(cell.bias[j]);
+        let g4 = 4 * h;
+        // gates = bias, then += [W_x; W_h]^T [x; h]: one GEMM along the 4H gates
+        for col in buf.gates.chunks_exact_mut(g4) {
+            col.copy_from_slice(&cell.bias);
         }
-        let z = MatRef::from_column_major_slice(&buf.z, b, e + h);
-        let w = MatRef::from_column_major_slice(&cell.stacked, e + h, 4 * h);
-        let gates = MatMut::from_column_major_slice_mut(&mut buf.gates, b, 4 * h);
-        matmul(gates, Accum::Add, z, w, 1.0f32, Par::Seq);
-        let (i, rest) = buf.gates.split_at(bh);
-        let (f, rest) = rest.split_at(bh);
-        let (g, o) = rest.split_at(bh);
-        let hs = &mut buf.z[b * e..b * (e + h)];
-        for k in 0..bh {
-            let c = activation::sigmoid(f[k]) * buf.c[k]
-                + activation::sigmoid(i[k]) * activation::tanh(g[k]);
-            buf.c[k] = c;
-            hs[k] = activation::sigmoid(o[k]) * activation::tanh(c);
+        let w = MatRef::from_column_major_slice(&cell.stacked, g4, e + h);
+        let z = MatRef::from_column_major_slice(&buf.z, e + h, b);
+        let gates = MatMut::from_column_major_slice_mut(&mut buf.gates, g4, b);
+        matmul(gates, Accum::Add, w, z, 1.0f32, Par::Seq);
+        for ((g, c), zc) in buf
+            .gates
+            .chunks_exact(g4)
+            .zip(buf.c.chunks_exact_mut(h))
+            .zip(buf.z.chunks_exact_mut(e + h))
+        {
+            let (i, rest) = g.split_at(h);
+            let (f, rest) = rest.split_at(h);
+            let (gg, o) = rest.split_at(h);
+            for (((((ck, hk), &ik), &fk), &gk), &ok) in
+                c.iter_mut().zip(&mut zc[e..]).zip(i).zip(f).zip(gg).zip(o)
+            {
+                let cn =
+                    activation::sigmoid(fk) * *ck + activation::sigmoid(ik) * activation::tanh(gk);
+                *ck = cn;
+                *hk = activation::sigmoid(ok) * activation::tanh(cn);
+            }
         }
     }
 
-    /// `u += h W_o + b_o` for every row.
+    /// `u += h W_o + b_o` for every pedestrian.
     fn head_update(&self, buf: &Buffers, u: &mut [[f32; 2]]) {
-        let (b, e) = (buf.b, self.arch.embed);
-        let hs = &buf.z[b * e..];
-        for (r, ur) in u.iter_mut().enumerate() {
+        let (e, h) = (self.arch.embed, self.arch.hidden);
+        for (zc, ur) in buf.z.chunks_exact(e + h).zip(u.iter_mut()) {
             let (mut a0, mut a1) = (self.head.bias[0], self.head.bias[1]);
-            for (k, hk) in hs.chunks_exact(b).map(|col| col[r]).enumerate() {
-                a0 += hk * self.head.weight[2 * k];
-                a1 += hk * self.head.weight[2 * k + 1];
+            for (hk, w) in zc[e..].iter().zip(self.head.weight.chunks_exact(2)) {
+                a0 += hk * w[0];
+                a1 += hk * w[1];
             }
             ur[0] += a0;
             ur[1] += a1;
@@ -223,14 +232,14 @@ impl Network {
             for (xr, d) in x.iter_mut().zip(disp) {
                 *xr = d[k];
             }
-            Self::embed(&self.encoder_embed, &x, &mut buf.z);
+            self.embed(&self.encoder_embed, &x, &mut buf.z);
             self.step(&self.encoder, &mut buf);
             u.copy_from_slice(&x);
         }
         let mut pos = vec![[0.0f32; 2]; b];
         let mut out = vec![Vec::with_capacity(horizon); b];
         for _ in 0..horizon {
-            Self::embed(&self.decoder_embed, &u, &mut buf.z);
+            self.embed(&self.decoder_embed, &u, &mut buf.z);
             self.step(&self.decoder, &mut buf);
             self.head_update(&buf, &mut u);
             for ((p, ur), o) in pos.iter_mut().zip(&u).zip(&mut out) {
