@@ -22,7 +22,9 @@ const ROUND: f32 = 12_582_912.0;
 #[inline(always)]
 pub(crate) fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 88.0);
-    let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    // t's low mantissa bits hold the integer n (t = 1.5 * 2^23 + n exactly)
+    let t = x * std::f32::consts::LOG2_E + ROUND;
+    let n = t - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
     // Horner form of sum_{k=0..7} r^k / k!
     let p = 1.0
@@ -31,8 +33,15 @@ pub(crate) fn exp(x: f32) -> f32 {
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0
                         + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    // 2^n with n in [-126, 127]: the biased exponent field alone
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // 2^n with n in [-126, 127]: the biased exponent field alone, taken from t's bits with
+    // integer arithmetic (a float-to-int `as` cast is a scalar saturating conversion and stops
+    // the loop from vectorising)
+    let scale = f32::from_bits(
+        t.to_bits()
+            .wrapping_sub(ROUND.to_bits())
+            .wrapping_add(127)
+            .wrapping_shl(23),
+    );
     p * scale
 }
 

@@ -151,6 +151,44 @@ struct Buffers {
     c: Vec<f32>,
 }
 
+/// The element-wise half of a cell step, `c = s(f) c + s(i) tanh(g)`, `h = s(o) tanh(c)` for
+/// every pedestrian's column, as a [`pulp::WithSimd`] so that it is compiled (and
+/// auto-vectorised) once per instruction set and dispatched at run time.
+struct Activations<'a> {
+    gates: &'a [f32],
+    c: &'a mut [f32],
+    z: &'a mut [f32],
+    embed: usize,
+    hidden: usize,
+}
+
+impl pulp::WithSimd for Activations<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (e, h) = (self.embed, self.hidden);
+        for ((g, c), zc) in self
+            .gates
+            .chunks_exact(4 * h)
+            .zip(self.c.chunks_exact_mut(h))
+            .zip(self.z.chunks_exact_mut(e + h))
+        {
+            let (i, rest) = g.split_at(h);
+            let (f, rest) = rest.split_at(h);
+            let (gg, o) = rest.split_at(h);
+            for (((((ck, hk), &ik), &fk), &gk), &ok) in
+                c.iter_mut().zip(&mut zc[e..]).zip(i).zip(f).zip(gg).zip(o)
+            {
+                let cn =
+                    activation::sigmoid(fk) * *ck + activation::sigmoid(ik) * activation::tanh(gk);
+                *ck = cn;
+                *hk = activation::sigmoid(ok) * activation::tanh(cn);
+            }
+        }
+    }
+}
+
 impl Network {
     /// `relu(dense(x))` into the first `E` rows of every column of `z`.
     fn embed(&self, dense: &Dense, x: &[[f32; 2]], z: &mut [f32]) {
@@ -180,24 +218,15 @@ impl Network {
         let z = MatRef::from_column_major_slice(&buf.z, e + h, b);
         let gates = MatMut::from_column_major_slice_mut(&mut buf.gates, g4, b);
         matmul(gates, Accum::Add, w, z, 1.0f32, Par::Seq);
-        for ((g, c), zc) in buf
-            .gates
-            .chunks_exact(g4)
-            .zip(buf.c.chunks_exact_mut(h))
-            .zip(buf.z.chunks_exact_mut(e + h))
-        {
-            let (i, rest) = g.split_at(h);
-            let (f, rest) = rest.split_at(h);
-            let (gg, o) = rest.split_at(h);
-            for (((((ck, hk), &ik), &fk), &gk), &ok) in
-                c.iter_mut().zip(&mut zc[e..]).zip(i).zip(f).zip(gg).zip(o)
-            {
-                let cn =
-                    activation::sigmoid(fk) * *ck + activation::sigmoid(ik) * activation::tanh(gk);
-                *ck = cn;
-                *hk = activation::sigmoid(ok) * activation::tanh(cn);
-            }
-        }
+        // the activations are half the work: compiled for the widest SIMD the CPU has (pulp
+        // detects AVX2/FMA at run time; the same IEEE operations, so the same bits, everywhere)
+        pulp::Arch::new().dispatch(Activations {
+            gates: &buf.gates,
+            c: &mut buf.c,
+            z: &mut buf.z,
+            embed: e,
+            hidden: h,
+        });
     }
 
     /// `u += h W_o + b_o` for every pedestrian.
