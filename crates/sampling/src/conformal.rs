@@ -287,6 +287,14 @@ impl ConformalLayer {
         self.method.gate_state()
     }
 
+    /// ACP's `lambda_k` of horizon `k` (in use, or learning in the gate's shadow); `None`
+    /// when the layer has no ACP region for `k`.
+    pub fn lambda(&self, k: usize) -> Option<f64> {
+        let regions = self.method.acp_regions();
+        let r = regions.first()?.get(k.checked_sub(1)?)?;
+        Some(r.lambda())
+    }
+
     /// The gate horizon (0 without a gate).
     pub fn gate_horizon(&self) -> usize {
         self.gate_horizon

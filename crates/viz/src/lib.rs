@@ -1,12 +1,22 @@
 //! # cpnav-viz
 //!
-//! Pictures of what cpnav computes, with [plotters](https://docs.rs/plotters). The paper's
-//! Sec. 4.1 visualises the conformal quantile table `C_t^{(1-a)}` across prediction horizons
-//! `t` and confidence levels `1 - a`; [`quantile_table_figure`] draws it (one curve per level,
-//! radius in metres against the horizon), to PNG or SVG by the file extension.
+//! Everything cpnav shows a person: figures with [plotters](https://docs.rs/plotters) and
+//! [MCAP](https://mcap.dev) logs that open and play in Foxglove. The planner crates compute;
+//! this crate draws what they return, so the experiment harness (`cargo xtask repro`) and the
+//! `cpnav` binary (`--mcap`, `cpnav demo`) share one drawing code.
 //!
-//! Scenes (grids with inflated obstacles, RRT trees) are drawn by the xtask figure tasks with
-//! plotters directly; [`Format`] is the output format chosen by the file extension.
+//! | what | function | paper |
+//! |---|---|---|
+//! | quantile table `C_t^{(1-a)}` over horizons and confidence levels | [`quantile_table_figure`] | Sec. 4.1 |
+//! | CP-SIPP plan frames, obstacles inflated by the conformal radius | [`grid_frames`] | Sec. 4.1, Fig. 1 |
+//! | the whole grid plan as an animated GIF | [`grid_animation`] | |
+//! | ACP-RRT tree, plan and conformal regions at chosen steps | [`rrt_frames`] | Sec. 4.2 |
+//! | confidence along a run, ACP-RRT vs the baseline | [`confidence_curves`] | Sec. 4.2 |
+//! | a grid plan or a closed-loop run as MCAP (Foxglove schemas, JSON) | [`mcap::write_grid_plan`], [`mcap::write_closed_loop`] | |
+//! | what an MCAP file holds (channels, schemas, message counts) | [`mcap::summarize`] | |
+//!
+//! Figures are PNG or SVG by the file extension ([`Format`]); colours come from one
+//! colour-blind friendly [`PALETTE`]. Tests check the data behind a figure, not its pixels.
 //!
 //! ```no_run
 //! use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
@@ -18,7 +28,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use cpnav_conformal::QuantileTable;
+mod grid;
+pub mod mcap;
+mod quantile;
+mod rrt;
+mod shapes;
+
+pub use grid::{grid_animation, grid_frames};
+
+/// The examples of `docs/mcap.md` run as doctests, so the guide cannot drift.
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/mcap.md")]
+pub struct McapGuide;
+pub use quantile::quantile_table_figure;
+pub use rrt::{confidence_curves, rrt_frames};
+
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -31,6 +55,22 @@ pub enum VizError {
     /// Nothing to draw (no finite value).
     #[error("nothing to draw: {0}")]
     Empty(String),
+    /// A file could not be written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The MCAP writer or reader failed.
+    #[error("MCAP {file}: {message}")]
+    Mcap {
+        /// The file.
+        file: String,
+        /// The library's message.
+        message: String,
+    },
     /// A drawing backend failure.
     #[error("drawing {file}: {message}")]
     Draw {
@@ -80,167 +120,9 @@ impl Format {
     }
 }
 
-fn draw_err(file: &Path) -> impl Fn(String) -> VizError + '_ {
+pub(crate) fn draw_err(file: &Path) -> impl Fn(String) -> VizError + '_ {
     move |message| VizError::Draw {
         file: file.display().to_string(),
         message,
-    }
-}
-
-/// Draws the quantile table: one curve per confidence level `1 - a`, the conformal radius
-/// `C_t` (metres) against the prediction horizon in seconds (`t * dt`). Infinite quantiles are
-/// left out of their curve (the legend says how many).
-///
-/// # Errors
-/// [`VizError::Format`] unless `path` ends in `.png` or `.svg`; [`VizError::Empty`] when no
-/// quantile is finite; [`VizError::Draw`] for backend failures.
-pub fn quantile_table_figure(
-    table: &QuantileTable,
-    dt: f64,
-    path: impl AsRef<Path>,
-    title: &str,
-) -> Result<(), VizError> {
-    let path = path.as_ref();
-    let format = Format::of(path)?;
-    let size = (900, 560);
-    match format {
-        Format::Png => draw_quantile_table(
-            BitMapBackend::new(path, size).into_drawing_area(),
-            table,
-            dt,
-            title,
-        ),
-        Format::Svg => draw_quantile_table(
-            SVGBackend::new(path, size).into_drawing_area(),
-            table,
-            dt,
-            title,
-        ),
-    }
-    .map_err(draw_err(path))
-}
-
-fn draw_quantile_table<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
-    table: &QuantileTable,
-    dt: f64,
-    title: &str,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    let k = table.horizons();
-    let max = table
-        .values
-        .iter()
-        .flatten()
-        .filter_map(|q| q.finite())
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !max.is_finite() || k == 0 {
-        return Err("no finite quantile".into());
-    }
-    root.fill(&WHITE).map_err(e)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 24))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..(k as f64 * dt) * 1.02, 0.0..max * 1.08)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("prediction horizon [s]")
-        .y_desc("conformal radius C_t [m]")
-        .draw()
-        .map_err(e)?;
-    for (l, (a, row)) in table.miscoverages.iter().zip(&table.values).enumerate() {
-        let colour = PALETTE[l % PALETTE.len()];
-        let points: Vec<(f64, f64)> = row
-            .iter()
-            .enumerate()
-            .filter_map(|(t, q)| q.finite().map(|v| ((t + 1) as f64 * dt, v)))
-            .collect();
-        let infinite = row.len() - points.len();
-        let label = if infinite > 0 {
-            format!("{:.3} confidence ({infinite} infinite)", a.confidence())
-        } else {
-            format!("{:.3} confidence", a.confidence())
-        };
-        chart
-            .draw_series(LineSeries::new(
-                points.iter().copied(),
-                colour.stroke_width(2),
-            ))
-            .map_err(e)?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
-        chart
-            .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-            .map_err(e)?;
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(e)?;
-    root.present().map_err(e)?;
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
-
-    fn table() -> QuantileTable {
-        let rows: Vec<[f64; 4]> = (1..=40)
-            .map(|j| {
-                [
-                    0.1 * j as f64,
-                    0.2 * j as f64,
-                    0.3 * j as f64,
-                    0.4 * j as f64,
-                ]
-            })
-            .collect();
-        let cal = CalibratedScores::new(&ScoreTable::from_rows(&rows).expect("valid"));
-        let levels: Vec<Miscoverage> = ["0.01", "0.1", "0.3"]
-            .iter()
-            .map(|s| s.parse().expect("valid"))
-            .collect();
-        cal.quantile_table(&levels).expect("levels")
-    }
-
-    #[test]
-    fn writes_svg_and_rejects_unknown_formats() {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let svg = dir.path().join("q.svg");
-        quantile_table_figure(&table(), 0.4, &svg, "test").expect("drawn");
-        let text = std::fs::read_to_string(&svg).expect("written");
-        assert!(
-            text.starts_with("<svg") && text.contains("polyline"),
-            "an SVG with curves"
-        );
-        assert!(matches!(
-            quantile_table_figure(&table(), 0.4, dir.path().join("q.jpg"), "t"),
-            Err(VizError::Format(_))
-        ));
-    }
-
-    #[test]
-    fn writes_png() {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let png = dir.path().join("q.png");
-        quantile_table_figure(&table(), 0.4, &png, "test").expect("drawn");
-        if let Ok(keep) = std::env::var("CPNAV_VIZ_KEEP") {
-            std::fs::copy(&png, keep).expect("copy");
-        }
-        let bytes = std::fs::read(&png).expect("written");
-        assert_eq!(&bytes[1..4], b"PNG");
     }
 }

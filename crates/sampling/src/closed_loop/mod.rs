@@ -217,6 +217,7 @@ pub fn run_closed_loop(
             avg_node_confidence: avg,
             next_step_confidence: next_conf,
             scheduled_next_confidence: scenario.schedule.at(1.0),
+            lambda: layer.lambda(1),
             posthoc_replans: planned.posthoc_replans,
             clearance: done.clearance,
             collision: done.collision,

@@ -117,6 +117,10 @@ pub struct StepRecord {
     pub next_step_confidence: f64,
     /// The schedule's confidence one step ahead, `c(1)`.
     pub scheduled_next_confidence: f64,
+    /// ACP's `lambda` of horizon 1 when the step was planned (in use after the gate
+    /// switched, learning in its shadow before); `None` when the run has no ACP.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
     /// Baseline: replans caused by the post-hoc check.
     pub posthoc_replans: usize,
     /// Smallest clearance to the true obstacles during the executed step.

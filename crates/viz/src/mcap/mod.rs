@@ -1,0 +1,592 @@
+//! MCAP logs that open and play in [Foxglove](https://foxglove.dev).
+//!
+//! Every scene channel carries `foxglove.SceneUpdate` messages in JSON (schema encoding
+//! `jsonschema`, schema text generated from Foxglove's message definitions in [`schema`]), so
+//! Foxglove's 3D panel draws them; the `/metrics` channel carries one flat JSON object per step
+//! for the Plot panel. Log times follow the plan's steps: step `t` is logged at
+//! `t * Clock::step_ns` nanoseconds, so the run plays at the clock's rate.
+//!
+//! | topic | schema | messages |
+//! |---|---|---|
+//! | `/map` | `foxglove.SceneUpdate` | 1 (blocked cells or static obstacles, bounds, goal) |
+//! | `/obstacles` | `foxglove.SceneUpdate` | one per step (true or predicted discs, conformal discs) |
+//! | `/predictions` | `foxglove.SceneUpdate` | one per step (closed loop with snapshots) |
+//! | `/tree` | `foxglove.SceneUpdate` | one per step (closed loop with snapshots) |
+//! | `/path` | `foxglove.SceneUpdate` | one per step (the plan and the trail so far) |
+//! | `/robot` | `foxglove.SceneUpdate` | one per step |
+//! | `/metrics` | `cpnav.PlanMetrics` / `cpnav.ClosedLoopMetrics` | one per step |
+//!
+//! The writer uses the `mcap` crate without compression (no zstd or lz4 in the build); files
+//! are chunked and indexed, so Foxglove seeks in them.
+
+mod scene;
+pub mod schema;
+
+pub use scene::{Rgba, SceneBuilder};
+
+use crate::VizError;
+use cpnav_conformal::Quantile;
+use cpnav_discrete::{PathReport, Problem};
+use cpnav_sampling::{RunReport, Scenario, StaticShape};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+/// Log time per plan step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Clock {
+    /// Nanoseconds of log time per step.
+    pub step_ns: u64,
+}
+
+impl Clock {
+    /// `seconds` of log time per step.
+    pub fn seconds_per_step(seconds: f64) -> Self {
+        Self {
+            step_ns: (seconds.max(0.0) * 1e9).round() as u64,
+        }
+    }
+
+    /// The log time of step `t` (negative steps at 0).
+    pub fn at(self, t: i64) -> u64 {
+        (t.max(0) as u64).saturating_mul(self.step_ns)
+    }
+}
+
+impl Default for Clock {
+    /// 0.4 s per step (the ETH/UCY frame interval of the predictors).
+    fn default() -> Self {
+        Self::seconds_per_step(0.4)
+    }
+}
+
+/// A channel of an [`McapLog`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Channel(u16);
+
+/// An MCAP file being written: JSON messages on channels with JSON schemas.
+pub struct McapLog<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    file: String,
+    sequence: u32,
+    schemas: BTreeMap<String, u16>,
+}
+
+fn mcap_err(file: &str) -> impl Fn(mcap::McapError) -> VizError + '_ {
+    move |e| VizError::Mcap {
+        file: file.to_string(),
+        message: e.to_string(),
+    }
+}
+
+impl McapLog<BufWriter<std::fs::File>> {
+    /// Creates (or truncates) the file at `path`.
+    ///
+    /// # Errors
+    /// [`VizError::Io`] if the file cannot be created, [`VizError::Mcap`] if the header cannot
+    /// be written.
+    pub fn create(path: impl AsRef<Path>) -> Result<Self, VizError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let f = std::fs::File::create(path).map_err(|source| VizError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::new(BufWriter::new(f), file)
+    }
+}
+
+impl<W: Write + Seek> McapLog<W> {
+    /// Starts a log on `w`; `label` names it in errors.
+    ///
+    /// # Errors
+    /// [`VizError::Mcap`] if the header cannot be written.
+    pub fn new(w: W, label: impl Into<String>) -> Result<Self, VizError> {
+        let file = label.into();
+        let writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(concat!("cpnav-viz ", env!("CARGO_PKG_VERSION")))
+            .create(w)
+            .map_err(mcap_err(&file))?;
+        Ok(Self {
+            writer,
+            file,
+            sequence: 0,
+            schemas: BTreeMap::new(),
+        })
+    }
+
+    /// Adds a channel `topic` of JSON messages with the JSON schema `schema` named `name`.
+    ///
+    /// # Errors
+    /// [`VizError::Mcap`] from the writer.
+    pub fn channel(
+        &mut self,
+        topic: &str,
+        name: &str,
+        schema: &Value,
+    ) -> Result<Channel, VizError> {
+        let id = match self.schemas.get(name) {
+            Some(&id) => id,
+            None => {
+                let text = schema.to_string();
+                let id = self
+                    .writer
+                    .add_schema(name, "jsonschema", text.as_bytes())
+                    .map_err(mcap_err(&self.file))?;
+                self.schemas.insert(name.to_string(), id);
+                id
+            }
+        };
+        let channel = self
+            .writer
+            .add_channel(id, topic, "json", &BTreeMap::new())
+            .map_err(mcap_err(&self.file))?;
+        Ok(Channel(channel))
+    }
+
+    /// Adds a `foxglove.SceneUpdate` channel.
+    ///
+    /// # Errors
+    /// [`VizError::Mcap`] from the writer.
+    pub fn scene_channel(&mut self, topic: &str) -> Result<Channel, VizError> {
+        self.channel(topic, schema::SCENE_UPDATE, &schema::scene_update())
+    }
+
+    /// Writes `message` on `channel` at `log_time` (ns).
+    ///
+    /// # Errors
+    /// [`VizError::Mcap`] from the writer.
+    pub fn write(
+        &mut self,
+        channel: Channel,
+        log_time: u64,
+        message: &Value,
+    ) -> Result<(), VizError> {
+        let data = message.to_string();
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel.0,
+                    sequence: self.sequence,
+                    log_time,
+                    publish_time: log_time,
+                },
+                data.as_bytes(),
+            )
+            .map_err(mcap_err(&self.file))
+    }
+
+    /// Writes the summary and closes the log.
+    ///
+    /// # Errors
+    /// [`VizError::Mcap`] from the writer.
+    pub fn finish(mut self) -> Result<(), VizError> {
+        self.writer.finish().map_err(mcap_err(&self.file))?;
+        Ok(())
+    }
+}
+
+/// One channel of an MCAP file as read back.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChannelSummary {
+    /// The topic.
+    pub topic: String,
+    /// The schema's name (`foxglove.SceneUpdate`, ...), empty without a schema.
+    pub schema: String,
+    /// The schema's encoding (`jsonschema`).
+    pub schema_encoding: String,
+    /// The message encoding (`json`).
+    pub message_encoding: String,
+    /// Messages on the channel.
+    pub messages: usize,
+    /// The first and last log time (ns).
+    pub log_time_range: (u64, u64),
+}
+
+/// Reads an MCAP file and lists its channels in topic order with their message counts
+/// (every message is read and its JSON parsed).
+///
+/// # Errors
+/// [`VizError::Io`] if the file cannot be read, [`VizError::Mcap`] if it is not a valid MCAP
+/// file or a JSON message does not parse.
+pub fn summarize(path: impl AsRef<Path>) -> Result<Vec<ChannelSummary>, VizError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| VizError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    let mut by_topic: BTreeMap<String, ChannelSummary> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).map_err(mcap_err(&file))? {
+        let m = m.map_err(mcap_err(&file))?;
+        if m.channel.message_encoding == "json" {
+            serde_json::from_slice::<Value>(&m.data).map_err(|e| VizError::Mcap {
+                file: file.clone(),
+                message: format!("{}: message {}: {e}", m.channel.topic, m.sequence),
+            })?;
+        }
+        let entry = by_topic
+            .entry(m.channel.topic.clone())
+            .or_insert_with(|| ChannelSummary {
+                topic: m.channel.topic.clone(),
+                schema: m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .map_or(String::new(), |s| s.name.clone()),
+                schema_encoding: m
+                    .channel
+                    .schema
+                    .as_ref()
+                    .map_or(String::new(), |s| s.encoding.clone()),
+                message_encoding: m.channel.message_encoding.clone(),
+                messages: 0,
+                log_time_range: (m.log_time, m.log_time),
+            });
+        entry.messages += 1;
+        entry.log_time_range.0 = entry.log_time_range.0.min(m.log_time);
+        entry.log_time_range.1 = entry.log_time_range.1.max(m.log_time);
+    }
+    Ok(by_topic.into_values().collect())
+}
+
+const FRAME: &str = "map";
+
+fn finite_or_zero(q: Quantile) -> f64 {
+    q.finite().unwrap_or(0.0)
+}
+
+/// Writes a grid plan (`cpnav plan --mcap`): `/map` (blocked cells as cubes, the goal),
+/// `/obstacles` (each predicted disc and its conformal discs at every confidence level of the
+/// problem), `/robot`, `/path` (the plan and the trail so far) and `/metrics` (per step:
+/// confidence, level, clearance, the union bound so far, the conformal radius of the lowest
+/// level) at every step `t = 0..=k`.
+///
+/// # Errors
+/// [`VizError::Empty`] for an empty plan, [`VizError::Io`] or [`VizError::Mcap`] on writing.
+pub fn write_grid_plan(
+    problem: &Problem,
+    report: &PathReport,
+    clock: Clock,
+    path: impl AsRef<Path>,
+) -> Result<(), VizError> {
+    if report.steps.is_empty() {
+        return Err(VizError::Empty("a grid plan with no step".into()));
+    }
+    let mut log = McapLog::create(path)?;
+    let map = log.scene_channel("/map")?;
+    let obstacles = log.scene_channel("/obstacles")?;
+    let robot = log.scene_channel("/robot")?;
+    let trail = log.scene_channel("/path")?;
+    let fields = [
+        "confidence",
+        "level",
+        "clearance",
+        "union_bound",
+        "radius_lowest_level",
+    ];
+    let metrics = log.channel(
+        "/metrics",
+        "cpnav.PlanMetrics",
+        &schema::metrics(
+            "cpnav.PlanMetrics",
+            "One step of a grid plan: c(s_t, t), its level, d(s_t, t), min(1, sum_{j<=t} (1 - c_j)), and the conformal radius of the lowest level at t",
+            &fields,
+        ),
+    )?;
+    let grid = &problem.grid;
+    // the map: blocked cells, merged into horizontal runs
+    let mut scene = SceneBuilder::new(0, FRAME, "map");
+    for y in 0..grid.height() {
+        let mut x = 0;
+        while x < grid.width() {
+            if grid.is_passable(x as i64, y as i64) {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < grid.width() && !grid.is_passable(x as i64, y as i64) {
+                x += 1;
+            }
+            let len = (x - start) as f64;
+            scene.cube(
+                [start as f64 - 0.5 + len / 2.0, y as f64, 0.5],
+                [len, 1.0, 1.0],
+                Rgba(0.2, 0.2, 0.2, 1.0),
+            );
+        }
+    }
+    scene.line_loop(
+        &[
+            [-0.5, -0.5],
+            [grid.width() as f64 - 0.5, -0.5],
+            [grid.width() as f64 - 0.5, grid.height() as f64 - 0.5],
+            [-0.5, grid.height() as f64 - 0.5],
+        ],
+        0.05,
+        Rgba(0.0, 0.0, 0.0, 1.0),
+    );
+    scene.cylinder(
+        [problem.goal.0 as f64, problem.goal.1 as f64],
+        0.5,
+        0.02,
+        Rgba(0.0, 0.62, 0.45, 0.8),
+    );
+    scene.text([problem.goal.0 as f64, problem.goal.1 as f64, 1.0], "goal");
+    log.write(map, 0, &scene.update())?;
+
+    let levels = problem.levels.as_slice();
+    let plan_points: Vec<[f64; 2]> = report
+        .steps
+        .iter()
+        .map(|s| [s.x as f64, s.y as f64])
+        .collect();
+    let mut union = 0.0_f64;
+    for (t, step) in report.steps.iter().enumerate() {
+        let time = clock.at(t as i64);
+        let mut obs = SceneBuilder::new(time, FRAME, "obstacles");
+        let mut discs = SceneBuilder::new(time, FRAME, "conformal-discs");
+        for o in &problem.obstacles {
+            let p = o.position(t);
+            obs.cylinder(p, o.radius, 0.6, Rgba(0.6, 0.0, 0.0, 1.0));
+            for (l, &level) in levels.iter().enumerate() {
+                let r = finite_or_zero(problem.scores.radius(t.max(1), level, problem.form));
+                let alpha = 0.12 + 0.08 * l as f64;
+                discs.cylinder(
+                    p,
+                    o.radius + r + problem.robot_radius,
+                    0.05,
+                    Rgba(0.94, 0.47, 0.47, alpha),
+                );
+            }
+        }
+        log.write(obstacles, time, &SceneBuilder::merge(&[obs, discs]))?;
+        let mut r = SceneBuilder::new(time, FRAME, "robot");
+        r.cylinder(
+            plan_points[t],
+            problem.robot_radius.max(0.35),
+            0.8,
+            Rgba(0.0, 0.45, 0.7, 1.0),
+        );
+        log.write(robot, time, &r.update())?;
+        let mut p = SceneBuilder::new(time, FRAME, "plan");
+        p.line_strip(&plan_points, 0.06, Rgba(0.0, 0.45, 0.7, 0.35));
+        p.line_strip(&plan_points[..=t], 0.12, Rgba(0.0, 0.45, 0.7, 1.0));
+        log.write(trail, time, &p.update())?;
+        if t >= 1 {
+            union += 1.0 - step.confidence;
+        }
+        let lowest = levels.last().copied().unwrap_or(0.0);
+        let radius_lowest = problem
+            .scores
+            .radius(t.max(1), lowest, problem.form)
+            .finite();
+        log.write(
+            metrics,
+            time,
+            &json!({
+                "timestamp": scene::time(time),
+                "t": t,
+                "confidence": step.confidence,
+                "level": step.level,
+                "clearance": finite(step.clearance),
+                "union_bound": union.min(1.0),
+                "radius_lowest_level": radius_lowest,
+            }),
+        )?;
+    }
+    log.finish()
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// Horizons whose conformal discs the closed-loop log draws: every 5th and the last.
+fn drawn_horizons(h: usize) -> Vec<usize> {
+    let mut ks: Vec<usize> = (5..=h).step_by(5).collect();
+    if h > 0 && ks.last() != Some(&h) {
+        ks.push(h);
+    }
+    ks
+}
+
+/// Writes a closed-loop run (`cpnav rrt --mcap`): `/map` (bounds, static obstacles, goal),
+/// `/obstacles` (the true obstacles), `/robot`, `/path` (the planned path and the executed
+/// trail) and `/metrics` (next-step and average node confidence, the scheduled confidence, the
+/// radii of horizons 1 and `H`, ACP's `lambda`, the mode, the clearance) at every step; with
+/// snapshots in the report also `/predictions` (predicted centres and their conformal discs)
+/// and `/tree` (every edge of the step's tree).
+///
+/// # Errors
+/// [`VizError::Empty`] for a run with no step, [`VizError::Io`] or [`VizError::Mcap`] on
+/// writing.
+pub fn write_closed_loop(
+    scenario: &Scenario,
+    report: &RunReport,
+    clock: Clock,
+    path: impl AsRef<Path>,
+) -> Result<(), VizError> {
+    if report.log.is_empty() {
+        return Err(VizError::Empty("a closed-loop run with no step".into()));
+    }
+    let mut log = McapLog::create(path)?;
+    let map = log.scene_channel("/map")?;
+    let obstacles = log.scene_channel("/obstacles")?;
+    let with_snapshots = !report.snapshots.is_empty();
+    let (predictions, tree) = if with_snapshots {
+        (
+            Some(log.scene_channel("/predictions")?),
+            Some(log.scene_channel("/tree")?),
+        )
+    } else {
+        (None, None)
+    };
+    let robot = log.scene_channel("/robot")?;
+    let trail = log.scene_channel("/path")?;
+    let fields = [
+        "next_step_confidence",
+        "avg_node_confidence",
+        "scheduled_next_confidence",
+        "radius_h1",
+        "radius_last",
+        "lambda",
+        "adaptive",
+        "clearance",
+        "collision",
+    ];
+    let metrics = log.channel(
+        "/metrics",
+        "cpnav.ClosedLoopMetrics",
+        &schema::metrics(
+            "cpnav.ClosedLoopMetrics",
+            "One closed-loop step: confidences, the conformal radii planned with at horizons 1 and H, ACP's lambda (horizon 1), the mode (1 adaptive), the clearance to the true obstacles and whether the step collided",
+            &fields,
+        ),
+    )?;
+    // the map
+    let b = *scenario.world.bounds();
+    let mut scene = SceneBuilder::new(0, FRAME, "map");
+    scene.line_loop(
+        &[
+            [b.min[0], b.min[1]],
+            [b.max[0], b.min[1]],
+            [b.max[0], b.max[1]],
+            [b.min[0], b.max[1]],
+        ],
+        0.05,
+        Rgba(0.0, 0.0, 0.0, 1.0),
+    );
+    for s in scenario.world.statics() {
+        match &s.spec {
+            StaticShape::Disc { center, radius } => {
+                scene.cylinder(*center, *radius, 1.0, Rgba(0.47, 0.47, 0.47, 1.0));
+            }
+            StaticShape::Box {
+                center,
+                half_extents,
+                angle,
+            } => scene.rotated_cube(
+                [center[0], center[1], 0.5],
+                [2.0 * half_extents[0], 2.0 * half_extents[1], 1.0],
+                *angle,
+                Rgba(0.47, 0.47, 0.47, 1.0),
+            ),
+            StaticShape::Polygon { points } => {
+                scene.polygon(points, Rgba(0.47, 0.47, 0.47, 1.0));
+            }
+        }
+    }
+    scene.cylinder(
+        scenario.goal.center,
+        scenario.goal.radius,
+        0.02,
+        Rgba(0.0, 0.62, 0.45, 0.6),
+    );
+    scene.text(
+        [scenario.goal.center[0], scenario.goal.center[1], 1.0],
+        "goal",
+    );
+    log.write(map, 0, &scene.update())?;
+
+    let robot_radius = scenario.robot.footprint.bounding_radius();
+    let executed: Vec<[f64; 2]> = report.log.iter().map(|s| s.position).collect();
+    for (i, step) in report.log.iter().enumerate() {
+        let time = clock.at(step.t);
+        let mut obs = SceneBuilder::new(time, FRAME, "obstacles");
+        for (o, p) in step.obstacles.iter().enumerate() {
+            let r = scenario.obstacles.get(o).map_or(0.3, |m| m.radius);
+            let colour = if step.collision {
+                Rgba(1.0, 0.0, 0.0, 1.0)
+            } else {
+                Rgba(0.55, 0.0, 0.0, 1.0)
+            };
+            obs.cylinder(*p, r, 0.6, colour);
+        }
+        log.write(obstacles, time, &obs.update())?;
+        let snap = report.snapshots.get(i);
+        if let (Some(channel), Some(snap)) = (predictions, snap) {
+            let mut pred = SceneBuilder::new(time, FRAME, "predictions");
+            for (o, centres) in snap.predicted.iter().enumerate() {
+                let own = snap.obstacle_radii.get(o).copied().unwrap_or(0.0);
+                pred.line_strip(centres, 0.03, Rgba(0.55, 0.0, 0.0, 0.8));
+                for k in drawn_horizons(snap.radii.len()) {
+                    let r = own + snap.radii[k - 1];
+                    if let (Some(&c), true) = (centres.get(k), r.is_finite()) {
+                        pred.cylinder(c, r, 0.02, Rgba(0.94, 0.47, 0.47, 0.15));
+                    }
+                }
+            }
+            log.write(channel, time, &pred.update())?;
+        }
+        if let (Some(channel), Some(snap)) = (tree, snap) {
+            let mut edges = Vec::with_capacity(2 * snap.nodes.len());
+            for n in &snap.nodes {
+                if let Some(q) = n.parent.and_then(|p| snap.nodes.get(p)) {
+                    edges.push([q.x[0], q.x[1], q.t]);
+                    edges.push([n.x[0], n.x[1], n.t]);
+                }
+            }
+            let mut t = SceneBuilder::new(time, FRAME, "tree");
+            t.line_list(&edges, 0.02, Rgba(0.47, 0.63, 0.86, 0.6));
+            log.write(channel, time, &t.update())?;
+        }
+        let mut r = SceneBuilder::new(time, FRAME, "robot");
+        r.cylinder(step.position, robot_radius, 0.8, Rgba(0.0, 0.45, 0.7, 1.0));
+        log.write(robot, time, &r.update())?;
+        let mut p = SceneBuilder::new(time, FRAME, "path");
+        if let Some(snap) = snap {
+            let planned: Vec<[f64; 2]> = snap
+                .path
+                .iter()
+                .filter_map(|&j| snap.nodes.get(j))
+                .map(|n| n.x)
+                .collect();
+            p.line_strip(&planned, 0.08, Rgba(0.0, 0.62, 0.45, 1.0));
+        }
+        p.line_strip(&executed[..=i], 0.05, Rgba(0.0, 0.39, 0.0, 1.0));
+        log.write(trail, time, &p.update())?;
+        log.write(
+            metrics,
+            time,
+            &json!({
+                "timestamp": scene::time(time),
+                "t": step.t,
+                "next_step_confidence": step.next_step_confidence,
+                "avg_node_confidence": step.avg_node_confidence,
+                "scheduled_next_confidence": step.scheduled_next_confidence,
+                "radius_h1": step.radii.first().copied().and_then(finite),
+                "radius_last": step.radii.last().copied().and_then(finite),
+                "lambda": step.lambda,
+                "adaptive": u8::from(matches!(step.mode, cpnav_sampling::CpMode::Adaptive)),
+                "clearance": finite(step.clearance),
+                "collision": u8::from(step.collision),
+            }),
+        )?;
+    }
+    log.finish()
+}
