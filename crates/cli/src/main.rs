@@ -24,6 +24,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole method on the bundled data: ETH calibration, CP-SIPP, ACP-RRT; figures and MCAP.
+    Demo(cmd::demo::Args),
     /// Per-horizon split-conformal quantiles of a scores file.
     Quantiles(cmd::quantiles::Args),
     /// Calibration-free adaptive CP (the paper's lambda update) on a score stream.
@@ -46,6 +48,7 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::Demo(args) => cmd::demo::run(args),
         Command::Quantiles(args) => cmd::quantiles::run(args),
         Command::Acp(args) => cmd::acp::run(args),
         Command::Gate(args) => cmd::gate::run(args),

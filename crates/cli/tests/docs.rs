@@ -61,7 +61,7 @@ fn the_readme_commands_run() {
     let readme = std::fs::read_to_string(workspace_root().join("README.md")).unwrap();
     let mut ran = 0;
     for line in shell_lines(&readme) {
-        let Some(args) = cpnav_args(&line) else {
+        let Some(mut args) = cpnav_args(&line) else {
             // `cargo test --workspace` is what CI itself runs
             assert!(
                 line.starts_with("cargo test") || line.is_empty(),
@@ -69,6 +69,11 @@ fn the_readme_commands_run() {
             );
             continue;
         };
+        // the demo is sized for a release build; this debug build runs its `--quick` form
+        // (crates/cli/tests/demo.rs checks what it writes)
+        if args.first().is_some_and(|a| a == "demo") {
+            args.push("--quick".into());
+        }
         let out = cpnav()
             .args(&args)
             .current_dir(dir.path())

@@ -3,7 +3,9 @@
 pub mod acp;
 pub mod calibrate;
 pub mod coverage;
+pub mod demo;
 pub mod gate;
+pub mod mcap;
 pub mod online;
 pub mod plan;
 pub mod predict_eval;

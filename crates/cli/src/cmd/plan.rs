@@ -38,7 +38,14 @@ pub struct Args {
     /// output (the timings are the only part that varies between runs).
     #[arg(long)]
     no_timings: bool,
+    /// Also write the plan as an MCAP log for Foxglove (map, obstacles with their conformal
+    /// discs, robot, path, per-step confidence; one log second per step; docs/mcap.md).
+    #[arg(long, value_name = "FILE")]
+    mcap: Option<PathBuf>,
 }
+
+/// Log time per grid step in the MCAP file: one second.
+const GRID_STEP_S: f64 = 1.0;
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -47,6 +54,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     } else {
         ConfidenceForm::FiniteSample
     };
+    if let Some(file) = &args.mcap {
+        super::mcap::check_path(file)?;
+    }
     let problem = load_scenario(&args.scenario, form)?;
     let planner = match args.planner {
         PlannerArg::StAstar => Planner::SpaceTimeAStar,
@@ -68,6 +78,24 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Err(CliError::Other(anyhow::anyhow!(
             "internal error: the plan fails its own check: {fault}"
         )));
+    }
+    if let Some(file) = &args.mcap {
+        match report {
+            Some(r) => {
+                cpnav_viz::mcap::write_grid_plan(
+                    &problem,
+                    r,
+                    cpnav_viz::mcap::Clock::seconds_per_step(GRID_STEP_S),
+                    file,
+                )
+                .map_err(|e| super::mcap::write_error(file, e))?;
+                eprintln!("cpnav plan: wrote {}", file.display());
+            }
+            None => eprintln!(
+                "cpnav plan: no path, so no MCAP log written to {}",
+                file.display()
+            ),
+        }
     }
     if args.json {
         // the JSON is cpnav-discrete's, so the Python bindings print the same object

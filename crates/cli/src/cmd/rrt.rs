@@ -41,6 +41,11 @@ pub struct Args {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Also write the run as an MCAP log for Foxglove (map, obstacles, predictions with their
+    /// conformal discs, tree, path, robot, confidence, radius and lambda per step; 0.4 log
+    /// seconds per step, the ETH/UCY frame interval; docs/mcap.md).
+    #[arg(long, value_name = "FILE")]
+    mcap: Option<PathBuf>,
 }
 
 fn map_err(e: SamplingError) -> CliError {
@@ -56,6 +61,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerName::AcpRrt => PlannerKind::AcpRrt,
         PlannerName::Rrt => PlannerKind::Rrt,
     };
+    if let Some(file) = &args.mcap {
+        super::mcap::check_path(file)?;
+    }
     let mut scenario = load_scenario(&args.scenario).map_err(map_err)?;
     if let Some(name) = &args.predictor {
         scenario.predictor = PredictorChoice::Named(predictor_name(name)?);
@@ -70,6 +78,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     let options = RunOptions {
         timings: !args.no_timings,
+        // the tree and the predictions of every step, for the log
+        snapshots: args.mcap.is_some(),
         ..RunOptions::default()
     };
     let mut report = run_closed_loop(&scenario, kind, args.seed, options).map_err(|e| match e {
@@ -78,6 +88,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         other => map_err(other),
     })?;
+    if let Some(file) = &args.mcap {
+        cpnav_viz::mcap::write_closed_loop(
+            &scenario,
+            &report,
+            cpnav_viz::mcap::Clock::default(),
+            file,
+        )
+        .map_err(|e| super::mcap::write_error(file, e))?;
+        eprintln!("cpnav rrt: wrote {}", file.display());
+        // the snapshots were taken for the log only: the JSON stays as without --mcap
+        report.snapshots.clear();
+    }
     if args.no_log {
         report.log.clear();
     }

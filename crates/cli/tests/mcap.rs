@@ -1,0 +1,194 @@
+//! `cpnav plan --mcap` and `cpnav rrt --mcap` end to end: the files are read back with the
+//! `mcap` crate (channels, schemas, message counts, log times), stdout is the same as without
+//! the option, and a bad `--mcap` path exits 2 with one line before any work.
+
+mod common;
+
+use common::{cpnav, dataset};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Per topic: (schema name, message encoding, message count, log times in order).
+type Channels = BTreeMap<String, (String, String, usize, Vec<u64>)>;
+
+fn read_back(path: &Path) -> Channels {
+    let bytes = std::fs::read(path).expect("written");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a valid MCAP file")
+        .expect("with a summary section");
+    let mut out = Channels::new();
+    for m in mcap::MessageStream::new(&bytes).expect("valid") {
+        let m = m.expect("a message");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON message");
+        assert!(v.is_object(), "{}: an object", m.channel.topic);
+        let schema = m.channel.schema.as_ref().expect("a schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        let e = out.entry(m.channel.topic.clone()).or_insert_with(|| {
+            (
+                schema.name.clone(),
+                m.channel.message_encoding.clone(),
+                0,
+                Vec::new(),
+            )
+        });
+        e.2 += 1;
+        e.3.push(m.log_time);
+    }
+    let stats = summary.stats.expect("statistics");
+    assert_eq!(
+        stats.message_count,
+        out.values().map(|c| c.2 as u64).sum::<u64>()
+    );
+    assert_eq!(summary.channels.len(), out.len());
+    out
+}
+
+#[test]
+fn plan_mcap_has_a_message_per_step_on_every_scene_channel() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let file = dir.path().join("plan.mcap");
+    let scenario = dataset("scenarios/room-32-32-4.toml");
+    let args = [
+        "plan",
+        scenario.to_str().expect("utf8"),
+        "--planner",
+        "cp-sipp",
+        "--json",
+        "--no-timings",
+    ];
+    let plain = cpnav().args(args).output().expect("run");
+    assert!(plain.status.success());
+    let out = cpnav()
+        .args(args)
+        .arg("--mcap")
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.stdout, plain.stdout, "--mcap leaves stdout as it was");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let steps = v["path"].as_array().map(Vec::len).expect("a path");
+    let channels = read_back(&file);
+    let topics: Vec<&str> = channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        ["/map", "/metrics", "/obstacles", "/path", "/robot"]
+    );
+    for (topic, (schema, encoding, count, times)) in &channels {
+        assert_eq!(encoding, "json", "{topic}");
+        let want_schema = if topic == "/metrics" {
+            "cpnav.PlanMetrics"
+        } else {
+            "foxglove.SceneUpdate"
+        };
+        assert_eq!(schema, want_schema, "{topic}");
+        let want = if topic == "/map" { 1 } else { steps };
+        assert_eq!(*count, want, "{topic}");
+        // one log second per grid step
+        for (t, &time) in times.iter().enumerate() {
+            assert_eq!(time, t as u64 * 1_000_000_000, "{topic} message {t}");
+        }
+    }
+}
+
+#[test]
+fn rrt_mcap_has_tree_predictions_and_metrics_per_step() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let text = std::fs::read_to_string(dataset("scenarios/acp-rrt-paper.toml")).expect("paper");
+    let text = text
+        .replace("iterations = 1500", "iterations = 300")
+        .replace("max_steps = 150", "max_steps = 40");
+    let scenario = dir.path().join("scenario.toml");
+    std::fs::write(&scenario, text).expect("write");
+    let file = dir.path().join("rrt.mcap");
+    let args = [
+        "rrt",
+        scenario.to_str().expect("utf8"),
+        "--seed",
+        "3",
+        "--json",
+        "--no-timings",
+    ];
+    let plain = cpnav().args(args).output().expect("run");
+    assert!(plain.status.success());
+    let out = cpnav()
+        .args(args)
+        .arg("--mcap")
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.stdout, plain.stdout, "--mcap leaves stdout as it was");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let steps = v["log"].as_array().map(Vec::len).expect("a log");
+    assert!(steps > 0);
+    let channels = read_back(&file);
+    let topics: Vec<&str> = channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        [
+            "/map",
+            "/metrics",
+            "/obstacles",
+            "/path",
+            "/predictions",
+            "/robot",
+            "/tree"
+        ]
+    );
+    for (topic, (schema, _, count, times)) in &channels {
+        let want = if topic == "/map" { 1 } else { steps };
+        assert_eq!(*count, want, "{topic}");
+        if topic == "/metrics" {
+            assert_eq!(schema, "cpnav.ClosedLoopMetrics");
+        } else {
+            assert_eq!(schema, "foxglove.SceneUpdate", "{topic}");
+        }
+        // 0.4 log seconds per step, in step order
+        if topic != "/map" {
+            for (i, &time) in times.iter().enumerate() {
+                assert_eq!(time, i as u64 * 400_000_000, "{topic} message {i}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_mcap_path_exits_2_with_one_line_before_planning() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let scenario = dataset("scenarios/room-32-32-4.toml");
+    let missing = dir.path().join("no-such-folder/plan.mcap");
+    let cases: [(&Path, &str); 2] = [(&missing, "does not exist"), (dir.path(), "is a folder")];
+    for (path, why) in cases {
+        for command in [
+            vec![
+                "plan",
+                scenario.to_str().expect("utf8"),
+                "--planner",
+                "cp-sipp",
+            ],
+            vec!["rrt", "no-such-scenario.toml"],
+        ] {
+            let out = cpnav()
+                .args(&command)
+                .arg("--mcap")
+                .arg(path)
+                .output()
+                .expect("run");
+            assert_eq!(out.status.code(), Some(2), "{command:?} {}", path.display());
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+            assert!(err.contains("--mcap") && err.contains(why), "{err}");
+            assert!(out.stdout.is_empty());
+        }
+    }
+    assert!(!missing.exists());
+}
