@@ -47,8 +47,9 @@ fn plan_is_byte_identical_across_runs_and_thread_counts() {
         "2",
     ))
     .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert!(
-        json.contains("\"field_ms\":null,\"search_ms\":null"),
+        v["stats"]["field_ms"].is_null() && v["stats"]["search_ms"].is_null(),
         "{json}"
     );
 }
