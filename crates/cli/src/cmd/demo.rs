@@ -141,13 +141,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 report.violation_bound,
                 planned.expanded
             );
+            // the discs drawn are those of the confidence the plan keeps at every step
+            let kept = Miscoverage::new(((1.0 - planned.min_confidence) * 1e6).round() / 1e6)?;
             let fig = out("cp-sipp-frames.png");
-            cpnav_viz::grid_frames(&problem, report, q95, &[0, k / 3, 2 * k / 3, k], &fig)
+            cpnav_viz::grid_frames(&problem, report, kept, &[0, k / 3, 2 * k / 3, k], &fig)
                 .map_err(viz)?;
             written.push(fig);
             if !args.quick {
                 let gif = out("cp-sipp.gif");
-                cpnav_viz::grid_animation(&problem, report, q95, 150, &gif).map_err(viz)?;
+                cpnav_viz::grid_animation(&problem, report, kept, 150, &gif).map_err(viz)?;
                 written.push(gif);
             }
             let log = out("cp-sipp.mcap");
