@@ -62,9 +62,17 @@ fn the_readme_commands_run() {
     let mut ran = 0;
     for line in shell_lines(&readme) {
         let Some(mut args) = cpnav_args(&line) else {
-            // `cargo test --workspace` is what CI itself runs
+            // not cpnav commands, and not run here: `cargo test --workspace` is what CI itself
+            // runs, training takes hours (crates/predict/tests/lstm_reference.rs checks the
+            // weights it wrote), and the Python build runs in .ci/run's Python step
+            const NOT_RUN: [&str; 4] = [
+                "cargo test",
+                "cargo xtask train-predictor",
+                "pip install",
+                "maturin ",
+            ];
             assert!(
-                line.starts_with("cargo test") || line.is_empty(),
+                NOT_RUN.iter().any(|p| line.starts_with(p)) || line.is_empty(),
                 "unrecognised README command {line:?}"
             );
             continue;
