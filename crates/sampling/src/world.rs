@@ -161,6 +161,28 @@ pub fn convex_polygon(name: &str, points: &[Point2]) -> Result<ConvexPolygon> {
             reason: "a polygon needs at least 3 points with finite coordinates".into(),
         });
     }
+    // parry's hull asserts (panics) when every point is the same one; refuse points that
+    // span no area here: the widest triangle on the point farthest from the first
+    let (p0, span) = (points[0], |a: Point2, b: Point2| (b[0] - a[0], b[1] - a[1]));
+    let far = points
+        .iter()
+        .copied()
+        .max_by(|&a, &b| distance(p0, a).total_cmp(&distance(p0, b)))
+        .unwrap_or(p0);
+    let (fx, fy) = span(p0, far);
+    let widest = points
+        .iter()
+        .map(|&q| {
+            let (qx, qy) = span(p0, q);
+            (fx * qy - fy * qx).abs()
+        })
+        .fold(0.0, f64::max);
+    if !(widest > 0.0 && widest.is_finite()) {
+        return Err(SamplingError::BadShape {
+            name: name.into(),
+            reason: "the points have no area".into(),
+        });
+    }
     let pts: Vec<Vector> = points.iter().map(|&p| vec2(p)).collect();
     let poly = ConvexPolygon::from_convex_hull(&pts).ok_or_else(|| SamplingError::BadShape {
         name: name.into(),

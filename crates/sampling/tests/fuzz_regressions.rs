@@ -1,0 +1,68 @@
+//! Regression tests for the findings of the `fuzz/` targets (`fuzz/README.md`); each input is
+//! also committed under `fuzz/regressions/<target>/`.
+
+use cpnav_sampling::{Footprint, convex_polygon, parse_scenario};
+use std::path::Path;
+
+/// fuzz target `rrt`: a static polygon whose points are all one point panicked inside parry's
+/// convex hull ("Failed to build the 2d convex hull of this point cloud").
+#[test]
+fn polygon_of_one_repeated_point_is_an_error_not_a_panic() {
+    let e = convex_polygon("world.static[0]", &[[0.0, 0.0]; 3]).unwrap_err();
+    assert!(e.to_string().contains("no area"), "{e}");
+    let e = convex_polygon("p", &[[1.5, -2.0], [1.5, -2.0], [1.5, -2.0], [1.5, -2.0]]).unwrap_err();
+    assert!(e.to_string().contains("no area"), "{e}");
+    // collinear points: no area either
+    let e = convex_polygon("p", &[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).unwrap_err();
+    assert!(e.to_string().contains("no area"), "{e}");
+    let e = Footprint::polygon(&[[0.2, 0.1]; 3]).unwrap_err();
+    assert!(e.to_string().contains("no area"), "{e}");
+    // a real triangle still builds
+    assert_eq!(
+        convex_polygon("p", &[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+            .unwrap()
+            .points()
+            .len(),
+        3
+    );
+}
+
+/// The same finding through a scenario file: an error naming the obstacle, exit 2 in the CLI.
+#[test]
+fn scenario_with_a_one_point_polygon_is_an_error_not_a_panic() {
+    let text = r#"
+history = 2
+[world]
+bounds = [[0.0, 0.0], [5.0, 5.0]]
+[[world.static]]
+shape = "polygon"
+points = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+[robot]
+start = [2.0, 2.0]
+radius = 0.1
+v_max = 0.5
+[goal]
+center = [4.0, 4.0]
+radius = 0.5
+[planner]
+horizon = 2
+iterations = 10
+max_steps = 2
+[confidence]
+start = 0.9
+end = 0.8
+[conformal]
+miscoverage = 0.1
+[conformal.simulate]
+samples = 5
+seed = 1
+[[obstacle]]
+radius = 0.3
+motion = "scripted"
+path = [[1.0, 1.0]]
+"#;
+    let e = parse_scenario(text, Path::new("one-point.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("one-point.toml") && e.contains("no area"), "{e}");
+}
