@@ -80,7 +80,10 @@ pub use closed_loop::report::{
 pub use closed_loop::scenario::{
     DEFAULT_FALLBACK, Fallback, GateSpec, PlannerKind, PlannerSettings, PredictorChoice, Scenario,
 };
-pub use closed_loop::{RunOptions, run_closed_loop, run_conformal_stream, simulate_obstacles};
+pub use closed_loop::{
+    PlannedStep, RunOptions, StepSetting, plan_step, run_closed_loop, run_conformal_stream,
+    simulate_obstacles,
+};
 pub use conformal::{
     AcpConfig, BaseKind, ConformalLayer, CpMode, HorizonMiscoverage, MiscoverageReport,
     horizon_targets,

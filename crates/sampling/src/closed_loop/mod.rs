@@ -17,12 +17,14 @@
 //! [`Guarantee`] and the radii it planned with, so the report's miscoverage of the regions
 //! actually used can be recounted from the log ([`RunOptions::record_predictions`]).
 //!
-//! The pieces: [`scenario`] (the problem's types), `step` (planning and executing one step),
-//! [`report`] (what a run reports).
+//! The pieces: [`scenario`] (the problem's types), `step` (planning and executing one step;
+//! its planner [`plan_step`] is public), [`report`] (what a run reports).
 
 pub mod report;
 pub mod scenario;
 mod step;
+
+pub use step::{PlannedStep, StepSetting, plan_step};
 
 use crate::conformal::ConformalLayer;
 use crate::error::{Result, SamplingError};
@@ -190,7 +192,14 @@ pub fn run_closed_loop(
         fallback_predictions += fallbacks;
         let issued = layer.issue(t, x, &raw)?;
         let started = Instant::now();
-        let planned = step::plan_step(scenario, kind, x, &predicted, &issued, &mut rng);
+        let planned = step::plan_step(
+            &scenario.step_setting(),
+            kind,
+            x,
+            &predicted,
+            &issued,
+            &mut rng,
+        );
         let replan_ms = started.elapsed().as_secs_f64() * 1000.0;
         let p: &Plan = &planned.plan;
         let (avg, next_conf) = step::confidences(&layer, fp, p, &predicted, &issued);

@@ -154,6 +154,20 @@ pub struct Scenario {
     pub replay_scene: Option<cpnav_predict::Scene>,
 }
 
+impl Scenario {
+    /// What [`super::plan_step`] plans each step with: this scenario's world, robot, goal,
+    /// schedule and planner settings.
+    pub fn step_setting(&self) -> super::StepSetting<'_> {
+        super::StepSetting {
+            world: &self.world,
+            robot: &self.robot,
+            goal: self.goal,
+            schedule: self.schedule,
+            planner: &self.planner,
+        }
+    }
+}
+
 /// The predictor of a run, ready to forecast every obstacle.
 pub(crate) struct ScenarioPredictor<'a> {
     model: Option<Box<dyn Predictor>>,

@@ -1,37 +1,62 @@
 //! One step of the closed loop: plan under the issued radii (or the degraded-operation policy,
 //! or the baseline's post-hoc check), then execute the first time step against the true
 //! obstacles.
+//!
+//! [`plan_step`] is public: another closed loop (the crowd navigation of `cpnav-crowd`) plans
+//! its steps with it, from a [`StepSetting`] of its own.
 
 use super::report::Guarantee;
-use super::scenario::{Fallback, PlannerKind, Scenario};
+use super::scenario::{Fallback, PlannerKind, PlannerSettings, Scenario};
 use crate::conformal::ConformalLayer;
 use crate::obstacles::TrueTrajectory;
-use crate::robot::Footprint;
+use crate::robot::{Footprint, Robot};
 use crate::rrt::{
-    Node, Plan, PlanStatus, PredictedObstacle, Problem, escape_step, motion_is_valid, plan,
+    Goal, Node, Plan, PlanStatus, PredictedObstacle, Problem, escape_step, motion_is_valid, plan,
 };
+use crate::schedule::ConfidenceSchedule;
 use crate::termination::{Either, IterationBudget, Termination, WallTime};
-use crate::world::{distance, point_segment_distance};
+use crate::world::{World, distance, point_segment_distance};
 use cpnav_conformal::Point2;
 use rand::rngs::ChaCha8Rng;
 use std::time::Duration;
 
+/// What one receding-horizon step plans with. A [`Scenario`] lends its own
+/// ([`Scenario::step_setting`]); another closed loop builds one.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSetting<'a> {
+    /// Bounds and static obstacles.
+    pub world: &'a World,
+    /// Footprint and `v_max` (world units per time step).
+    pub robot: &'a Robot,
+    /// The goal region.
+    pub goal: Goal,
+    /// The confidence schedule (stored in the tree's nodes).
+    pub schedule: ConfidenceSchedule,
+    /// Budget, tree settings, post-hoc retries and the degraded-operation policy.
+    pub planner: &'a PlannerSettings,
+}
+
 /// A step's plan and what it guaranteed.
-pub(crate) struct Planned {
+#[derive(Debug, Clone)]
+pub struct PlannedStep {
+    /// The plan (the executed step is its first time step).
     pub plan: Plan,
+    /// The guarantee the step had.
     pub guarantee: Guarantee,
-    /// `[k - 1]`: the radii planned with.
+    /// `[k - 1]`: the radii planned with (the issued ones times the fallback scale; 0 for the
+    /// baseline and for escape).
     pub used: Vec<f64>,
+    /// Baseline only: replans caused by the post-hoc check.
     pub posthoc_replans: usize,
 }
 
-fn budget(scenario: &Scenario) -> Box<dyn Termination> {
-    match scenario.planner.time_limit_ms {
+fn budget(planner: &PlannerSettings) -> Box<dyn Termination> {
+    match planner.time_limit_ms {
         Some(ms) => Box::new(Either(
-            IterationBudget(scenario.planner.iterations),
+            IterationBudget(planner.iterations),
             WallTime::new(Duration::from_secs_f64(ms / 1000.0)),
         )),
-        None => Box::new(IterationBudget(scenario.planner.iterations)),
+        None => Box::new(IterationBudget(planner.iterations)),
     }
 }
 
@@ -81,53 +106,61 @@ pub(crate) fn predicted_clearance(
 }
 
 fn problem_of<'a>(
-    scenario: &'a Scenario,
+    setting: &StepSetting<'a>,
     start: Point2,
     predicted: &'a [PredictedObstacle],
     radii: &'a [f64],
 ) -> Problem<'a> {
     Problem {
-        world: &scenario.world,
-        footprint: &scenario.robot.footprint,
-        v_max: scenario.robot.v_max,
+        world: setting.world,
+        footprint: &setting.robot.footprint,
+        v_max: setting.robot.v_max,
         start,
-        goal: scenario.goal,
+        goal: setting.goal,
         obstacles: predicted,
         radii,
-        schedule: scenario.schedule,
+        schedule: setting.schedule,
     }
 }
 
-/// Plans one step (see the module docs).
-pub(crate) fn plan_step(
-    scenario: &Scenario,
+/// Plans one receding-horizon step from `start` among `predicted` obstacles (each with its
+/// observed centre at `k = 0` and `H` predicted ones) under the issued conformal radii
+/// `issued[k - 1]`:
+///
+/// - ACP-RRT: plan against the predictions inflated by `issued`; if no motion is valid, follow
+///   `setting.planner.fallback` in order (wait, shrink, escape), labelled by its
+///   [`Guarantee`]; [`Guarantee::Stuck`] if every rung fails;
+/// - the baseline RRT: plan on the raw predictions, then check post hoc that every path node
+///   keeps the issued radius of its piece, replanning up to `posthoc_retries` times.
+pub fn plan_step(
+    setting: &StepSetting<'_>,
     kind: PlannerKind,
     start: Point2,
     predicted: &[PredictedObstacle],
     issued: &[f64],
     rng: &mut ChaCha8Rng,
-) -> Planned {
+) -> PlannedStep {
     let h = issued.len();
     let zeros = vec![0.0; h];
-    let rrt = &scenario.planner.rrt;
+    let rrt = &setting.planner.rrt;
     match kind {
         PlannerKind::AcpRrt => {
-            let full = problem_of(scenario, start, predicted, issued);
-            let p = plan(&full, rrt, budget(scenario).as_mut(), rng);
+            let full = problem_of(setting, start, predicted, issued);
+            let p = plan(&full, rrt, budget(setting.planner).as_mut(), rng);
             if p.status != PlanStatus::NoMotion {
-                return Planned {
+                return PlannedStep {
                     plan: p,
                     guarantee: Guarantee::Full,
                     used: issued.to_vec(),
                     posthoc_replans: 0,
                 };
             }
-            for rung in &scenario.planner.fallback {
+            for rung in &setting.planner.fallback {
                 match *rung {
                     Fallback::Wait => {
                         let one = 1.0_f64.min(h as f64);
                         if motion_is_valid(&full, (start, 0.0), (start, one)) {
-                            return Planned {
+                            return PlannedStep {
                                 plan: standing(&full, PlanStatus::NoMotion),
                                 guarantee: Guarantee::Wait,
                                 used: issued.to_vec(),
@@ -138,13 +171,13 @@ pub(crate) fn plan_step(
                     Fallback::Shrink { scale } => {
                         let radii = scaled(issued, scale);
                         let q = plan(
-                            &problem_of(scenario, start, predicted, &radii),
+                            &problem_of(setting, start, predicted, &radii),
                             rrt,
-                            budget(scenario).as_mut(),
+                            budget(setting.planner).as_mut(),
                             rng,
                         );
                         if q.status != PlanStatus::NoMotion {
-                            return Planned {
+                            return PlannedStep {
                                 plan: q,
                                 guarantee: Guarantee::Degraded { scale },
                                 used: radii,
@@ -153,12 +186,11 @@ pub(crate) fn plan_step(
                         }
                     }
                     Fallback::Escape => {
-                        if let Some(e) =
-                            escape_step(&problem_of(scenario, start, predicted, &zeros))
+                        if let Some(e) = escape_step(&problem_of(setting, start, predicted, &zeros))
                         {
                             let mut q = standing(&full, PlanStatus::NoMotion);
                             q.nodes[1] = e;
-                            return Planned {
+                            return PlannedStep {
                                 plan: q,
                                 guarantee: Guarantee::Escape,
                                 used: zeros,
@@ -168,7 +200,7 @@ pub(crate) fn plan_step(
                     }
                 }
             }
-            Planned {
+            PlannedStep {
                 plan: standing(&full, PlanStatus::NoMotion),
                 guarantee: Guarantee::Stuck,
                 used: zeros,
@@ -176,8 +208,8 @@ pub(crate) fn plan_step(
             }
         }
         PlannerKind::Rrt => {
-            let raw = problem_of(scenario, start, predicted, &zeros);
-            let fp = &scenario.robot.footprint;
+            let raw = problem_of(setting, start, predicted, &zeros);
+            let fp = &setting.robot.footprint;
             // the post-hoc check: every node at least the issued radius of its piece away
             let margin = |p: &Plan| {
                 p.path_nodes()
@@ -189,12 +221,12 @@ pub(crate) fn plan_step(
                     })
                     .fold(f64::INFINITY, f64::min)
             };
-            let mut p = plan(&raw, rrt, budget(scenario).as_mut(), rng);
+            let mut p = plan(&raw, rrt, budget(setting.planner).as_mut(), rng);
             let mut m = margin(&p);
             let mut attempts = 0;
-            while m < 0.0 && attempts < scenario.planner.posthoc_retries {
+            while m < 0.0 && attempts < setting.planner.posthoc_retries {
                 attempts += 1;
-                let q = plan(&raw, rrt, budget(scenario).as_mut(), rng);
+                let q = plan(&raw, rrt, budget(setting.planner).as_mut(), rng);
                 let mq = margin(&q);
                 if mq > m {
                     (p, m) = (q, mq);
@@ -205,7 +237,7 @@ pub(crate) fn plan_step(
                 PlanStatus::NoMotion => Guarantee::Stuck,
                 _ => Guarantee::Posthoc { passed: m >= 0.0 },
             };
-            Planned {
+            PlannedStep {
                 plan: p,
                 guarantee,
                 used: zeros,
