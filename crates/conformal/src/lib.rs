@@ -47,7 +47,9 @@
 mod adaptive;
 mod bound;
 mod calibrated;
+mod csv_number;
 mod error;
+pub mod input;
 mod levels;
 mod miscoverage;
 pub mod online;
@@ -58,6 +60,7 @@ mod weighted;
 pub use adaptive::{AdaptiveConformalInference, AdaptiveCp};
 pub use bound::union_bound;
 pub use calibrated::{CalibratedScores, QuantileTable};
+pub use csv_number::{parse_csv_integer, parse_csv_number};
 pub use error::{ConformalError, Result};
 pub use levels::{ConfidenceForm, ConfidenceLevels, min_count};
 pub use miscoverage::Miscoverage;
@@ -71,3 +74,8 @@ pub use weighted::{recency_weights, weighted_quantile};
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
+
+/// The code example of the workspace README (`Use as a library`), run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct WorkspaceReadmeDoctests;

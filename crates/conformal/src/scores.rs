@@ -1,8 +1,10 @@
 //! Nonconformity scores (paper Sec. 2.1): `R(t) = max_i |pred_i(t) - true_i(t)|`.
 //!
 //! A [`ScoreTable`] holds `n` calibration samples by `K` horizons; row `j`, column `t` is
-//! `R_j(t)`. It reads and writes the scores CSV of `shared/interfaces.md`.
+//! `R_j(t)`. It reads and writes the scores CSV: one header row (names are free, e.g.
+//! `h1,...,hK`), one row per sample, one column per horizon `t = 1..K`, `#` comment lines allowed.
 
+use crate::csv_number::parse_csv_number;
 use crate::error::{ConformalError, Result};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -241,6 +243,20 @@ fn csv_error(file: &Path, line: u64, column: usize, message: impl Into<String>) 
     }
 }
 
+/// A reader error of the csv crate: an I/O failure (including the line-length cap, whose
+/// message names the line) or a malformed record at its line.
+fn csv_reader_error(file: &Path, e: csv::Error, default_line: u64) -> ConformalError {
+    let line = e.position().map_or(default_line, |p| p.line());
+    let message = e.to_string();
+    match e.into_kind() {
+        csv::ErrorKind::Io(source) => ConformalError::Io {
+            file: file.to_path_buf(),
+            source,
+        },
+        _ => csv_error(file, line, 0, message),
+    }
+}
+
 /// A numeric CSV read into rows.
 #[derive(Debug, Clone)]
 pub struct NumericCsv {
@@ -254,8 +270,10 @@ pub struct NumericCsv {
     pub lines: Vec<u64>,
 }
 
-/// Reads a CSV of numbers with one header row and `#` comment lines (the format of
-/// `shared/interfaces.md`): every value must parse as a finite `f64` and pass `check`.
+/// Reads a CSV of numbers with one header row and `#` comment lines: every value must parse
+/// as a finite `f64` (read by [`crate::parse_csv_number`], fields trimmed of ASCII spaces) and
+/// pass `check`.
+/// A line longer than [`crate::input::MAX_LINE_BYTES`] is an error (no endless lines).
 ///
 /// # Errors
 /// [`ConformalError::Csv`] naming line and column (1-based) of the first fault.
@@ -269,33 +287,30 @@ pub fn read_numeric_csv<R: Read>(
         .comment(Some(b'#'))
         .has_headers(true)
         .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(reader);
+        .trim(csv::Trim::Headers)
+        .from_reader(crate::input::LineLimit::new(reader));
     let header_line;
     let header: Vec<String> = match rdr.headers() {
         Ok(h) => {
             header_line = h.position().map(|p| p.line()).unwrap_or(1);
             h.iter().map(str::to_string).collect()
         }
-        Err(e) => {
-            return Err(csv_error(
-                label,
-                e.position().map(|p| p.line()).unwrap_or(1),
-                0,
-                e.to_string(),
-            ));
-        }
+        Err(e) => return Err(csv_reader_error(label, e, 1)),
     };
     if header.is_empty() || header.iter().all(String::is_empty) {
         return Err(csv_error(label, header_line, 0, "empty header row"));
     }
     let mut rows = Vec::new();
     let mut lines = Vec::new();
-    for record in rdr.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map(|p| p.line()).unwrap_or(0);
-            csv_error(label, line, 0, e.to_string())
-        })?;
+    // byte records and `parse_csv_number`: the values are ASCII numbers, and a scores file has
+    // ~10^5 of them (a `StringRecord` re-validates UTF-8 and `from_str` was most of the time)
+    let mut record = csv::ByteRecord::new();
+    loop {
+        match rdr.read_byte_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(csv_reader_error(label, e, 0)),
+        }
         let line = record.position().map(|p| p.line()).unwrap_or(0);
         if record.len() != header.len() {
             return Err(csv_error(
@@ -307,12 +322,14 @@ pub fn read_numeric_csv<R: Read>(
         }
         let mut row = Vec::with_capacity(record.len());
         for (c, cell) in record.iter().enumerate() {
-            let x: f64 = cell.parse().map_err(|_| {
+            let cell = cell.trim_ascii();
+            let shown = || String::from_utf8_lossy(cell);
+            let x = parse_csv_number(cell).ok_or_else(|| {
                 csv_error(
                     label,
                     line,
                     c + 1,
-                    format!("{cell:?} ({}) is not a number", header[c]),
+                    format!("{:?} ({}) is not a number", shown(), header[c]),
                 )
             })?;
             if !x.is_finite() {
@@ -320,7 +337,7 @@ pub fn read_numeric_csv<R: Read>(
                     label,
                     line,
                     c + 1,
-                    format!("{cell} ({}) is not finite", header[c]),
+                    format!("{} ({}) is not finite", shown(), header[c]),
                 ));
             }
             if !check(x) {
@@ -328,7 +345,7 @@ pub fn read_numeric_csv<R: Read>(
                     label,
                     line,
                     c + 1,
-                    format!("{cell} ({}): {check_message}", header[c]),
+                    format!("{} ({}): {check_message}", shown(), header[c]),
                 ));
             }
             row.push(x);

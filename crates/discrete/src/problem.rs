@@ -1,5 +1,5 @@
 //! The planning problem of paper Problem 1 on a grid, and the exact per-step semantics of
-//! `shared/interfaces.md` (clearance, confidence, level, admissibility, cost).
+//! `docs/discrete.md` (clearance, confidence, level, admissibility, cost).
 //!
 //! ```text
 //! d(s, t) = min_i ( |s - p_i(t)| - radius_i ) - robot_radius
@@ -18,6 +18,11 @@ use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, union_
 
 /// The largest supported horizon `T`.
 pub const MAX_HORIZON: usize = 10_000_000;
+
+/// The most obstacle-steps (obstacles x horizon) a problem may have (`docs/limits.md`): the
+/// confidence field's index visits every obstacle at every time step, so this bounds its
+/// build to well under a second. Berlin_1_256 with 200 obstacles and `H = 5000` is 10^6.
+pub const MAX_OBSTACLE_STEPS: usize = 50_000_000;
 
 /// A disc obstacle with a predicted centre trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -167,6 +172,22 @@ impl Problem {
                 ),
             );
         }
+        if self
+            .obstacles
+            .len()
+            .checked_mul(self.horizon.max(1))
+            .is_none_or(|n| n > MAX_OBSTACLE_STEPS)
+        {
+            return bad(
+                "obstacles",
+                format!(
+                    "{} obstacles over the horizon {} exceed the cap of {MAX_OBSTACLE_STEPS} \
+                     obstacle-steps (obstacles x horizon, see docs/limits.md)",
+                    self.obstacles.len(),
+                    self.horizon
+                ),
+            );
+        }
         for (i, o) in self.obstacles.iter().enumerate() {
             if !(o.radius.is_finite() && o.radius >= 0.0) {
                 return bad(
@@ -177,10 +198,19 @@ impl Problem {
             if o.path.is_empty() {
                 return bad(&format!("obstacles[{i}].path"), "is empty".into());
             }
-            if let Some(t) = o
+            // one branch-free pass (paths can hold 10^5 points and more); find the point only
+            // when there is one to report
+            let finite = o
                 .path
                 .iter()
-                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                .fold(true, |ok, p| ok & p[0].is_finite() & p[1].is_finite());
+            if let Some(t) = (!finite)
+                .then(|| {
+                    o.path
+                        .iter()
+                        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+                })
+                .flatten()
             {
                 return bad(
                     &format!("obstacles[{i}].path[{t}]"),

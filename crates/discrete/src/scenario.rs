@@ -1,6 +1,8 @@
-//! The grid scenario file (TOML) of `shared/interfaces.md`, read into a [`Problem`].
+//! The grid scenario file (TOML) of `cpnav plan`, read into a [`Problem`]; the format is
+//! documented in full in `docs/discrete.md` ("Scenario file").
 //!
 //! ```toml
+//! obstacles_csv = "paths.csv" # optional, top level: obstacles from a CSV instead of tables
 //! [map]
 //! file = "room-32-32-4.map"   # MovingAI .map, relative to this file; or rows = ["..@.", ...]
 //! connectivity = 8            # 4 or 8
@@ -16,25 +18,80 @@
 //! min_confidence = 0.8        # or "auto"
 //! gamma = 0.0
 //! goal_mode = "arrive"        # or "stay"
-//! [[obstacles]]
+//! [[obstacles]]               # predicted centre at t = 0, 1, 2, ..., held after the end
 //! radius = 0.5
 //! path = [[10.0, 4.0], [10.5, 4.0]]
 //! ```
-//! Every error names the file and the key (or line and column) at fault.
+//!
+//! **`obstacles_csv`** (for many obstacles or long horizons, where a TOML array of arrays is
+//! slow to parse): a CSV file, relative to the scenario and not together with `[[obstacles]]`,
+//! with header `id,radius,t,x,y` and one row per obstacle and time; each id's rows have
+//! `t = 0, 1, 2, ...` in order and one radius. It means exactly what the same `[[obstacles]]`
+//! tables mean. Rows of different ids may interleave; obstacle `i` is the `i`-th id to appear.
+//! See [`crate::read_obstacles_csv`] for the rules and errors.
+//!
+//! Every error names the file and the key (or line and column) at fault; a fault in the obstacles
+//! CSV names the CSV file, its line and column.
 
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
+use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source};
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// A number written as a TOML integer or float.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Copy)]
 enum Num {
     Int(i64),
     Float(f64),
+}
+
+/// Deserializes `Num` with a message that says what is expected (an untagged enum would
+/// print serde's internal name).
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Num;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Num, E> {
+                Ok(Num::Int(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Num, E> {
+                Ok(i64::try_from(v).map_or(Num::Float(v as f64), Num::Int))
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Num, E> {
+                Ok(Num::Float(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Exactly two numbers `[x, y]` (serde's fixed-size arrays would drop a third).
+fn pair<'de, D, T>(d: D) -> std::result::Result<[T; 2], D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let v: Vec<T> = Vec::deserialize(d)?;
+    let n = v.len();
+    <[T; 2]>::try_from(v)
+        .map_err(|_| serde::de::Error::custom(format!("{n} coordinates, expected two ([x, y])")))
+}
+
+/// A point `[x, y]` of an obstacle path, exactly two numbers.
+#[derive(Debug, Clone, Copy)]
+struct Point([Num; 2]);
+
+impl<'de> Deserialize<'de> for Point {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        pair(d).map(Point)
+    }
 }
 
 impl Num {
@@ -49,12 +106,12 @@ impl Num {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
+    obstacles_csv: Option<String>,
     map: RawMap,
     robot: RawRobot,
     time: RawTime,
     conformal: RawConformal,
-    #[serde(default)]
-    obstacles: Vec<RawObstacle>,
+    obstacles: Option<Vec<RawObstacle>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -68,7 +125,9 @@ struct RawMap {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawRobot {
+    #[serde(deserialize_with = "pair")]
     start: [i64; 2],
+    #[serde(deserialize_with = "pair")]
     goal: [i64; 2],
     radius: Option<Num>,
 }
@@ -79,18 +138,67 @@ struct RawTime {
     horizon: i64,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug)]
 enum RawScores {
     File(String),
     Rows(Vec<Vec<Num>>),
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
+impl<'de> Deserialize<'de> for RawScores {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = RawScores;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a scores file name (a string) or inline rows of numbers [[...], ...]")
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<RawScores, E> {
+                Ok(RawScores::File(v.to_string()))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<RawScores, A::Error> {
+                let mut rows = Vec::new();
+                while let Some(row) = seq.next_element::<Vec<Num>>()? {
+                    rows.push(row);
+                }
+                Ok(RawScores::Rows(rows))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[derive(Debug)]
 enum RawMin {
     Value(Num),
     Text(String),
+}
+
+impl<'de> Deserialize<'de> for RawMin {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = RawMin;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number in [0, 1] or \"auto\"")
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Int(v)))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Float(v as f64)))
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Value(Num::Float(v)))
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<RawMin, E> {
+                Ok(RawMin::Text(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -114,16 +222,17 @@ struct RawConformal {
 #[serde(deny_unknown_fields)]
 struct RawObstacle {
     radius: Num,
-    path: Vec<[Num; 2]>,
+    path: Vec<Point>,
 }
 
-/// Reads a scenario file into a validated [`Problem`]; relative `map.file` and
-/// `conformal.scores` paths are resolved against the scenario's folder.
+/// Reads a scenario file into a validated [`Problem`]; relative `map.file`,
+/// `conformal.scores` and `obstacles_csv` paths are resolved against the scenario's folder.
 ///
 /// # Errors
 /// [`DiscreteError`] naming the file and the key, line or column at fault: bad TOML, a missing
-/// or unknown key, a value out of range, a bad map or scores file, a start or goal outside the
-/// map or blocked, a start in collision at `t = 0`.
+/// or unknown key, a value out of range, a bad map, scores or obstacles file (see
+/// [`crate::read_obstacles_csv`]), both `obstacles_csv` and `[[obstacles]]`, a start or goal
+/// outside the map or blocked, a start in collision at `t = 0`.
 pub fn load_scenario(path: impl AsRef<Path>, form: ConfidenceForm) -> Result<Problem> {
     let path = path.as_ref();
     let text = read_text(path)?;
@@ -177,13 +286,98 @@ pub fn parse_scenario(
             message: e.message().trim().replace('\n', " "),
         }
     })?;
+    let mut raw = raw;
+    let tables = raw.obstacles.take();
+    let csv_file = match (&raw.obstacles_csv, &tables) {
+        (Some(_), Some(_)) => {
+            return Err(DiscreteError::Invalid {
+                file: label.to_path_buf(),
+                key: "obstacles_csv".into(),
+                message: "give either `obstacles_csv` or `[[obstacles]]` tables, not both".into(),
+            });
+        }
+        (Some(f), None) => Some(base.join(f)),
+        (None, _) => None,
+    };
+    // The obstacles CSV, often by far the largest input, is parsed in chunks by helper threads
+    // (one per further core) while the map and the scores are read here; then this thread helps
+    // with the chunks left. A fault in the map or the scores is still reported first.
+    let csv_job = csv_file
+        .as_deref()
+        .map(|f| CsvJob::open(Source::File(f), f, CSV_CHUNK_BYTES));
+    let (problem, csv_obstacles) = std::thread::scope(|scope| {
+        let job = csv_job.as_ref().and_then(|job| job.as_ref().ok());
+        let count = job.map_or(0, CsvJob::helpers);
+        let helpers: Vec<_> = (0..count)
+            .filter_map(|_| {
+                let job = job?;
+                std::thread::Builder::new()
+                    .name("obstacles_csv".into())
+                    .spawn_scoped(scope, move || job.work())
+                    .ok()
+            })
+            .collect();
+        let problem = problem_without_obstacles(&raw, label, base, form);
+        let chunks = job.map(|job| {
+            let mut chunks = job.work();
+            for h in helpers {
+                chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+            }
+            chunks
+        });
+        (problem, chunks)
+    });
+    let mut problem = problem?;
+    let csv_obstacles = match (csv_job, csv_obstacles) {
+        (Some(job), chunks) => Some(job.and_then(|job| job.finish(chunks.unwrap_or_default()))),
+        (None, _) => None,
+    };
+    problem.obstacles = match csv_obstacles {
+        Some(obstacles) => obstacles?,
+        None => tables
+            .unwrap_or_default()
+            .into_iter()
+            .map(|o| DiscObstacle {
+                radius: o.radius.get(),
+                path: o
+                    .path
+                    .into_iter()
+                    .map(|p| [p.0[0].get(), p.0[1].get()])
+                    .collect(),
+            })
+            .collect(),
+    };
+    problem.validate().map_err(|e| match e {
+        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
+            file: label.to_path_buf(),
+            key,
+            message,
+        },
+        other => other,
+    })?;
+    Ok(problem)
+}
+
+/// Everything of the scenario but its obstacles (not validated yet).
+fn problem_without_obstacles(
+    raw: &RawScenario,
+    label: &Path,
+    base: &Path,
+    form: ConfidenceForm,
+) -> Result<Problem> {
     let invalid = |key: &str, message: String| DiscreteError::Invalid {
         file: label.to_path_buf(),
         key: key.to_string(),
         message,
     };
     let grid = match (&raw.map.file, &raw.map.rows) {
-        (Some(f), None) => Grid::read_movingai(base.join(f))?,
+        (Some(f), None) => Grid::read_movingai(base.join(f)).map_err(|e| match e {
+            // a map that cannot be read at all: say which key named it
+            DiscreteError::Io { file, source } => {
+                invalid("map.file", format!("{}: {source}", file.display()))
+            }
+            other => other,
+        })?,
         (None, Some(rows)) => Grid::from_rows(rows, label).map_err(|e| match e {
             DiscreteError::Parse { line, message, .. } => invalid(
                 "map.rows",
@@ -260,15 +454,7 @@ pub fn parse_scenario(
             ));
         }
     };
-    let obstacles = raw
-        .obstacles
-        .iter()
-        .map(|o| DiscObstacle {
-            radius: o.radius.get(),
-            path: o.path.iter().map(|p| [p[0].get(), p[1].get()]).collect(),
-        })
-        .collect();
-    let problem = Problem {
+    Ok(Problem {
         grid,
         connectivity,
         start,
@@ -283,18 +469,9 @@ pub fn parse_scenario(
             None | Some(RawGoalMode::Arrive) => GoalMode::Arrive,
             Some(RawGoalMode::Stay) => GoalMode::Stay,
         },
-        obstacles,
+        obstacles: Vec::new(),
         form,
-    };
-    problem.validate().map_err(|e| match e {
-        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
-            file: label.to_path_buf(),
-            key,
-            message,
-        },
-        other => other,
-    })?;
-    Ok(problem)
+    })
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {

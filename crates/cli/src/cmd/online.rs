@@ -5,8 +5,8 @@
 //! calibrate; every later sample gets a radius per horizon from what is known at its frame
 //! and is scored against it (`cpnav_conformal::online::replay`).
 
-use super::print_json;
 use super::source::SourceArgs;
+use super::{outln, print_json};
 use crate::cmd::parse_miscoverage;
 use crate::error::CliError;
 use cpnav_conformal::online::{
@@ -53,7 +53,7 @@ pub struct Args {
     /// Samples that only calibrate before scoring starts.
     #[arg(long, default_value_t = 50)]
     warmup: usize,
-    /// Step size: ACI's gamma, ACP's kappa (default 0.05 for aci, 0.1 for acp and gate).
+    /// Step size: ACI's gamma, ACP's kappa (default 0.05; see docs/online.md for the choice).
     #[arg(long)]
     step_size: Option<f64>,
     /// ACP: lambda_1.
@@ -140,7 +140,7 @@ impl Args {
             MethodName::Aci => Method::Aci {
                 step: positive("--step-size", self.step_size.unwrap_or(0.05))?,
             },
-            MethodName::Acp => Method::Acp(acp(self.step_size.unwrap_or(0.1))?),
+            MethodName::Acp => Method::Acp(acp(self.step_size.unwrap_or(0.05))?),
             MethodName::Pid => Method::Pid(PidSettings {
                 lr: self.pid_lr,
                 k_i: self.pid_ki,
@@ -177,7 +177,7 @@ impl Args {
                         permutations: self.permutations,
                         seed: self.seed,
                     },
-                    acp: acp(self.step_size.unwrap_or(0.1))?,
+                    acp: acp(self.step_size.unwrap_or(0.05))?,
                 }
             }
         })
@@ -208,7 +208,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         return print_json(&report);
     }
-    println!(
+    outln!(
         "{} on {}: {} samples, {} scored (warm-up {}), target miscoverage {}",
         report.method,
         args.source.tracks.display(),
@@ -217,9 +217,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.warmup,
         report.miscoverage
     );
-    println!("horizon  realized  mean radius  hindsight  infinite");
+    outln!("horizon  realized  mean radius  hindsight  infinite");
     for h in 0..report.realized.len() {
-        println!(
+        outln!(
             "{:>7}  {:>8.4}  {:>11}  {:>9.4}  {:>8}",
             h + 1,
             report.realized[h],
@@ -229,7 +229,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
     }
     if let Some(j) = report.switched_at {
-        println!("the gate switched to ACP at sample {j}");
+        outln!("the gate switched to ACP at sample {j}");
     }
     Ok(())
 }

@@ -1,10 +1,10 @@
 //! `cpnav plan`: time-aware planning on a grid scenario (paper Sec. 3.1) with space-time A* or
-//! CP-SIPP; the JSON of `shared/interfaces.md`.
+//! CP-SIPP; scenario format and JSON in `docs/discrete.md`.
 
-use super::print_json;
+use super::{outln, print_json};
 use crate::error::CliError;
 use cpnav_conformal::ConfidenceForm;
-use cpnav_discrete::{Planner, load_scenario, plan};
+use cpnav_discrete::{FieldMode, PlanLimits, Planner, load_scenario, plan_with_limits};
 use std::path::PathBuf;
 
 /// The planner to run.
@@ -19,7 +19,7 @@ pub enum PlannerArg {
 /// Arguments of `cpnav plan`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Grid scenario file (TOML), see shared/interfaces.md.
+    /// Grid scenario file (TOML; obstacles inline or from `obstacles_csv`), see docs/discrete.md.
     scenario: PathBuf,
     /// Which planner to run.
     #[arg(long, value_enum)]
@@ -30,46 +30,14 @@ pub struct Args {
     /// Use the paper's confidence count / n instead of count / (n + 1).
     #[arg(long)]
     paper_confidence: bool,
-}
-
-#[derive(serde::Serialize)]
-struct Step {
-    x: usize,
-    y: usize,
-    t: usize,
-    confidence: f64,
-    level: Option<f64>,
-}
-
-#[derive(serde::Serialize)]
-struct Stats {
-    expanded: u64,
-    generated: u64,
-    field_ms: f64,
-    search_ms: f64,
-    searches: usize,
-    field_stamped: u64,
-    field_runs: usize,
-}
-
-#[derive(serde::Serialize)]
-struct Output {
-    status: &'static str,
-    planner: &'static str,
-    objective: &'static str,
-    min_confidence: f64,
-    arrival_time: Option<usize>,
-    cost: Option<f64>,
-    path: Option<Vec<Step>>,
-    lowest_confidence: Option<f64>,
-    violation_bound: Option<f64>,
-    stats: Stats,
-}
-
-impl From<cpnav_discrete::DiscreteError> for CliError {
-    fn from(e: cpnav_discrete::DiscreteError) -> Self {
-        CliError::Input(e.to_string())
-    }
+    /// The most search states one search may store before it gives up with exit 2 (the
+    /// memory budget, about 100 bytes a state; see docs/limits.md).
+    #[arg(long, default_value_t = cpnav_discrete::DEFAULT_MAX_STATES)]
+    max_states: usize,
+    /// Report `field_ms` and `search_ms` as null, so that equal inputs give byte-identical
+    /// output (the timings are the only part that varies between runs).
+    #[arg(long)]
+    no_timings: bool,
 }
 
 /// Runs the command.
@@ -84,56 +52,40 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerArg::StAstar => Planner::SpaceTimeAStar,
         PlannerArg::CpSipp => Planner::CpSipp,
     };
-    let out = plan(&problem, planner)?;
-    let report = out.report.as_ref();
-    let output = Output {
-        status: if report.is_some() { "found" } else { "no_path" },
-        planner: planner.name(),
-        objective: match planner {
-            Planner::SpaceTimeAStar => "cost",
-            Planner::CpSipp => "arrival_time",
-        },
-        min_confidence: out.min_confidence,
-        arrival_time: report.map(|r| r.steps.len() - 1),
-        cost: report.map(|r| r.cost),
-        path: report.map(|r| {
-            r.steps
-                .iter()
-                .map(|s| Step {
-                    x: s.x,
-                    y: s.y,
-                    t: s.t,
-                    confidence: s.confidence,
-                    level: s.level,
-                })
-                .collect()
-        }),
-        lowest_confidence: report.map(|r| r.lowest_confidence),
-        violation_bound: report.map(|r| r.violation_bound),
-        stats: Stats {
-            expanded: out.expanded,
-            generated: out.generated,
-            field_ms: out.field_ms,
-            search_ms: out.search_ms,
-            searches: out.searches,
-            field_stamped: out.field_stamped,
-            field_runs: out.field_runs,
-        },
+    if args.max_states == 0 || args.max_states >= u32::MAX as usize {
+        return Err(CliError::input(format!(
+            "--max-states {}: must be in 1..{}",
+            args.max_states,
+            u32::MAX
+        )));
+    }
+    let limits = PlanLimits {
+        max_states: args.max_states,
     };
+    let out = plan_with_limits(&problem, planner, FieldMode::Lazy, limits)?;
+    let report = out.report.as_ref();
     if let Some(fault) = report.and_then(|r| r.fault.as_ref()) {
         return Err(CliError::Other(anyhow::anyhow!(
             "internal error: the plan fails its own check: {fault}"
         )));
     }
     if args.json {
-        return print_json(&output);
+        // the JSON is cpnav-discrete's, so the Python bindings print the same object
+        let mut json = serde_json::to_value(&out).map_err(|e| CliError::Other(e.into()))?;
+        if args.no_timings {
+            json["stats"]["field_ms"] = serde_json::Value::Null;
+            json["stats"]["search_ms"] = serde_json::Value::Null;
+        }
+        return print_json(&json);
     }
-    println!(
+    outln!(
         "{}: {} (min_confidence {})",
-        output.planner, output.status, output.min_confidence
+        planner.name(),
+        if report.is_some() { "found" } else { "no_path" },
+        out.min_confidence
     );
     if let Some(r) = report {
-        println!(
+        outln!(
             "arrival time {}, cost {:.6}, lowest confidence {:.6}, violation bound {:.6}",
             r.steps.len() - 1,
             r.cost,
@@ -145,11 +97,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .iter()
             .map(|s| format!("({},{})", s.x, s.y))
             .collect();
-        println!("path: {}", cells.join(" "));
+        outln!("path: {}", cells.join(" "));
     }
-    println!(
-        "expanded {}, generated {}, field {:.3} ms, search {:.3} ms",
-        out.expanded, out.generated, out.field_ms, out.search_ms
-    );
+    if args.no_timings {
+        outln!("expanded {}, generated {}", out.expanded, out.generated);
+    } else {
+        outln!(
+            "expanded {}, generated {}, field {:.3} ms, search {:.3} ms",
+            out.expanded,
+            out.generated,
+            out.field_ms,
+            out.search_ms
+        );
+    }
     Ok(())
 }
