@@ -3,6 +3,7 @@
 mod ci;
 mod coverage;
 mod crossing_eval;
+mod crowd;
 mod meta;
 mod online_report;
 mod repro;
@@ -45,6 +46,8 @@ enum Task {
     OnlineReport(online_report::Args),
     /// ADE/FDE table, split-CP coverage within and across scenes, inference time.
     PredictReport(predict_report::Args),
+    /// Crowd navigation on ETH/UCY (ECP-MPC's protocol): tables and animations, results/crowd/.
+    Crowd(crowd::Args),
 }
 
 /// Runs `cargo` with `args`, failing on a non-zero exit.
@@ -72,5 +75,6 @@ fn main() -> Result<()> {
         Task::TrainPredictor(args) => train_predictor::run(args),
         Task::PredictReport(args) => predict_report::run(args),
         Task::OnlineReport(args) => online_report::run(args),
+        Task::Crowd(args) => crowd::run(args),
     }
 }

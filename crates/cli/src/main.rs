@@ -42,6 +42,8 @@ enum Command {
     PredictEval(cmd::predict_eval::Args),
     /// Online conformal prediction (split, ACI, ACP, PID, gate) on a real stream, in time order.
     Online(cmd::online::Args),
+    /// One run of the crowd-navigation protocol on real ETH/UCY pedestrians.
+    Crowd(cmd::crowd::Args),
 }
 
 fn run(cli: Cli) -> Result<(), CliError> {
@@ -55,6 +57,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Coverage(args) => cmd::coverage::run(args),
         Command::PredictEval(args) => cmd::predict_eval::run(args),
         Command::Online(args) => cmd::online::run(args),
+        Command::Crowd(args) => cmd::crowd::run(args),
     }
 }
 

@@ -7,6 +7,7 @@
 //!
 //! Scenes (grids with inflated obstacles, RRT trees) are drawn by the xtask figure tasks with
 //! plotters directly; [`Format`] is the output format chosen by the file extension.
+//! [`crowd`] animates a robot crossing a crowd as a GIF ([`crowd_animation`]).
 //!
 //! ```no_run
 //! use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
@@ -17,6 +18,10 @@
 //! cpnav_viz::quantile_table_figure(&table, 0.4, "quantiles.png", "ETH, constant velocity")?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+
+pub mod crowd;
+
+pub use crowd::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
 
 use cpnav_conformal::QuantileTable;
 use plotters::prelude::*;

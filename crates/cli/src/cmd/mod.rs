@@ -3,6 +3,7 @@
 pub mod acp;
 pub mod calibrate;
 pub mod coverage;
+pub mod crowd;
 pub mod gate;
 pub mod online;
 pub mod plan;

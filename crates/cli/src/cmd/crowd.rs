@@ -1,0 +1,275 @@
+//! `cpnav crowd`: one run of the crowd-navigation protocol (ECP-MPC's, on ETH/UCY) with
+//! ACP-RRT, the baseline RRT or receding-horizon CP-SIPP (`cpnav_crowd::run_crowd`; the
+//! protocol and the JSON: `docs/crowd.md`).
+
+use super::source::predictor_name;
+use super::{outln, parse_miscoverage, print_json};
+use crate::error::{CliError, predictor_error};
+use cpnav_conformal::online::{Method, PidSettings};
+use cpnav_crowd::{
+    Crowd, CrowdError, CrowdPlanner, CrowdSettings, DEFAULT_ACP_STEP, RobotModel, SceneSpec,
+    acp_settings, gate_method, run_crowd,
+};
+use cpnav_predict::{ExternalPredictions, PredictionSource, Scene};
+use std::path::PathBuf;
+
+/// The scenes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneName {
+    /// ETH (`biwi_eth.txt`).
+    Eth,
+    /// HOTEL (`biwi_hotel.txt`).
+    Hotel,
+    /// UNIV (`students003.txt`).
+    Univ,
+    /// ZARA1 (`crowds_zara01.txt`).
+    Zara1,
+    /// ZARA2 (`crowds_zara02.txt`).
+    Zara2,
+}
+
+impl SceneName {
+    fn scene(self) -> Scene {
+        match self {
+            SceneName::Eth => Scene::Eth,
+            SceneName::Hotel => Scene::Hotel,
+            SceneName::Univ => Scene::Univ,
+            SceneName::Zara1 => Scene::Zara1,
+            SceneName::Zara2 => Scene::Zara2,
+        }
+    }
+}
+
+/// The planners.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlannerName {
+    /// ACP-RRT: motions checked against the conformally inflated forecasts.
+    AcpRrt,
+    /// The baseline RRT: raw forecasts, the conformal margin checked after planning.
+    Rrt,
+    /// Receding-horizon CP-SIPP on the rasterised scene, confidence from the online layer.
+    CpSipp,
+}
+
+/// The online conformal methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodName {
+    /// The paper's calibration-free ACP (lambda times the crowd's running base).
+    Acp,
+    /// Split conformal on the warm-up's scores until the exchangeability gate rejects, then ACP.
+    Gate,
+    /// Split conformal on the warm-up's scores throughout.
+    Split,
+    /// Gibbs and Candes' adaptive conformal inference.
+    Aci,
+    /// Conformal PID control (quantile tracking with an integrator).
+    Pid,
+}
+
+/// Arguments of `cpnav crowd`.
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["predictor", "predictions"])))]
+pub struct Args {
+    /// The scene.
+    #[arg(long, value_enum)]
+    scene: SceneName,
+    /// The planner.
+    #[arg(long, value_enum)]
+    planner: PlannerName,
+    /// Predictor: `cv`, `linear`, `lstm` (the shipped model trained without the scene) or
+    /// `lstm:MODEL` (a safetensors file).
+    #[arg(long)]
+    predictor: Option<String>,
+    /// Predictions CSV `frame,ped,horizon,x,y` (e.g. the Trajectron++ predictions on ETH)
+    /// instead of a predictor; a pedestrian it lacks is predicted by constant velocity.
+    #[arg(long)]
+    predictions: Option<PathBuf>,
+    /// Sample index the run starts at (the protocol's are 100, 200, 300; UNIV: 100).
+    #[arg(long, default_value_t = 100)]
+    start_index: usize,
+    /// Target miscoverage A in (0, 1) of every horizon's region, read exactly from its text.
+    #[arg(long, default_value = "0.1")]
+    miscoverage: String,
+    /// Seed of the RRT's sampling and the gate's permutations.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Write the run as an MCAP log (not yet supported: exits 2).
+    #[arg(long)]
+    mcap: Option<PathBuf>,
+    /// The labelled holonomic variant (0.8 m/s in any direction) instead of the unicycle.
+    #[arg(long)]
+    holonomic: bool,
+    /// The online conformal method.
+    #[arg(long, value_enum, default_value_t = MethodName::Acp)]
+    method: MethodName,
+    /// Step size: ACP's kappa (also after the gate's switch), ACI's gamma.
+    #[arg(long, default_value_t = DEFAULT_ACP_STEP)]
+    step_size: f64,
+    /// RRT iterations per replan.
+    #[arg(long, default_value_t = 1000)]
+    iterations: usize,
+    /// ACP-RRT: the time depth (steps) a partial branch should reach.
+    #[arg(long, default_value_t = 3.0)]
+    commit: f64,
+    /// CP-SIPP: the grid's cell side in metres (default: a diagonal move per step is 0.8 m/s).
+    #[arg(long)]
+    cell: Option<f64>,
+    /// A step cap below the scene's (100; UNIV 300).
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// Leave the per-step log out of the JSON.
+    #[arg(long)]
+    no_log: bool,
+    /// Keep every step's forecasts in the log.
+    #[arg(long)]
+    log_predictions: bool,
+}
+
+/// The one mapping of a crowd run's errors (exit 2 for bad input, 1 otherwise); `predictor`
+/// is the `--predictor` text (`None` with `--predictions`).
+fn crowd_error(e: CrowdError, predictor: Option<&str>, tracks: &std::path::Path) -> CliError {
+    match e {
+        CrowdError::Predict(p) => predictor_error(p, predictor, tracks),
+        CrowdError::Conformal(c) => c.into(),
+        CrowdError::Sampling(s) => s.into(),
+        CrowdError::Discrete(d) => d.into(),
+        CrowdError::StartPastData { .. } => CliError::input(format!("--start-index: {e}")),
+        e @ CrowdError::BadParameter { .. } => CliError::input(e),
+    }
+}
+
+impl Args {
+    fn method(&self) -> Result<Method, CliError> {
+        let step = self.step_size;
+        if !(step.is_finite() && step > 0.0) {
+            return Err(CliError::input(format!(
+                "--step-size {step}: must be finite and > 0"
+            )));
+        }
+        Ok(match self.method {
+            MethodName::Acp => Method::Acp(acp_settings(step)),
+            MethodName::Gate => gate_method(step, self.seed),
+            MethodName::Split => Method::Split,
+            MethodName::Aci => Method::Aci { step },
+            MethodName::Pid => Method::Pid(PidSettings::default()),
+        })
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Result<(), CliError> {
+    if let Some(path) = &args.mcap {
+        return Err(CliError::input(format!(
+            "--mcap {}: MCAP output is not yet supported by cpnav crowd",
+            path.display()
+        )));
+    }
+    let miscoverage = parse_miscoverage("--miscoverage", &args.miscoverage)?;
+    let method = args.method()?;
+    if !(args.commit.is_finite() && args.commit >= 0.0) {
+        return Err(CliError::input(format!(
+            "--commit {}: must be finite and >= 0",
+            args.commit
+        )));
+    }
+    if args.iterations == 0 {
+        return Err(CliError::input("--iterations 0: must be >= 1"));
+    }
+    if args.max_steps == Some(0) {
+        return Err(CliError::input("--max-steps 0: must be >= 1"));
+    }
+    let scene = args.scene.scene();
+    let spec = SceneSpec::of(scene);
+    let tracks = spec.tracks_path();
+    let crowd = Crowd::load(spec).map_err(|e| crowd_error(e, None, &tracks))?;
+    let (model, external, label) = match (&args.predictor, &args.predictions) {
+        (Some(name), _) => {
+            let parsed = predictor_name(name)?;
+            let model = parsed
+                .build_for_scene(scene)
+                .map_err(|e| CliError::input(format!("--predictor {name}: {e}")))?;
+            (Some(model), None, name.clone())
+        }
+        (None, Some(file)) => {
+            let ext = ExternalPredictions::read(file)
+                .map_err(|e| CliError::from(e).context("--predictions"))?;
+            (None, Some(ext), format!("predictions:{}", file.display()))
+        }
+        (None, None) => return Err(CliError::input("--predictor or --predictions is needed")),
+    };
+    let source = match (&model, &external) {
+        (Some(m), _) => PredictionSource::Model {
+            predictor: m.as_ref(),
+            observe: cpnav_crowd::protocol::OBSERVE,
+        },
+        (None, Some(e)) => PredictionSource::External(e),
+        (None, None) => return Err(CliError::input("--predictor or --predictions is needed")),
+    };
+    let planner = match args.planner {
+        PlannerName::AcpRrt => CrowdPlanner::AcpRrt,
+        PlannerName::Rrt => CrowdPlanner::Rrt,
+        PlannerName::CpSipp => CrowdPlanner::CpSipp,
+    };
+    let mut settings = CrowdSettings::new(planner, miscoverage, &label);
+    settings.method = method;
+    settings.seed = args.seed;
+    settings.robot = if args.holonomic {
+        RobotModel::Holonomic
+    } else {
+        RobotModel::Unicycle
+    };
+    settings.options.iterations = args.iterations;
+    settings.options.rrt.commit = args.commit;
+    if let Some(cell) = args.cell {
+        if !(cell.is_finite() && cell > 0.0) {
+            return Err(CliError::input(format!(
+                "--cell {cell}: must be finite and > 0"
+            )));
+        }
+        settings.options.cell = cell;
+    }
+    settings.max_steps = args.max_steps;
+    settings.record_predictions = args.log_predictions;
+    eprintln!(
+        "cpnav crowd: {} from sample {} (frame {}), planner {}, predictor {}, {} robot, method {}",
+        scene,
+        args.start_index,
+        spec.frame_at(args.start_index, 0),
+        planner.name(),
+        label,
+        settings.robot.name(),
+        settings.method.name()
+    );
+    let mut report = run_crowd(&crowd, args.start_index, source, &settings)
+        .map_err(|e| crowd_error(e, args.predictor.as_deref(), &tracks))?;
+    if args.no_log {
+        report.log.clear();
+    }
+    if args.json {
+        return print_json(&report);
+    }
+    let m = &report.miscoverage;
+    outln!(
+        "{} {} from sample {}: reached = {}, exit time = {} steps, collision ratio = {:.3} (along the motion {:.3}), infeasible ratio = {:.3}",
+        report.scene,
+        report.planner,
+        report.start_index,
+        report.reached,
+        report.exit_time,
+        report.collision_ratio,
+        report.motion_collision_ratio,
+        report.infeasible_ratio
+    );
+    outln!(
+        "miscoverage: target {}, realised {} over {} scored regions; degraded steps {}, warm-up collisions {}",
+        m.target,
+        m.realized.map_or("-".to_string(), |x| format!("{x:.3}")),
+        m.issued.scored.iter().sum::<usize>(),
+        report.degraded_steps,
+        report.warmup_collision_steps
+    );
+    Ok(())
+}

@@ -1,0 +1,175 @@
+//! What a crowd run reports: the protocol's metrics, their parts, and the step log they can
+//! be recounted from.
+//!
+//! ```text
+//! steps            n: steps executed, until the robot is within 0.6 m of the goal or the cap
+//! exit_time        n (the cap when the goal is never reached)
+//! collision_ratio  #{k in 1..=n : |x_k - p_i(frame_k)| < 0.4 + 1/sqrt 2 for some i} / n
+//! infeasible_ratio #{planning steps without a plan at the full conformal margin} / #{planning steps}
+//! miscoverage      #{(t, h) : R_t(h) > u_t(h)} / #{scored (t, h)} over the regions used (u_t(h) kept by the plan)
+//! ```
+//!
+//! Step `k` moves the robot from `x_{k-1}` (at frame `f_{k-1}`) to `x_k` (at frame `f_k`); the
+//! first 15 are the warm-up (standing still, no plan). A planning step is *infeasible* when its
+//! guarantee is not a full one: degraded, escape or stuck for ACP-RRT and CP-SIPP, a failed
+//! post-hoc check (or no motion) for the baseline RRT. The protocol's collision is checked at
+//! the step's end; `motion_collision_steps` also checks the executed motion in between (20
+//! samples, pedestrians on straight lines between frames).
+
+use crate::conformal::MiscoverageReport;
+use crate::crowd::{Forecast, ForecastCounts};
+use crate::protocol::Pose;
+use crate::robot::Command;
+use cpnav_conformal::Point2;
+use cpnav_conformal::online::Method;
+use cpnav_sampling::{Guarantee, GuaranteeCounts};
+
+/// One step of a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdStep {
+    /// `k`, 1-based: the step that ends at `pose`.
+    pub step: usize,
+    /// The time the step was planned at, `t = k - 1`.
+    pub t: i64,
+    /// The frame id of `pose`, `f_k`.
+    pub frame: i64,
+    /// The robot at the step's end, `x_k`.
+    pub pose: Pose,
+    /// The command executed.
+    pub command: Command,
+    /// The plan's guarantee (`None` in the warm-up).
+    pub guarantee: Option<Guarantee>,
+    /// Whether the plan kept the full conformal margin (`None` in the warm-up).
+    pub feasible: Option<bool>,
+    /// Radii issued at `t`, `[h - 1]` (empty in the warm-up); `null` is infinite.
+    pub radii: Vec<f64>,
+    /// Radii planned with (issued times the fallback scale; 0 for the baseline and escape).
+    pub used: Vec<f64>,
+    /// The scores `R_t(h)` of the prediction made at `t`, once known (`null`: no predicted
+    /// pedestrian was present at `t + h`); empty in the warm-up.
+    pub scores: Vec<Option<f64>>,
+    /// The plan's positions at `t, t + 1, ..., t + H` (empty in the warm-up).
+    pub plan: Vec<Point2>,
+    /// CP-SIPP: the certified horizon `h*`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certified_horizon: Option<usize>,
+    /// Pedestrians present at `f_k`.
+    pub pedestrians: usize,
+    /// `min_i |x_k - p_i(f_k)| - (0.4 + 1/sqrt 2)` (m; `+inf`, written `null`, with nobody).
+    pub clearance: f64,
+    /// The protocol's collision: `clearance < 0`.
+    pub collision: bool,
+    /// The smallest clearance along the executed motion.
+    pub motion_clearance: f64,
+    /// A collision anywhere along the motion.
+    pub motion_collision: bool,
+    /// The forecasts made at `t` (with `record_predictions`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predictions: Option<Vec<Forecast>>,
+}
+
+/// Everything a crowd run reports (`cpnav crowd --json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdReport {
+    /// The scene (`eth`, `hotel`, `univ`, `zara1`, `zara2`).
+    pub scene: &'static str,
+    /// The planner (`acp-rrt`, `rrt`, `cp-sipp`).
+    pub planner: &'static str,
+    /// The start sample index.
+    pub start_index: usize,
+    /// Steps executed `n`.
+    pub steps: usize,
+    /// Whether the robot came within 0.6 m of the goal.
+    pub reached: bool,
+    /// Steps until the goal was reached, the cap if never.
+    pub exit_time: usize,
+    /// Steps in collision / steps.
+    pub collision_ratio: f64,
+    /// Infeasible planning steps / planning steps (0 with none).
+    pub infeasible_ratio: f64,
+    /// Target and realised miscoverage of the conformal regions.
+    pub miscoverage: MiscoverageReport,
+    /// Planning steps run by the degraded-operation policy (shrunk radii, escape, stuck).
+    pub degraded_steps: usize,
+    /// `unicycle` (the protocol's robot) or `holonomic` (the labelled variant).
+    pub robot: &'static str,
+    /// The predictions' source (`cv`, `lstm`, `predictions:FILE`, ...).
+    pub predictor: String,
+    /// The online conformal method and its parameters.
+    pub method: Method,
+    /// The seed.
+    pub seed: u64,
+    /// The step cap.
+    pub max_steps: usize,
+    /// Warm-up steps (standing still).
+    pub warmup_steps: usize,
+    /// Steps at which the planner ran.
+    pub planning_steps: usize,
+    /// Of those, infeasible.
+    pub infeasible_steps: usize,
+    /// Steps in collision (the protocol's definition).
+    pub collision_steps: usize,
+    /// Of those, in the warm-up (the robot standing at its start).
+    pub warmup_collision_steps: usize,
+    /// Steps with a collision anywhere along the executed motion.
+    pub motion_collision_steps: usize,
+    /// `motion_collision_steps / steps`.
+    pub motion_collision_ratio: f64,
+    /// The smallest clearance at a step's end over the run (m; `null` if nobody was near).
+    pub min_clearance: f64,
+    /// Length of the executed path (m).
+    pub path_length: f64,
+    /// Planning steps by guarantee.
+    pub guarantees: GuaranteeCounts,
+    /// CP-SIPP: planning steps without a plan certified over the whole horizon / planning
+    /// steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub full_horizon_infeasible_ratio: Option<f64>,
+    /// CP-SIPP: the mean certified horizon `h*` over the planning steps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_certified_horizon: Option<f64>,
+    /// Method `gate`: the step at whose observation the gate rejected exchangeability.
+    pub gate_switched_at: Option<i64>,
+    /// Forecasts by kind (fallbacks counted).
+    pub forecasts: ForecastCounts,
+    /// The first and last frame ids of the run (`f_0`, `f_n`).
+    pub frames: [i64; 2],
+    /// The robot's last pose.
+    pub final_pose: Pose,
+    /// The step log.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub log: Vec<CrowdStep>,
+}
+
+/// Counts the guarantees of the planning steps of a log.
+pub(crate) fn guarantee_counts(log: &[CrowdStep]) -> GuaranteeCounts {
+    let mut c = GuaranteeCounts::default();
+    for g in log.iter().filter_map(|s| s.guarantee) {
+        match g {
+            Guarantee::Full => c.full += 1,
+            Guarantee::Wait => c.wait += 1,
+            Guarantee::Degraded { .. } => c.degraded += 1,
+            Guarantee::Escape => c.escape += 1,
+            Guarantee::Stuck => c.stuck += 1,
+            Guarantee::Posthoc { passed: true } => c.posthoc_passed += 1,
+            Guarantee::Posthoc { passed: false } => c.posthoc_failed += 1,
+        }
+    }
+    c
+}
+
+/// Whether a step's guarantee keeps the full conformal margin.
+pub fn is_feasible(g: Guarantee) -> bool {
+    matches!(
+        g,
+        Guarantee::Full | Guarantee::Wait | Guarantee::Posthoc { passed: true }
+    )
+}
+
+/// Whether a step ran the degraded-operation policy.
+pub fn is_degraded(g: Guarantee) -> bool {
+    matches!(
+        g,
+        Guarantee::Degraded { .. } | Guarantee::Escape | Guarantee::Stuck
+    )
+}

@@ -1,0 +1,379 @@
+//! One run of the protocol:
+//!
+//! ```text
+//! x_0 = the scene's start pose; for t = 0, 1, ... while t < cap:
+//!     observe the pedestrians at frame f_t: score every earlier prediction that targets t,
+//!         feed the scores back to the online layer
+//!     forecast every present pedestrian over 1..=12
+//!     t < 15 (warm-up): stand still; the prediction only calibrates
+//!     else: issue r_t(1..=12); plan (ACP-RRT, RRT or CP-SIPP); execute one step of 0.4 s
+//!           towards the plan's position one step ahead (unicycle or holonomic)
+//!     step k = t + 1: collisions against the true pedestrians at f_{t+1}; stop within 0.6 m
+//! then score the issued regions whose truth comes after the end, from the tracks
+//! ```
+
+use crate::conformal::{CrowdConformal, Scored};
+use crate::crowd::{Crowd, ForecastCounts};
+use crate::error::{CrowdError, Result};
+use crate::planner::{CrowdPlanner, PlannerOptions, StepPlanner};
+use crate::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS};
+use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_feasible};
+use crate::robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle};
+use cpnav_conformal::online::{AcpBase, AcpSettings, GateSettings, Method};
+use cpnav_conformal::{Miscoverage, Point2};
+use cpnav_predict::PredictionSource;
+
+/// Samples of the executed motion checked for collisions between two frames.
+pub const MOTION_SAMPLES: usize = 20;
+
+/// Settings of a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdSettings {
+    /// The planner.
+    pub planner: CrowdPlanner,
+    /// The robot.
+    pub robot: RobotModel,
+    /// The target miscoverage `a` of every horizon's region.
+    pub miscoverage: Miscoverage,
+    /// The online conformal method.
+    pub method: Method,
+    /// Seed of the RRT's sampling (and of the gate's permutations, through `method`).
+    pub seed: u64,
+    /// The planners' settings.
+    pub options: PlannerOptions,
+    /// A step cap below the scene's (short runs, tests).
+    pub max_steps: Option<usize>,
+    /// Keep every step's forecasts in the log.
+    pub record_predictions: bool,
+    /// The predictions' source as reported (`cv`, `lstm`, `predictions:FILE`).
+    pub predictor_label: String,
+    /// Unicycle: the plan position the robot heads for, in steps ahead (it drives as far as
+    /// the plan's first step).
+    pub lookahead: usize,
+}
+
+/// ACP's default step for the crowd (measured in `docs/crowd.md`).
+pub const DEFAULT_ACP_STEP: f64 = 0.3;
+
+/// ACP with the crowd's external base (see [`crate::CrowdConformal`]) and step `step`,
+/// `lambda_1 = 1` clipped to `[0.01, 100]`.
+pub fn acp_settings(step: f64) -> AcpSettings {
+    AcpSettings {
+        step,
+        lambda0: 1.0,
+        lambda_min: 0.01,
+        lambda_max: 100.0,
+        base: AcpBase::External,
+    }
+}
+
+/// The default online method: the paper's calibration-free ACP, [`acp_settings`] with step
+/// [`DEFAULT_ACP_STEP`]. (The gated pipeline is [`gate_method`]; `docs/crowd.md` says why it is
+/// not the default with a 15-step warm-up.)
+pub fn default_method() -> Method {
+    Method::Acp(acp_settings(DEFAULT_ACP_STEP))
+}
+
+/// The paper's gated pipeline for the crowd: split conformal on the warm-up's scores until the
+/// block-permutation KS gate (horizon 1, batches of 15 newly known scores, blocks of 3, level
+/// 0.05 spent as `0.05 / 2^k` on batch `k`) rejects, then ACP ([`acp_settings`] with
+/// `acp_step`, learning in the shadow from the start).
+pub fn gate_method(acp_step: f64, seed: u64) -> Method {
+    Method::Gate {
+        gate: GateSettings {
+            horizon: 1,
+            window: WARMUP_STEPS,
+            level: 0.05,
+            block: Some(3),
+            permutations: 999,
+            seed,
+        },
+        acp: acp_settings(acp_step),
+    }
+}
+
+impl CrowdSettings {
+    /// The defaults: the unicycle, [`default_method`], [`PlannerOptions::default`], seed 0.
+    pub fn new(planner: CrowdPlanner, miscoverage: Miscoverage, predictor_label: &str) -> Self {
+        CrowdSettings {
+            planner,
+            robot: RobotModel::Unicycle,
+            miscoverage,
+            method: default_method(),
+            seed: 0,
+            options: PlannerOptions::default(),
+            max_steps: None,
+            record_predictions: false,
+            predictor_label: predictor_label.to_string(),
+            lookahead: 1,
+        }
+    }
+}
+
+/// The clearance `min_i |x - p_i| - (0.4 + 1/sqrt 2)` (`+inf` with nobody).
+fn clearance(x: Point2, peds: &[(i64, Point2)]) -> f64 {
+    peds.iter()
+        .map(|(_, p)| (x[0] - p[0]).hypot(x[1] - p[1]))
+        .fold(f64::INFINITY, f64::min)
+        - COLLISION_DISTANCE
+}
+
+/// The smallest clearance along a step: the robot at `MOTION_SAMPLES + 1` instants, each
+/// pedestrian present at both frames on a straight line, one present at only one frame at
+/// that end.
+fn motion_clearance(
+    robot_at: impl Fn(f64) -> Point2,
+    before: &[(i64, Point2)],
+    after: &[(i64, Point2)],
+) -> f64 {
+    let mut m = f64::INFINITY;
+    for i in 0..=MOTION_SAMPLES {
+        let s = i as f64 / MOTION_SAMPLES as f64;
+        let x = robot_at(s);
+        for &(ped, a) in before {
+            let q = match after.iter().find(|(id, _)| *id == ped) {
+                Some(&(_, b)) => [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])],
+                None if i == 0 => a,
+                None => continue,
+            };
+            m = m.min((x[0] - q[0]).hypot(x[1] - q[1]));
+        }
+        if i == MOTION_SAMPLES {
+            for &(ped, b) in after {
+                if !before.iter().any(|(id, _)| *id == ped) {
+                    m = m.min((x[0] - b[0]).hypot(x[1] - b[1]));
+                }
+            }
+        }
+    }
+    m - COLLISION_DISTANCE
+}
+
+/// Runs the protocol once from sample index `start_index` of `crowd`'s scene (see the module
+/// docs).
+///
+/// # Errors
+/// [`CrowdError::StartPastData`] for a start after the tracks' last frame; bad settings
+/// (method parameters, cell size, a step cap of 0); a predictor's failure.
+pub fn run_crowd(
+    crowd: &Crowd,
+    start_index: usize,
+    source: PredictionSource<'_>,
+    settings: &CrowdSettings,
+) -> Result<CrowdReport> {
+    let spec = *crowd.spec();
+    let first = spec.frame_at(start_index, 0);
+    if first > crowd.last_frame() {
+        return Err(CrowdError::StartPastData {
+            file: spec.tracks_path(),
+            start_index,
+            frame: first,
+            last: crowd.last_frame(),
+        });
+    }
+    let cap = settings.max_steps.unwrap_or(spec.max_steps);
+    if cap == 0 {
+        return Err(CrowdError::bad("max-steps", 0, "must be >= 1"));
+    }
+    let a = settings.miscoverage;
+    let mut conformal = CrowdConformal::new(settings.method, a, HORIZON)?;
+    let planner = StepPlanner::new(
+        settings.planner,
+        &settings.options,
+        *crowd.bounds(),
+        spec.start.position(),
+        spec.goal,
+        a.confidence(),
+    )?;
+    let mut rng = cpnav_sampling::rng_from_seed(
+        settings
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(start_index as u64),
+    );
+    let frame = |t: i64| spec.frame_at(start_index, t);
+    let mut pose = spec.start;
+    let mut tracker = Tracker::default();
+    let mut log: Vec<CrowdStep> = Vec::new();
+    let mut counts = ForecastCounts::default();
+    let mut path_length = 0.0;
+    let mut reached = false;
+    let mut t: i64 = 0;
+    let deliver = |log: &mut Vec<CrowdStep>, scored: Vec<Scored>| {
+        for s in scored {
+            if let Some(step) = log.get_mut(s.made_at as usize)
+                && let Some(slot) = step.scores.get_mut(s.h - 1)
+            {
+                *slot = Some(s.score);
+            }
+        }
+    };
+    while (t as usize) < cap {
+        let now = crowd.pedestrians(frame(t));
+        let scored = conformal.observe(t, now)?;
+        deliver(&mut log, scored);
+        let forecasts = crowd.forecast(source, frame(t), HORIZON)?;
+        counts.add(&forecasts);
+        let planning = t as usize >= WARMUP_STEPS;
+        let (plan, issued) = if planning {
+            let issued = conformal.issue(t)?;
+            (
+                Some(planner.plan(pose.position(), &forecasts, &issued, &mut rng)?),
+                issued,
+            )
+        } else {
+            (None, Vec::new())
+        };
+        let recorded = settings.record_predictions.then(|| forecasts.clone());
+        conformal.remember(t, forecasts, plan.as_ref().map(|p| p.used.clone()));
+        // execute one step
+        let start = pose;
+        let (next, command) = match &plan {
+            None => (pose, Command::default()),
+            Some(p) => {
+                let target = p.positions.get(1).copied().unwrap_or(pose.position());
+                match settings.robot {
+                    RobotModel::Holonomic => holonomic_step(pose, target),
+                    RobotModel::Unicycle => {
+                        let ahead = p.positions[1..]
+                            .iter()
+                            .copied()
+                            .find(|q| (q[0] - pose.x).hypot(q[1] - pose.y) > 1e-9);
+                        // aim along the plan `lookahead` steps ahead, as far as its first step
+                        let aim = p.positions[settings.lookahead.clamp(1, p.positions.len() - 1)];
+                        let reach = (target[0] - pose.x).hypot(target[1] - pose.y);
+                        let (ax, ay) = (aim[0] - pose.x, aim[1] - pose.y);
+                        let d = ax.hypot(ay);
+                        let goal_point = if d > 1e-9 {
+                            [pose.x + reach * ax / d, pose.y + reach * ay / d]
+                        } else {
+                            target
+                        };
+                        let c = tracker.command(pose, goal_point, ahead);
+                        (integrate_unicycle(pose, c, STEP_SECONDS), c)
+                    }
+                }
+            }
+        };
+        let robot_at = |s: f64| -> Point2 {
+            match settings.robot {
+                RobotModel::Holonomic => [
+                    start.x + s * (next.x - start.x),
+                    start.y + s * (next.y - start.y),
+                ],
+                RobotModel::Unicycle => {
+                    integrate_unicycle(start, command, s * STEP_SECONDS).position()
+                }
+            }
+        };
+        let after = crowd.pedestrians(frame(t + 1));
+        let end_clearance = clearance(next.position(), after);
+        let along = motion_clearance(robot_at, now, after).min(end_clearance);
+        path_length += (next.x - start.x).hypot(next.y - start.y);
+        pose = next;
+        log.push(CrowdStep {
+            step: t as usize + 1,
+            t,
+            frame: frame(t + 1),
+            pose,
+            command,
+            guarantee: plan.as_ref().map(|p| p.guarantee),
+            feasible: plan.as_ref().map(|p| is_feasible(p.guarantee)),
+            radii: issued,
+            used: plan.as_ref().map_or_else(Vec::new, |p| p.used.clone()),
+            scores: if planning {
+                vec![None; HORIZON]
+            } else {
+                Vec::new()
+            },
+            plan: plan.as_ref().map_or_else(Vec::new, |p| p.positions.clone()),
+            certified_horizon: plan.as_ref().and_then(|p| p.certified),
+            pedestrians: after.len(),
+            clearance: end_clearance,
+            collision: end_clearance < 0.0,
+            motion_clearance: along,
+            motion_collision: along < 0.0,
+            predictions: recorded,
+        });
+        tracing::debug!(
+            scene = spec.scene.name(),
+            t,
+            guarantee = plan.as_ref().map(|p| p.guarantee.label()),
+            clearance = end_clearance,
+            "crowd step"
+        );
+        t += 1;
+        if (pose.x - spec.goal[0]).hypot(pose.y - spec.goal[1]) <= GOAL_TOLERANCE {
+            reached = true;
+            break;
+        }
+    }
+    let steps = t as usize;
+    // score the issued regions whose truth comes after the end (the data exists)
+    for u in t..=t + HORIZON as i64 {
+        let scored = conformal.observe(u, crowd.pedestrians(frame(u)))?;
+        deliver(&mut log, scored);
+    }
+    let planning: Vec<&CrowdStep> = log.iter().filter(|s| s.guarantee.is_some()).collect();
+    let infeasible = planning
+        .iter()
+        .filter(|s| s.feasible == Some(false))
+        .count();
+    let collisions = log.iter().filter(|s| s.collision).count();
+    let motion = log.iter().filter(|s| s.motion_collision).count();
+    let ratio = |x: usize, n: usize| if n == 0 { 0.0 } else { x as f64 / n as f64 };
+    let sipp = settings.planner == CrowdPlanner::CpSipp && !planning.is_empty();
+    let certified: Vec<usize> = planning
+        .iter()
+        .filter_map(|s| s.certified_horizon)
+        .collect();
+    Ok(CrowdReport {
+        scene: spec.scene.name(),
+        planner: settings.planner.name(),
+        start_index,
+        steps,
+        reached,
+        exit_time: steps,
+        collision_ratio: ratio(collisions, steps),
+        infeasible_ratio: ratio(infeasible, planning.len()),
+        miscoverage: conformal.report(),
+        degraded_steps: planning
+            .iter()
+            .filter(|s| s.guarantee.is_some_and(is_degraded))
+            .count(),
+        robot: settings.robot.name(),
+        predictor: settings.predictor_label.clone(),
+        method: settings.method,
+        seed: settings.seed,
+        max_steps: cap,
+        warmup_steps: steps.min(WARMUP_STEPS),
+        planning_steps: planning.len(),
+        infeasible_steps: infeasible,
+        collision_steps: collisions,
+        warmup_collision_steps: log
+            .iter()
+            .filter(|s| s.collision && s.guarantee.is_none())
+            .count(),
+        motion_collision_steps: motion,
+        motion_collision_ratio: ratio(motion, steps),
+        min_clearance: log
+            .iter()
+            .map(|s| s.clearance)
+            .fold(f64::INFINITY, f64::min),
+        path_length,
+        guarantees: guarantee_counts(&log),
+        full_horizon_infeasible_ratio: sipp.then(|| {
+            ratio(
+                certified.iter().filter(|&&h| h < HORIZON).count(),
+                planning.len(),
+            )
+        }),
+        mean_certified_horizon: sipp
+            .then(|| certified.iter().sum::<usize>() as f64 / planning.len() as f64),
+        gate_switched_at: conformal.gate_state().and_then(|g| g.switched_at),
+        forecasts: counts,
+        frames: [first, frame(steps as i64)],
+        final_pose: pose,
+        log,
+    })
+}

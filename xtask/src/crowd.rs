@@ -1,0 +1,396 @@
+//! `cargo xtask crowd`: the crowd-navigation benchmark (ECP-MPC's protocol on ETH/UCY) for
+//! every scene, start, planner and predictor, written to `results/crowd/`:
+//!
+//! - `table.md`: per scene and the mean over scenes, beside the published figures;
+//! - `metrics.json`: the same with every run's summary, the parameters, units, git revision,
+//!   host, seed and wall time;
+//! - `gif/PREDICTOR-SCENE-PLANNER-START.gif`: one animation per run (`--no-gifs` to skip).
+//!
+//! Defaults: the LSTM and constant velocity on all five scenes, the Trajectron++ predictions on
+//! ETH (the only scene they exist for), ACP-RRT, the baseline RRT and CP-SIPP, the unicycle.
+
+use crate::meta::{Meta, workspace_root};
+use anyhow::{Context, Result, anyhow, bail};
+use cpnav_conformal::Miscoverage;
+use cpnav_crowd::protocol::{
+    GOAL_TOLERANCE, HORIZON, OBSERVE, PEDESTRIAN_RADIUS, ROBOT_RADIUS, STEP_SECONDS,
+};
+use cpnav_crowd::summary::{RunSummary, TableRow, table};
+use cpnav_crowd::{
+    Crowd, CrowdPlanner, CrowdReport, CrowdSettings, RobotModel, SceneSpec, gate_method, run_crowd,
+};
+use cpnav_predict::{ExternalPredictions, PredictionSource, Predictor, Scene};
+use cpnav_viz::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The predictors of the benchmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PredictorArg {
+    /// Constant velocity.
+    Cv,
+    /// The shipped Seq2Seq LSTM trained without the scene.
+    Lstm,
+    /// The Trajectron++ predictions (ETH only).
+    Trajectron,
+}
+
+impl PredictorArg {
+    fn name(self) -> &'static str {
+        match self {
+            PredictorArg::Cv => "cv",
+            PredictorArg::Lstm => "lstm",
+            PredictorArg::Trajectron => "trajectron",
+        }
+    }
+}
+
+/// Options of the task.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenes (default: all five).
+    #[arg(long, value_delimiter = ',')]
+    scene: Vec<String>,
+    /// Predictors (default: cv and lstm on every scene, trajectron on ETH).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    predictor: Vec<PredictorArg>,
+    /// Target miscoverage.
+    #[arg(long, default_value = "0.1")]
+    miscoverage: String,
+    /// The labelled holonomic variant instead of the unicycle.
+    #[arg(long)]
+    holonomic: bool,
+    /// The gated pipeline (split until the gate rejects, then ACP) instead of ACP.
+    #[arg(long)]
+    gate: bool,
+    /// Seed of the RRTs (and the gate).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Skip the animations.
+    #[arg(long)]
+    no_gifs: bool,
+    /// Worker threads (the machine has 2 cores).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Output folder.
+    #[arg(long, default_value = "results/crowd")]
+    out: PathBuf,
+}
+
+/// The published controllers on this machine class (mean over the 3 runs of a scene; ranges
+/// over scenes), from the issue that introduced the benchmark.
+const PUBLISHED: &str =
+    "| controller (target) | collision ratio | exit time | infeasible ratio | miscoverage |
+|---|---|---|---|---|
+| ACI-MPC (0.2) | 0.09-0.28 | 79-91 | 0.36-0.50 | 0.207-0.216 |
+| ECP-MPC (0.1) | 0.04-0.10 | 42-65 | 0.08-0.24 | 0.095-0.120 |
+";
+
+struct Job {
+    predictor: PredictorArg,
+    scene: Scene,
+    planner: CrowdPlanner,
+    start: usize,
+}
+
+fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
+    let spec = crowd.spec();
+    let mut pose = spec.start;
+    let mut trail = vec![pose.position()];
+    let mut collision = false;
+    let mut frames = Vec::with_capacity(report.log.len() + 1);
+    for s in &report.log {
+        let frame = s.frame - cpnav_crowd::protocol::FRAMES_PER_STEP;
+        let forecasts = s.predictions.as_deref().unwrap_or(&[]);
+        let pedestrians = crowd
+            .pedestrians(frame)
+            .iter()
+            .map(|&(ped, p)| CrowdPedestrian {
+                position: p,
+                forecast: forecasts
+                    .iter()
+                    .find(|f| f.ped == ped)
+                    .map(|f| f.path.clone())
+                    .unwrap_or_default(),
+            })
+            .collect();
+        let label = s.guarantee.map_or("warm-up", |g| g.label());
+        frames.push(CrowdFrame {
+            caption: format!(
+                "{} {} {} start {}: t = {} ({label}){}",
+                report.scene.to_uppercase(),
+                report.planner,
+                report.predictor,
+                report.start_index,
+                s.t,
+                if collision { ", COLLISION" } else { "" }
+            ),
+            robot: pose.position(),
+            heading: Some(pose.heading),
+            collision,
+            pedestrians,
+            radii: s.radii.clone(),
+            plan: s.plan.clone(),
+            trail: trail.clone(),
+        });
+        pose = s.pose;
+        collision = s.collision;
+        trail.push(pose.position());
+    }
+    frames
+}
+
+fn render(crowd: &Crowd, report: &CrowdReport, path: &Path) -> Result<()> {
+    let b = crowd.bounds();
+    let spec = crowd.spec();
+    let scene = CrowdScene {
+        min: b.min,
+        max: b.max,
+        robot_radius: ROBOT_RADIUS,
+        pedestrian_radius: PEDESTRIAN_RADIUS,
+        goal: spec.goal,
+        goal_radius: GOAL_TOLERANCE,
+        ring_horizons: vec![1, 4, 8, 12],
+    };
+    crowd_animation(&scene, &gif_frames(crowd, report), path, 520, 40)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))
+}
+
+fn fmt(x: f64) -> String {
+    format!("{x:.3}")
+}
+
+fn markdown(rows: &[TableRow], title: &str) -> String {
+    let mut s = format!(
+        "### {title}\n\n| predictor | planner | scene | runs | reached | collision ratio | after warm-up | along motion | exit time | infeasible ratio | miscoverage |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let bold = |x: String| {
+            if r.scene == "mean" {
+                format!("**{x}**")
+            } else {
+                x
+            }
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.predictor,
+            r.planner,
+            bold(r.scene.clone()),
+            r.runs,
+            r.reached,
+            bold(fmt(r.collision_ratio)),
+            fmt(r.collision_ratio_after_warmup),
+            fmt(r.motion_collision_ratio),
+            bold(format!("{:.1}", r.exit_time)),
+            bold(fmt(r.infeasible_ratio)),
+            r.miscoverage.map_or("-".into(), |m| bold(fmt(m))),
+        );
+    }
+    s
+}
+
+/// Runs the task.
+pub fn run(args: Args) -> Result<()> {
+    let clock = Instant::now();
+    let root = workspace_root();
+    let out = if args.out.is_absolute() {
+        args.out.clone()
+    } else {
+        root.join(&args.out)
+    };
+    let miscoverage: Miscoverage = args
+        .miscoverage
+        .parse()
+        .map_err(|e| anyhow!("--miscoverage: {e}"))?;
+    let scenes: Vec<Scene> = if args.scene.is_empty() {
+        Scene::ALL.to_vec()
+    } else {
+        args.scene
+            .iter()
+            .map(|s| Scene::from_name(s).ok_or_else(|| anyhow!("--scene {s}: unknown scene")))
+            .collect::<Result<_>>()?
+    };
+    let predictors: Vec<PredictorArg> = if args.predictor.is_empty() {
+        vec![
+            PredictorArg::Lstm,
+            PredictorArg::Cv,
+            PredictorArg::Trajectron,
+        ]
+    } else {
+        args.predictor.clone()
+    };
+    let trajectron_file = cpnav_predict::datasets_dir().join("trajectron/biwi_eth.csv");
+    let trajectron = if predictors.contains(&PredictorArg::Trajectron) {
+        Some(ExternalPredictions::read(&trajectron_file).context("the Trajectron++ predictions")?)
+    } else {
+        None
+    };
+    let mut crowds = Vec::new();
+    for &s in &scenes {
+        crowds.push((
+            s,
+            Crowd::load(SceneSpec::of(s)).map_err(|e| anyhow!("{s}: {e}"))?,
+        ));
+    }
+    let mut jobs = Vec::new();
+    for &p in &predictors {
+        for &scene in &scenes {
+            if p == PredictorArg::Trajectron && scene != Scene::Eth {
+                continue;
+            }
+            for planner in CrowdPlanner::ALL {
+                for &start in SceneSpec::of(scene).start_indices {
+                    jobs.push(Job {
+                        predictor: p,
+                        scene,
+                        planner,
+                        start,
+                    });
+                }
+            }
+        }
+    }
+    if jobs.is_empty() {
+        bail!("nothing to run (the Trajectron++ predictions exist for ETH only)");
+    }
+    std::fs::create_dir_all(out.join("gif"))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.max(1))
+        .build()?;
+    let robot = if args.holonomic {
+        RobotModel::Holonomic
+    } else {
+        RobotModel::Unicycle
+    };
+    let settings_of = |j: &Job| {
+        let mut s = CrowdSettings::new(j.planner, miscoverage, j.predictor.name());
+        s.robot = robot;
+        s.seed = args.seed;
+        if args.gate {
+            s.method = gate_method(cpnav_crowd::DEFAULT_ACP_STEP, args.seed);
+        }
+        s.record_predictions = !args.no_gifs;
+        s
+    };
+    eprintln!(
+        "cargo xtask crowd: {} runs on {} threads",
+        jobs.len(),
+        args.threads
+    );
+    let results: Vec<Result<RunSummary>> = pool.install(|| {
+        jobs.par_iter()
+            .map(|j| {
+                let crowd = &crowds
+                    .iter()
+                    .find(|(s, _)| *s == j.scene)
+                    .ok_or_else(|| anyhow!("scene not loaded"))?
+                    .1;
+                let lstm;
+                let source = match j.predictor {
+                    PredictorArg::Cv => PredictionSource::Model {
+                        predictor: &cpnav_predict::ConstantVelocity as &dyn Predictor,
+                        observe: OBSERVE,
+                    },
+                    PredictorArg::Lstm => {
+                        lstm = cpnav_predict::lstm::LstmPredictor::shipped(j.scene);
+                        PredictionSource::Model {
+                            predictor: &lstm,
+                            observe: OBSERVE,
+                        }
+                    }
+                    PredictorArg::Trajectron => PredictionSource::External(
+                        trajectron
+                            .as_ref()
+                            .ok_or_else(|| anyhow!("trajectron not loaded"))?,
+                    ),
+                };
+                let t0 = Instant::now();
+                let report = run_crowd(crowd, j.start, source, &settings_of(j))
+                    .map_err(|e| anyhow!("{} {} {}: {e}", j.scene, j.planner.name(), j.start))?;
+                let wall = t0.elapsed().as_secs_f64();
+                let name = format!(
+                    "{}-{}-{}-{}",
+                    j.predictor.name(),
+                    j.scene.name(),
+                    j.planner.name(),
+                    j.start
+                );
+                if !args.no_gifs {
+                    render(crowd, &report, &out.join("gif").join(format!("{name}.gif")))?;
+                }
+                eprintln!(
+                    "  {name}: exit {} collision {:.3} infeasible {:.3} miscoverage {} ({wall:.1} s)",
+                    report.exit_time,
+                    report.collision_ratio,
+                    report.infeasible_ratio,
+                    report.miscoverage.realized.map_or("-".into(), fmt)
+                );
+                Ok(RunSummary::of(&report, j.predictor.name(), wall))
+            })
+            .collect()
+    });
+    let runs: Vec<RunSummary> = results.into_iter().collect::<Result<_>>()?;
+    let rows = table(&runs);
+    let variant = format!(
+        "{} robot, {}",
+        robot.name(),
+        if args.gate { "gate then ACP" } else { "ACP" }
+    );
+    let mut md = format!(
+        "## Crowd navigation on ETH/UCY ({variant}, target miscoverage {})\n\nMean over the runs of a scene (3; UNIV: 1, `students003.txt`), then over the scenes (**mean**). Generated by `cargo xtask crowd`.\n\n",
+        miscoverage.value()
+    );
+    for p in &predictors {
+        let part: Vec<TableRow> = rows
+            .iter()
+            .filter(|r| r.predictor == p.name())
+            .cloned()
+            .collect();
+        if !part.is_empty() {
+            md += &markdown(&part, p.name());
+            md += "\n";
+        }
+    }
+    md += "### Published (ECP-MPC's code on this machine class)\n\n";
+    md += PUBLISHED;
+    std::fs::write(out.join("table.md"), &md)?;
+    let meta = Meta::now();
+    let metrics = json!({
+        "meta": meta,
+        "seed": args.seed,
+        "wall_seconds": clock.elapsed().as_secs_f64(),
+        "threads": args.threads,
+        "parameters": {
+            "miscoverage": miscoverage.value(),
+            "robot": robot.name(),
+            "method": settings_of(&jobs[0]).method,
+            "planner_options": settings_of(&jobs[0]).options,
+            "horizon_steps": HORIZON,
+            "step_seconds": STEP_SECONDS,
+        },
+        "units": {
+            "collision_ratio": "steps in collision / steps",
+            "exit_time": "steps of 0.4 s",
+            "infeasible_ratio": "planning steps without a plan at the full margin / planning steps",
+            "miscoverage": "missed (step, horizon) regions / scored ones",
+            "wall_seconds": "s",
+        },
+        "table": rows,
+        "runs": runs,
+    });
+    std::fs::write(
+        out.join("metrics.json"),
+        serde_json::to_string_pretty(&metrics)?,
+    )?;
+    println!("{md}");
+    eprintln!(
+        "wrote {} and {} in {:.0} s",
+        out.join("table.md").display(),
+        out.join("metrics.json").display(),
+        clock.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
