@@ -21,6 +21,7 @@ use cpnav_crowd::{
 };
 use cpnav_predict::{ExternalPredictions, PredictionSource, Predictor, Scene};
 use cpnav_viz::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
+use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -275,6 +276,10 @@ pub fn run(args: Args) -> Result<()> {
         s.record_predictions = !args.no_gifs;
         s
     };
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "crowd [{elapsed_precise}] {bar:40} {pos}/{len} runs, {msg} (ETA {eta})",
+    )?);
     eprintln!(
         "cargo xtask crowd: {} runs on {} threads",
         jobs.len(),
@@ -321,17 +326,20 @@ pub fn run(args: Args) -> Result<()> {
                 if !args.no_gifs {
                     render(crowd, &report, &out.join("gif").join(format!("{name}.gif")))?;
                 }
-                eprintln!(
+                bar.suspend(|| eprintln!(
                     "  {name}: exit {} collision {:.3} infeasible {:.3} miscoverage {} ({wall:.1} s)",
                     report.exit_time,
                     report.collision_ratio,
                     report.infeasible_ratio,
                     report.miscoverage.realized.map_or("-".into(), fmt)
-                );
+                ));
+                bar.set_message(name);
+                bar.inc(1);
                 Ok(RunSummary::of(&report, j.predictor.name(), wall))
             })
             .collect()
     });
+    bar.finish_and_clear();
     let runs: Vec<RunSummary> = results.into_iter().collect::<Result<_>>()?;
     let rows = table(&runs);
     let variant = format!(

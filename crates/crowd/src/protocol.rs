@@ -189,3 +189,75 @@ impl SceneSpec {
         cpnav_predict::eth_ucy_dir().join(self.tracks_file)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_ids_follow_the_offsets_of_the_benchmark() {
+        let eth = SceneSpec::of(Scene::Eth);
+        assert_eq!(eth.frame(100), 1780);
+        assert_eq!(eth.frame(300), 3780);
+        assert_eq!(eth.frame_at(200, 15), 10 * (215 + 78));
+        assert_eq!(SceneSpec::of(Scene::Zara2).frame(100), 1010);
+        for scene in [Scene::Hotel, Scene::Univ, Scene::Zara1] {
+            assert_eq!(SceneSpec::of(scene).frame(200), 2000, "{scene}");
+        }
+    }
+
+    #[test]
+    fn starts_goals_runs_and_caps_are_the_benchmarks() {
+        let get = |s| *SceneSpec::of(s);
+        let z1 = get(Scene::Zara1);
+        assert_eq!((z1.start, z1.goal), (pose(12.0, 5.0, PI), [3.0, 6.0]));
+        let z2 = get(Scene::Zara2);
+        assert_eq!((z2.start, z2.goal), (pose(1.0, 6.0, 0.0), [14.0, 5.0]));
+        let hotel = get(Scene::Hotel);
+        assert_eq!(
+            (hotel.start, hotel.goal),
+            (pose(-1.5, 0.0, -FRAC_PI_2), [2.0, -6.0])
+        );
+        let eth = get(Scene::Eth);
+        assert_eq!(
+            (eth.start, eth.goal),
+            (pose(5.0, 1.0, FRAC_PI_2), [3.0, 10.0])
+        );
+        let univ = get(Scene::Univ);
+        assert_eq!(
+            (univ.start, univ.goal),
+            (pose(3.5, 2.0, FRAC_PI_4), [11.5, 8.5])
+        );
+        for s in SCENES {
+            let univ = s.scene == Scene::Univ;
+            assert_eq!(s.max_steps, if univ { 300 } else { 100 });
+            let runs: &[usize] = if univ { &[100] } else { &[100, 200, 300] };
+            assert_eq!(s.start_indices, runs);
+            assert_eq!(SceneSpec::of(s.scene), &s);
+        }
+        assert!((COLLISION_DISTANCE - (0.4 + 0.5f64.sqrt())).abs() < 1e-15);
+        assert_eq!((STEP_SECONDS, HORIZON, WARMUP_STEPS), (0.4, 12, 15));
+        assert_eq!((MAX_SPEED, MAX_TURN_RATE, GOAL_TOLERANCE), (0.8, 0.7, 0.6));
+    }
+
+    #[test]
+    fn every_run_starts_on_the_frame_grid_of_its_tracks() {
+        // (ETH has no pedestrian between frames 2700 and 2850: the run from sample 200 starts
+        // in an empty stretch, which the benchmark keeps)
+        for s in SCENES {
+            let tracks = cpnav_predict::Tracks::read(s.tracks_path()).expect("bundled tracks");
+            let frames: Vec<i64> = tracks.frames().collect();
+            let (first, last) = (frames[0], frames[frames.len() - 1]);
+            assert!(frames.iter().all(|f| (f - first) % FRAMES_PER_STEP == 0));
+            for &k in s.start_indices {
+                let f = s.frame(k as i64);
+                assert_eq!((f - first) % FRAMES_PER_STEP, 0, "{}: {f}", s.scene);
+                assert!(
+                    first <= f && f + FRAMES_PER_STEP * WARMUP_STEPS as i64 <= last,
+                    "{}: sample {k} (frame {f}) is outside {first}..={last}",
+                    s.scene
+                );
+            }
+        }
+    }
+}

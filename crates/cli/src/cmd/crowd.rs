@@ -13,6 +13,10 @@ use cpnav_crowd::{
 use cpnav_predict::{ExternalPredictions, PredictionSource, Scene};
 use std::path::PathBuf;
 
+/// The largest `--iterations` (RRT iterations per replan; the default 1000 keeps a whole
+/// 100-step run under a second).
+pub const MAX_ITERATIONS: usize = 100_000;
+
 /// The scenes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SceneName {
@@ -175,8 +179,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.commit
         )));
     }
-    if args.iterations == 0 {
-        return Err(CliError::input("--iterations 0: must be >= 1"));
+    if args.iterations == 0 || args.iterations > MAX_ITERATIONS {
+        return Err(CliError::input(format!(
+            "--iterations {}: must be in 1..={MAX_ITERATIONS} (see docs/limits.md)",
+            args.iterations
+        )));
     }
     if args.max_steps == Some(0) {
         return Err(CliError::input("--max-steps 0: must be >= 1"));
@@ -233,16 +240,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     settings.max_steps = args.max_steps;
     settings.record_predictions = args.log_predictions;
-    eprintln!(
-        "cpnav crowd: {} from sample {} (frame {}), planner {}, predictor {}, {} robot, method {}",
-        scene,
-        args.start_index,
-        spec.frame_at(args.start_index, 0),
-        planner.name(),
-        label,
-        settings.robot.name(),
-        settings.method.name()
-    );
     let mut report = run_crowd(&crowd, args.start_index, source, &settings)
         .map_err(|e| crowd_error(e, args.predictor.as_deref(), &tracks))?;
     if args.no_log {

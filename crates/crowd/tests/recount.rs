@@ -1,0 +1,77 @@
+//! The protocol's metrics against an independent recount: the step log's poses checked
+//! against the raw tracks file (parsed here, not by `cpnav-predict`), the frame ids from the
+//! benchmark's formula, and the exit time from the distances to the goal.
+
+use cpnav_conformal::Miscoverage;
+use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, run_crowd};
+use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
+use std::collections::BTreeMap;
+
+/// `frame -> [(x, y)]` straight from the whitespace-separated `frame ped x y` file.
+fn raw_tracks(spec: &SceneSpec) -> BTreeMap<i64, Vec<[f64; 2]>> {
+    let text = std::fs::read_to_string(spec.tracks_path()).expect("tracks");
+    let mut out: BTreeMap<i64, Vec<[f64; 2]>> = BTreeMap::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().expect("number"))
+            .collect();
+        out.entry(v[0].round() as i64)
+            .or_default()
+            .push([v[2], v[3]]);
+    }
+    out
+}
+
+#[test]
+fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
+    let spec = SceneSpec::of(Scene::Eth);
+    let crowd = Crowd::load(spec).expect("ETH");
+    let raw = raw_tracks(spec);
+    let a = Miscoverage::new(0.1).expect("a");
+    let mut total_collisions = 0;
+    for (planner, start) in [
+        (CrowdPlanner::Rrt, 100),
+        (CrowdPlanner::AcpRrt, 200),
+        (CrowdPlanner::CpSipp, 100),
+    ] {
+        let settings = CrowdSettings::new(planner, a, "cv");
+        let source = PredictionSource::Model {
+            predictor: &ConstantVelocity,
+            observe: 8,
+        };
+        let report = run_crowd(&crowd, start, source, &settings).expect("run");
+        assert_eq!(report.log.len(), report.steps);
+        let mut collisions = 0;
+        let mut first_at_goal = None;
+        for (i, s) in report.log.iter().enumerate() {
+            let k = i + 1;
+            // step k ends at frame 10 (start + k + 78)
+            assert_eq!(s.frame, 10 * (start as i64 + k as i64 + 78));
+            let hit = raw.get(&s.frame).is_some_and(|peds| {
+                peds.iter().any(|p| {
+                    (s.pose.x - p[0]).hypot(s.pose.y - p[1]) < 0.4 + std::f64::consts::FRAC_1_SQRT_2
+                })
+            });
+            collisions += usize::from(hit);
+            // the warm-up stands still at the start
+            if k <= 15 {
+                assert_eq!((s.pose.x, s.pose.y), (5.0, 1.0));
+            }
+            let d = (s.pose.x - 3.0).hypot(s.pose.y - 10.0);
+            if d <= 0.6 && first_at_goal.is_none() {
+                first_at_goal = Some(k);
+            }
+        }
+        assert_eq!(report.collision_steps, collisions, "{planner:?}");
+        assert!((report.collision_ratio - collisions as f64 / report.steps as f64).abs() < 1e-12);
+        assert_eq!(report.reached, first_at_goal.is_some(), "{planner:?}");
+        let exit = first_at_goal.unwrap_or(spec.max_steps);
+        assert_eq!(report.exit_time, exit, "{planner:?}");
+        // the run stops at the goal: no step after it is scored
+        assert_eq!(report.steps, exit);
+        total_collisions += collisions;
+    }
+    // the recount has something to count (the baseline RRT collides on ETH from 100)
+    assert!(total_collisions > 0);
+}
