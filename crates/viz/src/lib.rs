@@ -13,6 +13,7 @@
 //! | ACP-RRT tree, plan and conformal regions at chosen steps | [`rrt_frames`] | Sec. 4.2 |
 //! | confidence along a run, ACP-RRT vs the baseline | [`confidence_curves`] | Sec. 4.2 |
 //! | a grid plan or a closed-loop run as MCAP (Foxglove schemas, JSON) | [`mcap::write_grid_plan`], [`mcap::write_closed_loop`] | |
+//! | a robot crossing a real crowd as an animated GIF | [`crowd_animation`] | |
 //! | what an MCAP file holds (channels, schemas, message counts) | [`mcap::summarize`] | |
 //!
 //! Figures are PNG or SVG by the file extension ([`Format`]); colours come from one
@@ -28,12 +29,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod crowd;
 mod grid;
 pub mod mcap;
 mod quantile;
 mod rrt;
 mod shapes;
 
+pub use crowd::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
 pub use grid::{grid_animation, grid_frames};
 
 /// The examples of `docs/mcap.md` run as doctests, so the guide cannot drift.
