@@ -1,6 +1,6 @@
 //! `cargo xtask crossing-eval`: ACP-RRT (with and without the gate) against the baseline RRT
 //! on the seeded crossing family (`cpnav_sampling::crossing_scenario`), written to
-//! `results/crossing-eval.json`; `--write DIR` also saves every problem as a scenario file.
+//! `results/crossing-eval/metrics.json`; `--write DIR` also saves every problem as a scenario file.
 
 use anyhow::{Result, anyhow};
 use cpnav_sampling::{
@@ -19,9 +19,9 @@ pub struct Args {
     /// Save every problem's scenario file here (with and without the gate).
     #[arg(long)]
     write: Option<PathBuf>,
-    /// Output file.
-    #[arg(long, default_value = "results/crossing-eval.json")]
-    out: PathBuf,
+    /// Output folder (default `results/crossing-eval`).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     threads: usize,
@@ -30,6 +30,7 @@ pub struct Args {
 /// Runs the task.
 pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = &args.write {
+        let dir = &crate::results::user_path(dir);
         std::fs::create_dir_all(dir)?;
         for seed in 0..args.seeds {
             for gate in [false, true] {
@@ -76,17 +77,12 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("{name}: {row}");
         table.insert(name.to_string(), row);
     }
-    let out = json!({
-        "task": "crossing-eval",
-        "meta": crate::predict_report::metadata(),
-        "problems": args.seeds,
-        "wall_s": started.elapsed().as_secs_f64(),
-        "planners": table,
-    });
-    if let Some(dir) = args.out.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(&args.out, serde_json::to_string_pretty(&out)? + "\n")?;
-    eprintln!("-> {}", args.out.display());
+    crate::results::Results::create("crossing-eval", args.out.as_deref())?.finish(
+        None,
+        json!({"problems": args.seeds, "threads": args.threads,
+               "variants": ["acp-rrt", "acp-rrt+gate", "rrt"]}),
+        json!({"rates": "fraction", "replan": "ms"}),
+        json!({"wall_s": started.elapsed().as_secs_f64(), "planners": table}),
+    )?;
     Ok(())
 }

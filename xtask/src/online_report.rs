@@ -1,8 +1,8 @@
 //! `cargo xtask online-report`: `cpnav online`'s experiment on every ETH/UCY scene: the
 //! realised miscoverage per horizon and the mean radius of split, ACI, ACP, PID and the gate at
 //! two targets, the first half of each stream as warm-up, for CV and the LSTM (and the
-//! Trajectron++ predictions on ETH). Writes `results/online/metrics.json` and
-//! `results/online/table.md`.
+//! Trajectron++ predictions on ETH). Writes `results/online-report/metrics.json` and
+//! `results/online-report/table.md`.
 
 use anyhow::{Result, anyhow};
 use cpnav_conformal::Miscoverage;
@@ -27,9 +27,9 @@ pub struct Args {
     /// ACP's step (kappa).
     #[arg(long, default_value_t = 0.05)]
     acp_step: f64,
-    /// Output folder.
-    #[arg(long, default_value = "results/online")]
-    out: PathBuf,
+    /// Output folder (default `results/online-report`).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// The streams: (label, tracks file, predictor label).
@@ -149,22 +149,15 @@ pub fn run(args: Args) -> Result<()> {
             }));
         }
     }
-    std::fs::create_dir_all(&args.out)?;
-    let metrics = json!({
-        "task": "online-report",
-        "meta": crate::predict_report::metadata(),
-        "parameters": {"warmup": "first half of each stream", "aci_step": args.aci_step,
-                        "acp_step": args.acp_step, "pid": PidSettings::default(),
-                        "gate": GateSettings::default(), "targets": targets},
-        "units": {"radius": "m", "delay": "10 frames per horizon"},
-        "wall_s": started.elapsed().as_secs_f64(),
-        "rows": rows,
-    });
-    std::fs::write(
-        args.out.join("metrics.json"),
-        serde_json::to_string_pretty(&metrics)? + "\n",
+    let mut w = crate::results::Results::create("online-report", args.out.as_deref())?;
+    w.write_text("table.md", &md)?;
+    w.finish(
+        None,
+        json!({"warmup": "first half of each stream", "aci_step": args.aci_step,
+               "acp_step": args.acp_step, "pid": PidSettings::default(),
+               "gate": GateSettings::default(), "targets": targets}),
+        json!({"radius": "m", "delay": "10 frames per horizon"}),
+        json!({"wall_s": started.elapsed().as_secs_f64(), "rows": rows}),
     )?;
-    std::fs::write(args.out.join("table.md"), &md)?;
-    eprintln!("-> {}", args.out.display());
     Ok(())
 }

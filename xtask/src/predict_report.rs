@@ -1,18 +1,15 @@
 //! `cargo xtask predict-report`: ADE/FDE of CV, linear and the LSTM on the five scenes, split-CP
 //! coverage within a scene and across scenes, inference time per frame. Writes
-//! `results/predict-report.json`.
+//! `results/predict-report/metrics.json`.
 
 use anyhow::{Context, Result};
-use cpnav_conformal::{Miscoverage, ScoreTable};
+use cpnav_conformal::{Miscoverage, RateBand, ScoreTable};
 use cpnav_predict::lstm::LstmPredictor;
 use cpnav_predict::{
     ConstantVelocity, ExternalPredictions, FrameSelection, LinearFit, PredictionSource, Predictor,
     SampleSpec, Scene, Tracks, calibration_scores, coverage, datasets_dir, eth_ucy_dir, evaluate,
-    models_dir,
+    models_dir, scene_coverage,
 };
-use rand::SeedableRng;
-use rand::rngs::ChaCha8Rng;
-use rand::seq::SliceRandom;
 use serde_json::{Value, json};
 use std::time::Instant;
 
@@ -25,33 +22,6 @@ pub struct Args {
     /// Seed of the random splits.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-}
-
-/// Git revision, host, time: written next to every result.
-pub fn metadata() -> Value {
-    let git = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
-    let host = std::fs::read_to_string("/etc/hostname")
-        .map(|s| s.trim().to_string())
-        .ok();
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    json!({"git": git, "host": host, "unix_time": now, "cpus": std::thread::available_parallelism().map(|n| n.get()).ok(), "units": {"error": "m", "time": "ms"}})
-}
-
-/// Writes `results/<name>` (pretty JSON).
-pub fn write_result(name: &str, value: &Value) -> Result<()> {
-    let dir = datasets_dir().join("../results");
-    std::fs::create_dir_all(&dir)?;
-    let path = dir.join(name);
-    std::fs::write(&path, serde_json::to_string_pretty(value)?)?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
 }
 
 fn tracks_of(scene: Scene) -> Result<Vec<Tracks>> {
@@ -75,6 +45,10 @@ fn scene_rows(tracks: &[Tracks], p: &dyn Predictor) -> Result<Vec<Vec<f64>>> {
     Ok(rows)
 }
 
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
 fn cov(cal: &[Vec<f64>], test: &[Vec<f64>], a: Miscoverage) -> Result<Vec<f64>> {
     Ok(coverage(
         &ScoreTable::from_rows(cal)?,
@@ -84,44 +58,26 @@ fn cov(cal: &[Vec<f64>], test: &[Vec<f64>], a: Miscoverage) -> Result<Vec<f64>> 
     .coverage)
 }
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-/// Coverage checks within one scene: interleaved frames, first/second half, random halves.
+/// Coverage checks within one scene (`cpnav_predict::scene_coverage`) at two levels, with the
+/// band of `cpnav_conformal::RateBand::split_coverage_random_splits` (4 sd).
 fn within_scene(rows: &[Vec<f64>], args: &Args, salt: u64) -> Result<Value> {
     let mut out = serde_json::Map::new();
     for a_text in ["0.05", "0.1"] {
         let a: Miscoverage = a_text.parse()?;
-        let even: Vec<Vec<f64>> = rows.iter().step_by(2).cloned().collect();
-        let odd: Vec<Vec<f64>> = rows.iter().skip(1).step_by(2).cloned().collect();
-        let half = rows.len() / 2;
-        let interleaved = cov(&even, &odd, a)?;
-        let time_split = cov(&rows[..half], &rows[half..], a)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(args.seed ^ salt);
-        let mut idx: Vec<usize> = (0..rows.len()).collect();
-        let mut sum = vec![0.0; rows[0].len()];
-        for _ in 0..args.splits {
-            idx.shuffle(&mut rng);
-            let c: Vec<Vec<f64>> = idx[..half].iter().map(|&i| rows[i].clone()).collect();
-            let t: Vec<Vec<f64>> = idx[half..].iter().map(|&i| rows[i].clone()).collect();
-            for (s, x) in sum.iter_mut().zip(cov(&c, &t, a)?) {
-                *s += x;
-            }
-        }
-        let random_mean: Vec<f64> = sum.iter().map(|s| s / args.splits as f64).collect();
-        let n = half as f64;
+        let c = scene_coverage(rows, a, args.splits, args.seed ^ salt)?;
+        let band =
+            RateBand::split_coverage_random_splits(c.n_calibration, a, args.splits, c.n_test, 4.0)?;
         out.insert(
             a_text.to_string(),
             json!({
-                "n_calibration_random": half,
-                "band": [1.0 - a.value() - 0.01, 1.0 - a.value() + 1.0 / (n + 1.0) + 0.01],
-                "interleaved_frames": interleaved,
-                "first_half_vs_second_half": time_split,
-                "random_halves_mean": random_mean,
-                "random_halves_mean_over_horizons": mean(&random_mean),
-                "interleaved_mean_over_horizons": mean(&interleaved),
-                "time_split_mean_over_horizons": mean(&time_split),
+                "n_calibration_random": c.n_calibration,
+                "band": [band.lower, band.upper],
+                "interleaved_frames": c.interleaved_frames,
+                "first_half_vs_second_half": c.first_half_vs_second_half,
+                "random_halves_mean": c.random_halves_mean,
+                "random_halves_mean_over_horizons": c.random_mean_over_horizons(),
+                "interleaved_mean_over_horizons": mean(&c.interleaved_frames),
+                "time_split_mean_over_horizons": mean(&c.first_half_vs_second_half),
             }),
         );
     }
@@ -229,18 +185,18 @@ pub fn run(args: Args) -> Result<()> {
     )?
     .rows;
     let trajectron = json!({"frames": trows.len(), "coverage": within_scene(&trows, &args, 999)?});
-    let out = json!({
-        "task": "predict-report",
-        "meta": metadata(),
-        "seed": args.seed,
-        "random_splits": args.splits,
-        "ade_fde": ade_table,
-        "average": average,
-        "scenes": per_scene,
-        "drift": drift,
-        "trajectron_eth": trajectron,
-    });
-    write_result("predict-report.json", &out)?;
+    crate::results::Results::create("predict-report", None)?.finish(
+        Some(args.seed),
+        json!({"random_splits": args.splits, "observe": 8, "horizon": 12, "frame_step": 10}),
+        json!({"error": "m", "time": "ms"}),
+        json!({
+            "ade_fde": ade_table,
+            "average": average,
+            "scenes": per_scene,
+            "drift": drift,
+            "trajectron_eth": trajectron,
+        }),
+    )?;
     eprintln!("average: {average}");
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `cargo xtask train-predictor`: trains the five leave-one-scene-out Seq2Seq LSTMs and writes
 //! `crates/predict/models/lstm-<scene>.safetensors` (the scene is the held-out one; the
-//! faer predictor compiles these in) plus `results/train-predictor.json` (timings and losses).
+//! faer predictor compiles these in) plus `results/train-predictor/metrics.json` (timings and losses).
 //!
 //! Training needs burn, which only the `train` feature builds (`cargo xtask` itself stays
 //! lean): without it the task re-runs itself as
@@ -145,11 +145,12 @@ pub fn run(args: Args) -> Result<()> {
             "model": path,
         }));
     }
-    let out = serde_json::json!({
-        "task": "train-predictor",
-        "meta": crate::predict_report::metadata(),
-        "total_seconds": total.elapsed().as_secs_f64(),
-        "splits": report,
-    });
-    crate::predict_report::write_result("train-predictor.json", &out)
+    crate::results::Results::create("train-predictor", None)?.finish(
+        Some(args.seed),
+        serde_json::json!({"steps": args.steps, "batch": args.batch, "hidden": args.hidden,
+                           "embed": args.embed, "learning_rate": args.learning_rate}),
+        serde_json::json!({"loss": "m^2", "time": "s"}),
+        serde_json::json!({"total_seconds": total.elapsed().as_secs_f64(), "splits": report}),
+    )?;
+    Ok(())
 }

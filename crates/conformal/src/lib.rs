@@ -30,6 +30,8 @@
 //!    horizon-`h` score arrives `h` steps after its prediction: split, ACI, the paper's ACP,
 //!    conformal PID and the exchangeability-gated switch behind one interface
 //!    ([`online::OnlineConformal`]), each error measured against the radius that was issued.
+//! 7. **Regression bands** ([`RateBand`]): the binomial and exact split-CP tolerances the
+//!    coverage suite (`cargo xtask coverage`) checks measured rates against.
 //!
 //! ## Example
 //! ```
@@ -45,6 +47,7 @@
 //! ```
 
 mod adaptive;
+mod band;
 mod bound;
 mod calibrated;
 mod csv_number;
@@ -58,6 +61,7 @@ mod scores;
 mod weighted;
 
 pub use adaptive::{AdaptiveConformalInference, AdaptiveCp};
+pub use band::{RateBand, binomial_sd};
 pub use bound::union_bound;
 pub use calibrated::{CalibratedScores, QuantileTable};
 pub use csv_number::{parse_csv_integer, parse_csv_number};

@@ -51,6 +51,7 @@ mod named;
 mod pipeline;
 mod predictor;
 mod scene;
+mod split_check;
 mod tracks;
 mod trajnet;
 
@@ -63,6 +64,7 @@ pub use pipeline::{
 };
 pub use predictor::{ConstantVelocity, LinearFit, Predictor, check_input, check_output};
 pub use scene::{EXTRA_TRAINING_FILES, Scene, datasets_dir, eth_ucy_dir, models_dir};
+pub use split_check::{SceneCoverage, scene_coverage};
 pub use tracks::{FRAME_STEP, SAMPLE_PERIOD_S, TrackRow, Tracks};
 pub use trajnet::{TrajNet, TrajNetScene};
 

@@ -70,6 +70,7 @@ mod robot;
 mod rrt;
 mod scenario;
 mod schedule;
+mod summary;
 mod termination;
 mod world;
 
@@ -102,6 +103,7 @@ pub use scenario::{
     MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, load_scenario, parse_scenario,
 };
 pub use schedule::ConfidenceSchedule;
+pub use summary::{GuaranteeMeans, PerHorizon, RunDigest, RunSummary, StreamDigest, StreamSummary};
 pub use termination::{Either, IterationBudget, Termination, WallTime};
 pub use world::{
     Bounds, StaticObstacle, StaticShape, World, convex_polygon, distance, lerp,

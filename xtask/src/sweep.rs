@@ -1,0 +1,254 @@
+//! Sharded sweeps: `--shard i/n` runs the seeds `s` with `s % n == i` and writes one JSON line
+//! per result; `cargo xtask merge FILES...` joins the shards and writes the summary.
+//!
+//! Every shard file starts with a header line (`{"kind": "header", "task", "parameters",
+//! "shard": [i, n]}`) followed by one record per line. A sweep without `--shard` is the shard
+//! `0/1` merged at once, so the summary of `n` merged shards is the unsharded summary exactly
+//! (the records are summarised in seed order after the same JSON round trip).
+
+use anyhow::{Context, Result, bail};
+use serde_json::{Value, json};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+
+/// A shard `i/n` (`0 <= i < n`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// This shard's index.
+    pub index: u64,
+    /// The number of shards.
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Whether the seed belongs to this shard.
+    pub fn owns(self, seed: u64) -> bool {
+        seed % self.count == self.index
+    }
+
+    /// The file name of this shard's records.
+    pub fn file_name(self) -> String {
+        format!("shard-{}-of-{}.jsonl", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("shard {s:?} is not i/n (e.g. 0/4)"))?;
+        let index: u64 = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard index {i:?} is not a number"))?;
+        let count: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard count {n:?} is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!("shard {s}: need 0 <= i < n"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// Writes a shard file: the header, then the records.
+pub fn write_shard(
+    path: &Path,
+    task: &str,
+    parameters: &Value,
+    shard: Shard,
+    records: &[Value],
+) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+    );
+    let header = json!({"kind": "header", "task": task, "parameters": parameters,
+                        "shard": [shard.index, shard.count]});
+    writeln!(f, "{}", serde_json::to_string(&header)?)?;
+    for r in records {
+        writeln!(f, "{}", serde_json::to_string(r)?)?;
+    }
+    f.flush()?;
+    Ok(())
+}
+
+/// The joined shards: the task, its parameters and every record.
+#[derive(Debug)]
+pub struct Merged {
+    /// The task that wrote the shards.
+    pub task: String,
+    /// Its parameters (the same in every shard).
+    pub parameters: Value,
+    /// The records of all shards.
+    pub records: Vec<Value>,
+}
+
+/// Reads shard files (or every `shard-*.jsonl` in a folder), checking that they come from the
+/// same task and parameters and that the shards `0..n` are each there exactly once.
+pub fn read_shards(paths: &[PathBuf]) -> Result<Merged> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut inner: Vec<PathBuf> = std::fs::read_dir(p)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("shard-") && n.ends_with(".jsonl"))
+                })
+                .collect();
+            inner.sort();
+            files.extend(inner);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    if files.is_empty() {
+        bail!("no shard files given");
+    }
+    let mut task: Option<(String, Value, u64)> = None;
+    let mut seen = Vec::new();
+    let mut records = Vec::new();
+    for f in &files {
+        let reader = std::io::BufReader::new(
+            std::fs::File::open(f).with_context(|| format!("opening {}", f.display()))?,
+        );
+        let mut lines = reader.lines();
+        let header: Value = match lines.next() {
+            Some(line) => serde_json::from_str(&line?)
+                .with_context(|| format!("{}: line 1 is not JSON", f.display()))?,
+            None => bail!("{}: empty shard file", f.display()),
+        };
+        if header["kind"] != "header" {
+            bail!("{}: the first line is not a shard header", f.display());
+        }
+        let name = header["task"].as_str().unwrap_or_default().to_string();
+        let params = header["parameters"].clone();
+        let (i, n) = (
+            header["shard"][0].as_u64().unwrap_or(u64::MAX),
+            header["shard"][1].as_u64().unwrap_or(0),
+        );
+        match &task {
+            None => task = Some((name, params, n)),
+            Some((t, p, count)) => {
+                if *t != name || *p != params || *count != n {
+                    bail!(
+                        "{}: shard of another sweep ({name}, {n} shards) than the first ({t}, {count})",
+                        f.display()
+                    );
+                }
+            }
+        }
+        if seen.contains(&i) {
+            bail!("{}: shard {i} given twice", f.display());
+        }
+        seen.push(i);
+        for (k, line) in lines.enumerate() {
+            let line = line?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            records.push(
+                serde_json::from_str(&line)
+                    .with_context(|| format!("{}: line {} is not JSON", f.display(), k + 2))?,
+            );
+        }
+    }
+    let (task, parameters, count) = task.expect("at least one file");
+    seen.sort_unstable();
+    if seen != (0..count).collect::<Vec<_>>() {
+        bail!("shards {seen:?} given, the sweep has shards 0..{count}");
+    }
+    Ok(Merged {
+        task,
+        parameters,
+        records,
+    })
+}
+
+/// Options of `cargo xtask merge`.
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Shard files, or folders holding `shard-*.jsonl`.
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
+    /// Output folder (default `results/<task>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// `cargo xtask merge`: joins shards and writes the task's summary.
+pub fn merge(args: MergeArgs) -> Result<()> {
+    let paths: Vec<PathBuf> = args
+        .shards
+        .iter()
+        .map(|p| crate::results::user_path(p))
+        .collect();
+    let merged = read_shards(&paths)?;
+    let out = args.out.as_deref();
+    match merged.task.as_str() {
+        "rrt-eval" => crate::rrt_eval::summarise(merged, out),
+        "planner-table" => crate::planner_table::summarise(merged, out),
+        other => bail!("merge: unknown task {other:?} in the shard header"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_parsing_and_ownership() {
+        let s: Shard = "1/3".parse().unwrap();
+        assert_eq!(s, Shard { index: 1, count: 3 });
+        assert!(s.owns(4) && !s.owns(3));
+        assert!("3/3".parse::<Shard>().is_err());
+        assert!("1".parse::<Shard>().is_err());
+        assert!("a/2".parse::<Shard>().is_err());
+        assert!("0/0".parse::<Shard>().is_err());
+        let owners: Vec<u64> = (0..10)
+            .map(|seed| {
+                (0..3)
+                    .filter(|&i| Shard { index: i, count: 3 }.owns(seed))
+                    .count() as u64
+            })
+            .collect();
+        assert!(
+            owners.iter().all(|&c| c == 1),
+            "every seed in exactly one shard"
+        );
+    }
+
+    #[test]
+    fn read_shards_checks_completeness() {
+        let dir = std::env::temp_dir().join(format!("cpnav-shards-{}", std::process::id()));
+        let p = json!({"seeds": 4});
+        for i in 0..2 {
+            let s = Shard { index: i, count: 2 };
+            write_shard(&dir.join(s.file_name()), "t", &p, s, &[json!({"seed": i})]).unwrap();
+        }
+        let m = read_shards(std::slice::from_ref(&dir)).unwrap();
+        assert_eq!(m.records.len(), 2);
+        assert!(read_shards(&[dir.join("shard-0-of-2.jsonl")]).is_err());
+        let other = dir.join("other");
+        let s = Shard { index: 1, count: 2 };
+        write_shard(
+            &other.join(s.file_name()),
+            "t",
+            &json!({"seeds": 5}),
+            s,
+            &[],
+        )
+        .unwrap();
+        assert!(read_shards(&[dir.join("shard-0-of-2.jsonl"), other.join(s.file_name())]).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
