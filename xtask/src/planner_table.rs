@@ -2,8 +2,8 @@
 //! MovingAI maps, at several `gamma` and minimum confidence levels.
 //!
 //! Problem `(map, seed)`: the start and goal of `.scen` entry `seed * 37 mod len` (bucket >=
-//! 2), six disc obstacles (radius 0.5) on random free cells moving at a random constant
-//! velocity (at most 0.4 cells per step), the scores of `datasets/scenarios/
+//! 2), ten disc obstacles (radius 0.5) starting within 3 cells of the straight line from start
+//! to goal (more than 2 cells from both) and moving at a random constant velocity (at most 0.4 cells per step per axis), the scores of `datasets/scenarios/
 //! room-32-32-4-scores.csv`, levels 0.95 / 0.9 / 0.8, horizon `2 L + 40` for the static optimal
 //! length `L`. Per (map, planner, gamma, c_min): success rate, mean arrival time and union bound
 //! of the successes, mean expansions and planning time. `--shard i/n` writes JSON lines;
@@ -54,6 +54,7 @@ const MAPS: [(&str, &str, &str); 2] = [
     ("arena", "arena.map", "arena.map.scen"),
 ];
 const GAMMAS: [f64; 2] = [0.0, 0.5];
+const OBSTACLES: usize = 10;
 const MIN_CONFIDENCE: [f64; 2] = [0.95, 0.8];
 
 fn problems(
@@ -68,15 +69,27 @@ fn problems(
         .ok_or_else(|| anyhow!("no scen entry of bucket >= 2"))?;
     let horizon = 2 * e.optimal_length.ceil() as usize + 40;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let free: Vec<usize> = (0..grid.len()).filter(|&c| grid.cell_passable(c)).collect();
-    let obstacles = (0..6)
+    // obstacles start near the straight line from start to goal (so they meet the plan)
+    let (sx, sy) = (e.start.0 as f64, e.start.1 as f64);
+    let (gx, gy) = (e.goal.0 as f64, e.goal.1 as f64);
+    let obstacles = (0..OBSTACLES)
         .map(|_| {
-            let (x, y) = grid.coords(free[rng.random_range(0..free.len())]);
+            // never on the start or the goal at t = 0 (that problem would be invalid)
+            let (x, y) = loop {
+                let u: f64 = rng.random_range(0.15..0.85);
+                let (x, y) = (
+                    sx + u * (gx - sx) + rng.random_range(-3.0..3.0),
+                    sy + u * (gy - sy) + rng.random_range(-3.0..3.0),
+                );
+                if (x - sx).hypot(y - sy) > 2.0 && (x - gx).hypot(y - gy) > 2.0 {
+                    break (x, y);
+                }
+            };
             let v = [rng.random_range(-0.4..0.4), rng.random_range(-0.4..0.4)];
             DiscObstacle {
                 radius: 0.5,
                 path: (0..=horizon)
-                    .map(|t| [x as f64 + v[0] * t as f64, y as f64 + v[1] * t as f64])
+                    .map(|t| [x + v[0] * t as f64, y + v[1] * t as f64])
                     .collect(),
             }
         })
@@ -157,7 +170,7 @@ pub fn run_shard(args: &Args, shard: Shard) -> Result<(Value, Vec<Value>)> {
     }
     let parameters = json!({
         "maps": MAPS.iter().map(|m| m.0).collect::<Vec<_>>(), "seeds": args.seeds,
-        "gammas": GAMMAS, "min_confidence": MIN_CONFIDENCE, "obstacles": 6,
+        "gammas": GAMMAS, "min_confidence": MIN_CONFIDENCE, "obstacles": OBSTACLES,
         "scores": "datasets/scenarios/room-32-32-4-scores.csv", "levels": [0.95, 0.9, 0.8],
         "timings": !args.no_timings,
     });

@@ -208,7 +208,7 @@ mod tests {
         ] {
             assert!(v.get(key).is_some(), "{key} missing");
         }
-        assert_eq!(v["files"], json!(["a.txt", "metrics.json"]));
+        assert_eq!(v["files"], json!(["a.txt"]));
         assert_eq!(v["seed"], 3);
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -250,7 +250,7 @@ pub fn run(args: Args) -> Result<()> {
     results.finish(
         None,
         json!({"task": args.task, "shards": args.shards, "sweep_args": args.sweep_args,
-               "slurm": run_cmd(Command::new("sbatch").arg("--version")).unwrap_or_default(),
+               "slurm": run_cmd(Command::new("sbatch").arg("--version").envs(env.clone())).unwrap_or_default(),
                "node_cpus": cpus, "job": job}),
         json!({"time": "s"}),
         json!({"identical_to_unsharded": identical, "array_wall_s": array_s,
