@@ -141,7 +141,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     if !args.summarise_only {
         for p in &packages {
-            let mut cmd: Vec<&str> = vec!["bench", "-p", p];
+            // `--bench *`: only the criterion targets (libtest would refuse criterion options)
+            let mut cmd: Vec<&str> = vec!["bench", "-p", p, "--bench", "*"];
             if !args.criterion.is_empty() {
                 cmd.push("--");
                 cmd.extend(args.criterion.iter().map(String::as_str));
