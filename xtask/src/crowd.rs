@@ -9,7 +9,7 @@
 //! Defaults: the LSTM and constant velocity on all five scenes, the Trajectron++ predictions on
 //! ETH (the only scene they exist for), ACP-RRT, the baseline RRT and CP-SIPP, the unicycle.
 
-use crate::meta::{Meta, workspace_root};
+use crate::results::Results;
 use anyhow::{Context, Result, anyhow, bail};
 use cpnav_conformal::Miscoverage;
 use cpnav_crowd::protocol::{
@@ -75,9 +75,10 @@ pub struct Args {
     /// Worker threads (the machine has 2 cores).
     #[arg(long, default_value_t = 2)]
     threads: usize,
-    /// Output folder.
-    #[arg(long, default_value = "results/crowd")]
-    out: PathBuf,
+    /// Output folder (default `results/crowd/` in the workspace; a relative path is taken from
+    /// the current directory).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// The published controllers on this machine class (mean over the 3 runs of a scene; ranges
@@ -196,12 +197,8 @@ fn markdown(rows: &[TableRow], title: &str) -> String {
 /// Runs the task.
 pub fn run(args: Args) -> Result<()> {
     let clock = Instant::now();
-    let root = workspace_root();
-    let out = if args.out.is_absolute() {
-        args.out.clone()
-    } else {
-        root.join(&args.out)
-    };
+    let mut writer = Results::create("crowd", args.out.as_deref())?;
+    let out = writer.dir().to_path_buf();
     let miscoverage: Miscoverage = args
         .miscoverage
         .parse()
@@ -364,40 +361,33 @@ pub fn run(args: Args) -> Result<()> {
     }
     md += "### Published (ECP-MPC's code on this machine class)\n\n";
     md += PUBLISHED;
-    std::fs::write(out.join("table.md"), &md)?;
-    let meta = Meta::now();
-    let metrics = json!({
-        "meta": meta,
-        "seed": args.seed,
-        "wall_seconds": clock.elapsed().as_secs_f64(),
+    writer.write_text("table.md", &md)?;
+    let parameters = json!({
+        "miscoverage": miscoverage.value(),
+        "robot": robot.name(),
+        "method": settings_of(&jobs[0]).method,
+        "planner_options": settings_of(&jobs[0]).options,
+        "horizon_steps": HORIZON,
+        "step_seconds": STEP_SECONDS,
         "threads": args.threads,
-        "parameters": {
-            "miscoverage": miscoverage.value(),
-            "robot": robot.name(),
-            "method": settings_of(&jobs[0]).method,
-            "planner_options": settings_of(&jobs[0]).options,
-            "horizon_steps": HORIZON,
-            "step_seconds": STEP_SECONDS,
-        },
-        "units": {
-            "collision_ratio": "steps in collision / steps",
-            "exit_time": "steps of 0.4 s",
-            "infeasible_ratio": "planning steps without a plan at the full margin / planning steps",
-            "miscoverage": "missed (step, horizon) regions / scored ones",
-            "wall_seconds": "s",
-        },
-        "table": rows,
-        "runs": runs,
     });
-    std::fs::write(
-        out.join("metrics.json"),
-        serde_json::to_string_pretty(&metrics)?,
+    let units = json!({
+        "collision_ratio": "steps in collision / steps",
+        "exit_time": "steps of 0.4 s",
+        "infeasible_ratio": "planning steps without a plan at the full margin / planning steps",
+        "miscoverage": "missed (step, horizon) regions / scored ones",
+    });
+    let metrics = writer.finish(
+        Some(args.seed),
+        parameters,
+        units,
+        json!({ "table": rows, "runs": runs }),
     )?;
     println!("{md}");
     eprintln!(
         "wrote {} and {} in {:.0} s",
         out.join("table.md").display(),
-        out.join("metrics.json").display(),
+        metrics.display(),
         clock.elapsed().as_secs_f64()
     );
     Ok(())
