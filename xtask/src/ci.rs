@@ -44,6 +44,47 @@ fn sh(program: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<()> {
 }
 
 /// The Python bindings: build the wheel with maturin, install it in a venv, pytest.
+/// The shipped LSTM weights are in `cpnav-predict`'s package (it compiles them in), within
+/// crates.io's 10 MB limit.
+fn packaged_models() -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["package", "--list", "--locked", "-p", "cpnav-predict"])
+        .current_dir(crate::results::workspace_root())
+        .output()
+        .context("cannot start cargo")?;
+    if !out.status.success() {
+        bail!(
+            "cargo package --list -p cpnav-predict failed ({})",
+            out.status
+        );
+    }
+    let list = String::from_utf8_lossy(&out.stdout);
+    let models = list
+        .lines()
+        .filter(|l| l.starts_with("models/") && l.ends_with(".safetensors"))
+        .count();
+    if models != 5 {
+        bail!("cpnav-predict's package holds {models} shipped models, expected 5:\n{list}");
+    }
+    let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
+    let krate = crate::results::workspace_root()
+        .join(target)
+        .join("package")
+        .join(format!("cpnav-predict-{}.crate", env!("CARGO_PKG_VERSION")));
+    let size = std::fs::metadata(&krate)
+        .with_context(|| format!("reading {}", krate.display()))?
+        .len();
+    if size > 10 * 1024 * 1024 {
+        bail!(
+            "{} is {size} bytes, over crates.io's 10 MB limit",
+            krate.display()
+        );
+    }
+    eprintln!("cpnav-predict package: 5 models, {size} bytes");
+    Ok(())
+}
+
 fn python() -> Result<()> {
     let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
     let root = crate::results::workspace_root();
@@ -161,6 +202,20 @@ pub fn run(args: Args) -> Result<()> {
         ],
         &[],
     )?;
+    step("packaging: every crate packages (crates others depend on), shipped models included");
+    // `--no-verify`: the packaged crates are the workspace's own sources, which the steps above
+    // built and tested; verifying would build all of them a second time
+    cargo_env(
+        &[
+            "package",
+            "--workspace",
+            "--no-verify",
+            "--locked",
+            "--quiet",
+        ],
+        &[],
+    )?;
+    packaged_models()?;
     step("coverage regression, quick suite (cargo xtask coverage --quick)");
     crate::coverage::run(crate::coverage::Args {
         quick: true,
