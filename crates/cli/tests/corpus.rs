@@ -305,6 +305,19 @@ fn commands(format: &str, f: &Path, dir: &Path, k: usize) -> Vec<(&'static str, 
                         &"--json",
                     ]),
                 ),
+                (
+                    "crowd",
+                    os(&[
+                        &"crowd",
+                        &"--scene",
+                        &"eth",
+                        &"--planner",
+                        &"rrt",
+                        &"--predictions",
+                        &f,
+                        &"--json",
+                    ]),
+                ),
             ]
         }
         "safetensors" => {

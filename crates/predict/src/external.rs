@@ -117,6 +117,19 @@ impl ExternalPredictions {
         path.get(..horizon)?.iter().copied().collect()
     }
 
+    /// Whether any pedestrian has a prediction made at `frame`.
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_predict::ExternalPredictions;
+    /// let csv = "frame,ped,horizon,x,y\n10,1,1,0.5,0.5\n";
+    /// let p = ExternalPredictions::from_reader(csv.as_bytes(), "p.csv").unwrap();
+    /// assert!(p.has_frame(10) && !p.has_frame(20));
+    /// ```
+    pub fn has_frame(&self, frame: i64) -> bool {
+        self.paths.keys().any(|&(f, _)| f == frame)
+    }
+
     /// Number of prediction rows read.
     pub fn len(&self) -> usize {
         self.rows

@@ -203,6 +203,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (None, Some(file)) => {
             let ext = ExternalPredictions::read(file)
                 .map_err(|e| CliError::from(e).context("--predictions"))?;
+            // a file for another scene would leave every pedestrian to the constant-velocity
+            // fallback without a word: refuse it
+            let frames = cpnav_predict::Tracks::read(&tracks)
+                .map_err(|e| predictor_error(e, None, &tracks))?;
+            if !frames.frames().any(|f| ext.has_frame(f)) {
+                return Err(CliError::input(format!(
+                    "--predictions: {}: no frame of {} has a prediction (predictions for another scene?)",
+                    file.display(),
+                    tracks.display()
+                )));
+            }
             (None, Some(ext), format!("predictions:{}", file.display()))
         }
         (None, None) => return Err(CliError::input("--predictor or --predictions is needed")),
