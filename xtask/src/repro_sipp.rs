@@ -1,8 +1,10 @@
 //! `cargo xtask repro cp-sipp`: a CP-SIPP plan on the example scenario, drawn by
 //! `cpnav_viz::grid_frames` in four frames with every obstacle disc inflated by the 95%
 //! conformal quantile of its horizon (as in the paper's CP-SIPP figure), and the whole run as
-//! a GIF (`cpnav_viz::grid_animation`). Writes `results/cp-sipp/frames.png`, `run.gif` and
-//! `plan.json` (the data behind the figure, with the git revision and a timestamp).
+//! a GIF (`cpnav_viz::grid_animation`) and an MCAP log for Foxglove
+//! (`cpnav_viz::mcap::write_grid_plan`, one second per grid step). Writes
+//! `results/cp-sipp/frames.png`, `run.gif`, `run.mcap` and `plan.json` (the data behind the
+//! figure, with the git revision and a timestamp).
 
 use anyhow::{Result, anyhow};
 use cpnav_conformal::{ConfidenceForm, Miscoverage};
@@ -28,6 +30,13 @@ pub fn run(scenario: &Path, out: &Path) -> Result<()> {
     cpnav_viz::grid_frames(&problem, report, q95, &[0, k / 3, 2 * k / 3, k], &png)?;
     let gif = out.join("run.gif");
     cpnav_viz::grid_animation(&problem, report, q95, GIF_DELAY_MS, &gif)?;
+    let mcap = out.join("run.mcap");
+    cpnav_viz::mcap::write_grid_plan(
+        &problem,
+        report,
+        cpnav_viz::mcap::Clock::seconds_per_step(1.0),
+        &mcap,
+    )?;
     let steps: Vec<serde_json::Value> = report
         .steps
         .iter()
@@ -42,6 +51,7 @@ pub fn run(scenario: &Path, out: &Path) -> Result<()> {
     let meta = serde_json::json!({
         "figure": "frames.png",
         "animation": "run.gif",
+        "mcap": "run.mcap",
         "scenario": scenario.display().to_string(),
         "planner": "cp-sipp",
         "git_revision": rev,
@@ -57,9 +67,10 @@ pub fn run(scenario: &Path, out: &Path) -> Result<()> {
     });
     std::fs::write(out.join("plan.json"), serde_json::to_string_pretty(&meta)?)?;
     eprintln!(
-        "wrote {}, {} and plan.json (arrival {k})",
+        "wrote {}, {}, {} and plan.json (arrival {k})",
         png.display(),
-        gif.display()
+        gif.display(),
+        mcap.display()
     );
     Ok(())
 }
@@ -82,6 +93,7 @@ mod tests {
         let read = |out: &Path, name: &str| std::fs::read(out.join(name)).expect("written");
         assert_eq!(read(&outs[0], "frames.png"), read(&outs[1], "frames.png"));
         assert_eq!(read(&outs[0], "run.gif"), read(&outs[1], "run.gif"));
+        assert_eq!(read(&outs[0], "run.mcap"), read(&outs[1], "run.mcap"));
         let data = |out: &Path| {
             let mut v: serde_json::Value =
                 serde_json::from_slice(&read(out, "plan.json")).expect("json");
