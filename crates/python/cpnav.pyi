@@ -78,7 +78,7 @@ class Method:
     def aci(step: float = 0.05) -> "Method": ...
     @staticmethod
     def acp(
-        step: float = 0.1,
+        step: float = 0.05,
         lambda0: float = 1.0,
         lambda_min: float = 0.01,
         lambda_max: float = 100.0,
@@ -95,7 +95,7 @@ class Method:
         block: Optional[int] = None,
         permutations: int = 999,
         seed: int = 0,
-        step: float = 0.1,
+        step: float = 0.05,
         lambda0: float = 1.0,
         lambda_min: float = 0.01,
         lambda_max: float = 100.0,

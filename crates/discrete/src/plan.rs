@@ -103,9 +103,11 @@ pub struct PlanOutput {
     /// Searches run (more than one under auto).
     pub searches: usize,
     /// Milliseconds building the confidence field (lazy mode: the index plus the cells
-    /// computed on first use during the searches).
+    /// computed on first use during the searches). Not a number means not reported: the
+    /// JSON then holds `null` (`cpnav plan --no-timings`).
     pub field_ms: f64,
-    /// Milliseconds in the heuristic table and the searches, less the lazy field work.
+    /// Milliseconds in the heuristic table and the searches, less the lazy field work (not a
+    /// number: not reported, as for `field_ms`).
     pub search_ms: f64,
     /// Cells x times stamped by the field build.
     pub field_stamped: u64,
@@ -145,8 +147,8 @@ impl serde::Serialize for PlanOutput {
             stats: StatsJson {
                 expanded: self.expanded,
                 generated: self.generated,
-                field_ms: self.field_ms,
-                search_ms: self.search_ms,
+                field_ms: self.field_ms.is_finite().then_some(self.field_ms),
+                search_ms: self.search_ms.is_finite().then_some(self.search_ms),
                 searches: self.searches,
                 field_stamped: self.field_stamped,
                 field_runs: self.field_runs,
@@ -169,8 +171,8 @@ struct StepJson {
 struct StatsJson {
     expanded: u64,
     generated: u64,
-    field_ms: f64,
-    search_ms: f64,
+    field_ms: Option<f64>,
+    search_ms: Option<f64>,
     searches: usize,
     field_stamped: u64,
     field_runs: usize,

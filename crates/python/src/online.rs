@@ -29,7 +29,7 @@ use std::sync::{Mutex, MutexGuard};
 ///     >>> cpnav.Method.acp(step=0).name
 ///     Traceback (most recent call last):
 ///     ...
-///     cpnav.InputError: parameter step-size = 0: must be finite and > 0
+///     cpnav.InputError: parameter step = 0: must be finite and > 0
 #[pyclass(module = "cpnav", name = "Method", frozen)]
 #[derive(Debug, Clone, Copy)]
 pub struct PyMethod(pub Method);
@@ -94,7 +94,7 @@ impl PyMethod {
     ///         :meth:`OnlineConformal.set_base` before each step, the paper's ``d_min``).
     ///     window: the window of ``base="window"``.
     #[staticmethod]
-    #[pyo3(signature = (step = 0.1, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window = 100))]
+    #[pyo3(signature = (step = 0.05, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window = 100))]
     fn acp(
         step: f64,
         lambda0: f64,
@@ -141,7 +141,7 @@ impl PyMethod {
     ///     step, lambda0, lambda_min, lambda_max, base, window_base: ACP after the switch, as
     ///         for :meth:`acp` (``window_base`` is its ``window``).
     #[staticmethod]
-    #[pyo3(signature = (horizon = 1, window = 50, level = 0.05, block = None, permutations = 999, seed = 0, step = 0.1, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window_base = 100))]
+    #[pyo3(signature = (horizon = 1, window = 50, level = 0.05, block = None, permutations = 999, seed = 0, step = 0.05, lambda0 = 1.0, lambda_min = 0.01, lambda_max = 100.0, base = "calibrated", window_base = 100))]
     #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
     fn gate(
         horizon: usize,

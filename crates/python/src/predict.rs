@@ -282,11 +282,14 @@ pub fn calibrate<'py>(
             other => errors::predict(other),
         })?;
     if cal.rows.is_empty() {
+        // the command line's message, with its `-` for an open end of the range
+        let range = |f: Option<i64>| f.map_or_else(|| "-".to_string(), |f| f.to_string());
         return Err(errors::input(format!(
             "{}: no frame in the range has a pedestrian with a prediction and a true position \
-             at every horizon (frames {frame_start:?}..{frame_end:?}, observe {observe}, \
-             horizon {horizon})",
-            tracks.display()
+             at every horizon (frames {}..{}, observe {observe}, horizon {horizon})",
+            tracks.display(),
+            range(frame_start),
+            range(frame_end),
         )));
     }
     let out = PyDict::new(py);

@@ -146,7 +146,7 @@ def test_radii_are_fixed_once_handed_out():
 
 
 def test_bad_parameters_raise_at_construction():
-    with pytest.raises(cpnav.InputError, match="step-size = 0"):
+    with pytest.raises(cpnav.InputError, match="step = 0"):
         cpnav.Method.aci(step=0)
     with pytest.raises(cpnav.InputError, match="lambda0"):
         cpnav.Method.acp(lambda0=1000)

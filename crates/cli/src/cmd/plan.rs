@@ -72,7 +72,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let limits = PlanLimits {
         max_states: args.max_states,
     };
-    let out = plan_with_limits(&problem, planner, FieldMode::Lazy, limits)?;
+    let mut out = plan_with_limits(&problem, planner, FieldMode::Lazy, limits)?;
+    if args.no_timings {
+        // not-a-number times are `null` in PlanOutput's JSON
+        out.field_ms = f64::NAN;
+        out.search_ms = f64::NAN;
+    }
     let report = out.report.as_ref();
     if let Some(fault) = report.and_then(|r| r.fault.as_ref()) {
         return Err(CliError::Other(anyhow::anyhow!(
@@ -99,12 +104,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     if args.json {
         // the JSON is cpnav-discrete's, so the Python bindings print the same object
-        let mut json = serde_json::to_value(&out).map_err(|e| CliError::Other(e.into()))?;
-        if args.no_timings {
-            json["stats"]["field_ms"] = serde_json::Value::Null;
-            json["stats"]["search_ms"] = serde_json::Value::Null;
-        }
-        return print_json(&json);
+        return print_json(&out);
     }
     outln!(
         "{}: {} (min_confidence {})",
