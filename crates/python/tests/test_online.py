@@ -152,7 +152,7 @@ def test_bad_parameters_raise_at_construction():
         cpnav.Method.acp(lambda0=1000)
     with pytest.raises(cpnav.InputError, match="base"):
         cpnav.Method.acp(base="median")
-    with pytest.raises(cpnav.InputError, match="gate-window"):
+    with pytest.raises(cpnav.InputError, match=r"gate\.window"):
         cpnav.Method.gate(window=1)
     with pytest.raises(cpnav.InputError, match="horizons"):
         cpnav.OnlineConformal(cpnav.Method.split(), 0.1, 0)
