@@ -149,44 +149,8 @@ struct Buffers {
     gates: Vec<f32>,
     /// Cell state: `H x B`.
     c: Vec<f32>,
-}
-
-/// The element-wise half of a cell step, `c = s(f) c + s(i) tanh(g)`, `h = s(o) tanh(c)` for
-/// every pedestrian's column, as a [`pulp::WithSimd`] so that it is compiled (and
-/// auto-vectorised) once per instruction set and dispatched at run time.
-struct Activations<'a> {
-    gates: &'a [f32],
-    c: &'a mut [f32],
-    z: &'a mut [f32],
-    embed: usize,
-    hidden: usize,
-}
-
-impl pulp::WithSimd for Activations<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let (e, h) = (self.embed, self.hidden);
-        for ((g, c), zc) in self
-            .gates
-            .chunks_exact(4 * h)
-            .zip(self.c.chunks_exact_mut(h))
-            .zip(self.z.chunks_exact_mut(e + h))
-        {
-            let (i, rest) = g.split_at(h);
-            let (f, rest) = rest.split_at(h);
-            let (gg, o) = rest.split_at(h);
-            for (((((ck, hk), &ik), &fk), &gk), &ok) in
-                c.iter_mut().zip(&mut zc[e..]).zip(i).zip(f).zip(gg).zip(o)
-            {
-                let cn =
-                    activation::sigmoid(fk) * *ck + activation::sigmoid(ik) * activation::tanh(gk);
-                *ck = cn;
-                *hk = activation::sigmoid(ok) * activation::tanh(cn);
-            }
-        }
-    }
+    /// The head's output `h W_o + b_o`: `2 x B`.
+    head: Vec<f32>,
 }
 
 impl Network {
@@ -207,20 +171,23 @@ impl Network {
     }
 
     /// One cell step on the `[x; h]` columns of `buf`, updating `c` and the `h` rows of `z`.
-    fn step(&self, cell: &Cell, buf: &mut Buffers) {
+    /// `first`: the state is still zero, so the GEMM skips the recurrent half.
+    fn step(&self, cell: &Cell, buf: &mut Buffers, first: bool) {
         let (b, e, h) = (buf.b, self.arch.embed, self.arch.hidden);
         let g4 = 4 * h;
         // gates = bias, then += [W_x; W_h]^T [x; h]: one GEMM along the 4H gates
         for col in buf.gates.chunks_exact_mut(g4) {
             col.copy_from_slice(&cell.bias);
         }
-        let w = MatRef::from_column_major_slice(&cell.stacked, g4, e + h);
-        let z = MatRef::from_column_major_slice(&buf.z, e + h, b);
+        let k = if first { e } else { e + h };
+        let w = MatRef::from_column_major_slice(&cell.stacked, g4, e + h).subcols(0, k);
+        let z = MatRef::from_column_major_slice(&buf.z, e + h, b).subrows(0, k);
         let gates = MatMut::from_column_major_slice_mut(&mut buf.gates, g4, b);
         matmul(gates, Accum::Add, w, z, 1.0f32, Par::Seq);
-        // the activations are half the work: compiled for the widest SIMD the CPU has (pulp
-        // detects AVX2/FMA at run time; the same IEEE operations, so the same bits, everywhere)
-        pulp::Arch::new().dispatch(Activations {
+        // the activations are a third of the work: compiled for the widest SIMD the CPU has
+        // (pulp detects AVX2/FMA at run time; the same IEEE operations, so the same bits,
+        // everywhere)
+        pulp::Arch::new().dispatch(activation::CellStep {
             gates: &buf.gates,
             c: &mut buf.c,
             z: &mut buf.z,
@@ -229,17 +196,20 @@ impl Network {
         });
     }
 
-    /// `u += h W_o + b_o` for every pedestrian.
-    fn head_update(&self, buf: &Buffers, u: &mut [[f32; 2]]) {
-        let (e, h) = (self.arch.embed, self.arch.hidden);
-        for (zc, ur) in buf.z.chunks_exact(e + h).zip(u.iter_mut()) {
-            let (mut a0, mut a1) = (self.head.bias[0], self.head.bias[1]);
-            for (hk, w) in zc[e..].iter().zip(self.head.weight.chunks_exact(2)) {
-                a0 += hk * w[0];
-                a1 += hk * w[1];
-            }
-            ur[0] += a0;
-            ur[1] += a1;
+    /// `u += h W_o + b_o` for every pedestrian: a `2 x H` by `H x B` GEMM on the `h` rows.
+    fn head_update(&self, buf: &mut Buffers, u: &mut [[f32; 2]]) {
+        let (b, e, h) = (buf.b, self.arch.embed, self.arch.hidden);
+        for col in buf.head.chunks_exact_mut(2) {
+            col.copy_from_slice(&self.head.bias);
+        }
+        // W_o row-major [H, 2] is W_o^T column-major 2 x H
+        let w = MatRef::from_column_major_slice(&self.head.weight, 2, h);
+        let hid = MatRef::from_column_major_slice(&buf.z, e + h, b).subrows(e, h);
+        let out = MatMut::from_column_major_slice_mut(&mut buf.head, 2, b);
+        matmul(out, Accum::Add, w, hid, 1.0f32, Par::Seq);
+        for (ur, d) in u.iter_mut().zip(buf.head.chunks_exact(2)) {
+            ur[0] += d[0];
+            ur[1] += d[1];
         }
     }
 
@@ -254,6 +224,7 @@ impl Network {
             z: vec![0.0; b * (e + h)],
             gates: vec![0.0; b * 4 * h],
             c: vec![0.0; b * h],
+            head: vec![0.0; 2 * b],
         };
         let mut u = vec![[0.0f32; 2]; b];
         let mut x = vec![[0.0f32; 2]; b];
@@ -262,15 +233,15 @@ impl Network {
                 *xr = d[k];
             }
             self.embed(&self.encoder_embed, &x, &mut buf.z);
-            self.step(&self.encoder, &mut buf);
+            self.step(&self.encoder, &mut buf, k == 0);
             u.copy_from_slice(&x);
         }
         let mut pos = vec![[0.0f32; 2]; b];
         let mut out = vec![Vec::with_capacity(horizon); b];
         for _ in 0..horizon {
             self.embed(&self.decoder_embed, &u, &mut buf.z);
-            self.step(&self.decoder, &mut buf);
-            self.head_update(&buf, &mut u);
+            self.step(&self.decoder, &mut buf, false);
+            self.head_update(&mut buf, &mut u);
             for ((p, ur), o) in pos.iter_mut().zip(&u).zip(&mut out) {
                 p[0] += ur[0];
                 p[1] += ur[1];
