@@ -1,9 +1,13 @@
 //! End-to-end tests of `cpnav crowd`: the JSON of the interface contract (keys and value
-//! ranges), determinism (same seed, same bytes), and bad input (exit 2, one line).
+//! ranges), determinism (same seed, same bytes), bad input (exit 2, one line), and `--mcap`
+//! (every channel, a message per step, the JSON unchanged).
 
 mod common;
+#[path = "common/with_mcap.rs"]
+mod with_mcap;
 
 use common::{cpnav, dataset};
+use with_mcap::stdout_with_and_without_mcap;
 
 /// A short run (the protocol's 15-step warm-up and 15 planning steps) on ETH.
 fn short_run(planner: &str, seed: &str) -> Vec<u8> {
@@ -146,16 +150,6 @@ fn bad_input_exits_2_with_one_line() {
             "--cell",
             "-1",
         ],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "cv",
-            "--mcap",
-            "run.mcap",
-        ],
     ]
     .iter()
     .map(|c| c.iter().map(|s| s.to_string()).collect())
@@ -166,8 +160,79 @@ fn bad_input_exits_2_with_one_line() {
         let last = err.trim().lines().last().unwrap_or_default().to_string();
         assert!(!last.is_empty(), "{case:?}: no message");
         assert!(!err.contains("panicked"), "{case:?}: {err}");
-        if case.contains(&"--mcap".to_string()) {
-            assert!(last.contains("not yet supported"), "{last}");
+    }
+}
+
+#[test]
+fn mcap_has_every_channel_with_a_message_per_step_and_leaves_the_json_as_it_was() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let file = dir.path().join("crowd.mcap");
+    let args = [
+        "crowd",
+        "--scene",
+        "eth",
+        "--planner",
+        "cp-sipp",
+        "--predictor",
+        "cv",
+        "--start-index",
+        "200",
+        "--max-steps",
+        "20",
+        "--json",
+    ];
+    // the forecasts drawn in the log stay out of the JSON
+    let stdout = stdout_with_and_without_mcap(&args, &file);
+    let j: serde_json::Value = serde_json::from_slice(&stdout).expect("json");
+    let steps = j["steps"].as_u64().expect("steps") as usize;
+    assert_eq!(steps, 20);
+    let channels = cpnav_viz::mcap::summarize(&file).expect("an MCAP file");
+    let listed: Vec<(&str, &str, usize)> = channels
+        .iter()
+        .map(|c| (c.topic.as_str(), c.schema.as_str(), c.messages))
+        .collect();
+    let scene = "foxglove.SceneUpdate";
+    assert_eq!(
+        listed,
+        [
+            ("/map", scene, 1),
+            ("/metrics", "cpnav.CrowdMetrics", steps),
+            ("/path", scene, steps),
+            ("/pedestrians", scene, steps),
+            ("/predictions", scene, steps),
+            ("/robot", scene, steps),
+        ]
+    );
+    for c in &channels {
+        assert_eq!(
+            (c.schema_encoding.as_str(), c.message_encoding.as_str()),
+            ("jsonschema", "json"),
+            "{}",
+            c.topic
+        );
+        // 0.4 log seconds per step: the last step, t = steps - 1
+        if c.topic != "/map" {
+            assert_eq!(
+                c.log_time_range,
+                (0, (steps as u64 - 1) * 400_000_000),
+                "{}",
+                c.topic
+            );
         }
     }
+    // --no-log empties the JSON's log, not the MCAP file's
+    let bare = dir.path().join("bare.mcap");
+    cpnav()
+        .args(args)
+        .arg("--no-log")
+        .arg("--mcap")
+        .arg(&bare)
+        .assert()
+        .success();
+    let metrics = cpnav_viz::mcap::summarize(&bare).expect("an MCAP file");
+    assert!(
+        metrics
+            .iter()
+            .any(|c| c.topic == "/metrics" && c.messages == steps)
+    );
 }

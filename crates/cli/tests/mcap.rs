@@ -1,12 +1,16 @@
 //! `cpnav plan --mcap` and `cpnav rrt --mcap` end to end: the files are read back with the
 //! `mcap` crate (channels, schemas, message counts, log times), stdout is the same as without
-//! the option, and a bad `--mcap` path exits 2 with one line before any work.
+//! the option, and a bad `--mcap` path exits 2 with one line before any work (for
+//! `cpnav crowd` too, whose log is tested in `crowd.rs`).
 
 mod common;
+#[path = "common/with_mcap.rs"]
+mod with_mcap;
 
 use common::{cpnav, dataset};
 use std::collections::BTreeMap;
 use std::path::Path;
+use with_mcap::stdout_with_and_without_mcap;
 
 /// Per topic: (schema name, message encoding, message count, log times in order).
 type Channels = BTreeMap<String, (String, String, usize, Vec<u64>)>;
@@ -56,21 +60,8 @@ fn plan_mcap_has_a_message_per_step_on_every_scene_channel() {
         "--json",
         "--no-timings",
     ];
-    let plain = cpnav().args(args).output().expect("run");
-    assert!(plain.status.success());
-    let out = cpnav()
-        .args(args)
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(out.stdout, plain.stdout, "--mcap leaves stdout as it was");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let stdout = stdout_with_and_without_mcap(&args, &file);
+    let v: serde_json::Value = serde_json::from_slice(&stdout).expect("json");
     let steps = v["path"].as_array().map(Vec::len).expect("a path");
     let channels = read_back(&file);
     let topics: Vec<&str> = channels.keys().map(String::as_str).collect();
@@ -113,21 +104,8 @@ fn rrt_mcap_has_tree_predictions_and_metrics_per_step() {
         "--json",
         "--no-timings",
     ];
-    let plain = cpnav().args(args).output().expect("run");
-    assert!(plain.status.success());
-    let out = cpnav()
-        .args(args)
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(out.stdout, plain.stdout, "--mcap leaves stdout as it was");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let stdout = stdout_with_and_without_mcap(&args, &file);
+    let v: serde_json::Value = serde_json::from_slice(&stdout).expect("json");
     let steps = v["log"].as_array().map(Vec::len).expect("a log");
     assert!(steps > 0);
     let channels = read_back(&file);
@@ -176,6 +154,15 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
                 "cp-sipp",
             ],
             vec!["rrt", "no-such-scenario.toml"],
+            vec![
+                "crowd",
+                "--scene",
+                "eth",
+                "--planner",
+                "rrt",
+                "--predictor",
+                "cv",
+            ],
         ] {
             let out = cpnav()
                 .args(&command)

@@ -73,7 +73,7 @@ pub use error::{CrowdError, Result};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
 pub use planner::{CrowdPlan, CrowdPlanner, ESCAPE_HEADINGS, PlannerOptions, escape_step};
 pub use protocol::{Pose, SCENES, SceneSpec};
-pub use report::{CrowdReport, CrowdStep, is_degraded, is_feasible};
+pub use report::{CrowdReport, CrowdStep, is_degraded, is_feasible, realized_until};
 pub use robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle, wrap_angle};
 pub use run::{
     CrowdSettings, DEFAULT_ACP_STEP, MOTION_SAMPLES, acp_settings, default_method, gate_method,

@@ -158,6 +158,27 @@ pub(crate) fn guarantee_counts(log: &[CrowdStep]) -> GuaranteeCounts {
     c
 }
 
+/// The realised miscoverage of the regions actually used whose truth is known by step `k`:
+/// `#{(t, h) : t + h <= k, R_t(h) > u_t(h)} / #{scored (t, h) : t + h <= k}` over the planning
+/// steps of `log`, recounted from their `scores` and `used` radii (`None` before the first
+/// score). With `k = usize::MAX` it is the report's `miscoverage.realized`, which also counts
+/// the regions whose truth comes after the run's end.
+pub fn realized_until(log: &[CrowdStep], k: usize) -> Option<f64> {
+    let (mut scored, mut misses) = (0_usize, 0_usize);
+    for s in log.iter().filter(|s| s.guarantee.is_some()) {
+        let t = usize::try_from(s.t).unwrap_or(0);
+        for (h, (score, &used)) in (1_usize..).zip(s.scores.iter().zip(&s.used)) {
+            if let Some(score) = score
+                && t.saturating_add(h) <= k
+            {
+                scored += 1;
+                misses += usize::from(*score > used);
+            }
+        }
+    }
+    (scored > 0).then(|| misses as f64 / scored as f64)
+}
+
 /// Whether a step's guarantee keeps the full conformal margin.
 pub fn is_feasible(g: Guarantee) -> bool {
     matches!(

@@ -1,9 +1,10 @@
 //! The protocol's metrics against an independent recount: the step log's poses checked
 //! against the raw tracks file (parsed here, not by `cpnav-predict`), the frame ids from the
-//! benchmark's formula, and the exit time from the distances to the goal.
+//! benchmark's formula, the exit time from the distances to the goal, and the realised
+//! miscoverage from the log's scores and radii.
 
 use cpnav_conformal::Miscoverage;
-use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, run_crowd};
+use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, realized_until, run_crowd};
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use std::collections::BTreeMap;
 
@@ -70,6 +71,18 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
         assert_eq!(report.exit_time, exit, "{planner:?}");
         // the run stops at the goal: no step after it is scored
         assert_eq!(report.steps, exit);
+        // the realised miscoverage recounted from the log's scores and used radii: all of
+        // them is the report's; by step k only those known by then (none in the warm-up)
+        assert_eq!(
+            realized_until(&report.log, usize::MAX),
+            report.miscoverage.realized,
+            "{planner:?}"
+        );
+        assert_eq!(realized_until(&report.log, 15), None, "{planner:?}");
+        assert!(
+            realized_until(&report.log, report.steps).is_some(),
+            "{planner:?}: scores known within the run"
+        );
         total_collisions += collisions;
     }
     // the recount has something to count (the baseline RRT collides on ETH from 100)

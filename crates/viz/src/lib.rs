@@ -12,7 +12,7 @@
 //! | the whole grid plan as an animated GIF | [`grid_animation`] | |
 //! | ACP-RRT tree, plan and conformal regions at chosen steps | [`rrt_frames`] | Sec. 4.2 |
 //! | confidence along a run, ACP-RRT vs the baseline | [`confidence_curves`] | Sec. 4.2 |
-//! | a grid plan or a closed-loop run as MCAP (Foxglove schemas, JSON) | [`mcap::write_grid_plan`], [`mcap::write_closed_loop`] | |
+//! | a grid plan, a closed-loop run or a crowd run as MCAP (Foxglove schemas, JSON) | [`mcap::write_grid_plan`], [`mcap::write_closed_loop`], [`mcap::write_crowd_run`] | |
 //! | a robot crossing a real crowd as an animated GIF | [`crowd_animation`] | |
 //! | what an MCAP file holds (channels, schemas, message counts) | [`mcap::summarize`] | |
 //!

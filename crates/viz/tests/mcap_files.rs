@@ -1,10 +1,15 @@
 //! MCAP files written by cpnav-viz, read back with the `mcap` crate: channels, schemas,
-//! message counts and log times.
+//! message counts and log times (a grid plan, a closed-loop run, a crowd run).
 
 use cpnav_conformal::ConfidenceForm;
+use cpnav_crowd::protocol::WARMUP_STEPS;
+use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, realized_until, run_crowd};
 use cpnav_discrete::{Planner, parse_scenario, plan};
+use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use cpnav_sampling::{PlannerKind, RunOptions, load_scenario, run_closed_loop};
-use cpnav_viz::mcap::{Clock, summarize, write_closed_loop, write_grid_plan};
+use cpnav_viz::VizError;
+use cpnav_viz::mcap::{Clock, summarize, write_closed_loop, write_crowd_run, write_grid_plan};
+use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -163,4 +168,156 @@ fn closed_loop_log_has_tree_and_predictions_with_snapshots() {
     let file = dir.path().join("plain.mcap");
     write_closed_loop(&scenario, &plain, Clock::default(), &file).expect("written");
     assert_eq!(read_back(&file).len(), 5);
+}
+
+/// The JSON messages of `topic`, in log order.
+fn messages(path: &std::path::Path, topic: &str) -> Vec<serde_json::Value> {
+    let bytes = std::fs::read(path).expect("written");
+    mcap::MessageStream::new(&bytes)
+        .expect("valid")
+        .map(|m| m.expect("message"))
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| serde_json::from_slice(&m.data).expect("JSON"))
+        .collect()
+}
+
+/// Whether a logged number is `want` (`null` for `None`), to within what serde_json's float
+/// parsing keeps (an ulp).
+fn logged_as(v: &serde_json::Value, want: Option<f64>) -> bool {
+    match (v.as_f64(), want) {
+        (Some(x), Some(y)) => (x - y).abs() <= 1e-12 * y.abs().max(1.0),
+        (None, None) => v.is_null(),
+        _ => false,
+    }
+}
+
+/// The length of a JSON array (0 for anything else).
+fn len(v: &serde_json::Value) -> usize {
+    v.as_array().map_or(0, Vec::len)
+}
+
+#[test]
+fn crowd_run_log_has_a_message_per_step_and_the_log_s_metrics() {
+    let spec = SceneSpec::of(Scene::Eth);
+    let crowd = Crowd::load(spec).expect("ETH");
+    let mut settings = CrowdSettings::new(
+        CrowdPlanner::CpSipp,
+        cpnav_conformal::Miscoverage::new(0.1).expect("a"),
+        "cv",
+    );
+    settings.max_steps = Some(30);
+    settings.record_predictions = true;
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let mut report = run_crowd(&crowd, 200, source, &settings).expect("runs");
+    let steps = report.log.len();
+    assert!(steps > WARMUP_STEPS, "the run plans: {steps} steps");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("crowd.mcap");
+    write_crowd_run(&crowd, &report, Clock::default(), &file).expect("written");
+    let channels = read_back(&file);
+    let topics: Vec<&str> = channels.keys().map(String::as_str).collect();
+    assert_eq!(
+        topics,
+        [
+            "/map",
+            "/metrics",
+            "/path",
+            "/pedestrians",
+            "/predictions",
+            "/robot"
+        ]
+    );
+    for (topic, (schema, _, _, count, times)) in &channels {
+        let expected = if topic == "/map" { 1 } else { steps };
+        assert_eq!(*count, expected, "{topic}");
+        let want = if topic == "/metrics" {
+            "cpnav.CrowdMetrics"
+        } else {
+            "foxglove.SceneUpdate"
+        };
+        assert_eq!(schema, want, "{topic}");
+        // step t is logged at t * 0.4 s
+        if topic != "/map" {
+            for (t, &time) in times.iter().enumerate() {
+                assert_eq!(time, t as u64 * 400_000_000, "{topic} message {t}");
+            }
+        }
+    }
+    assert_eq!(summarize(&file).expect("summary").len(), 6);
+    // the metrics are the log's, step by step
+    let metrics = messages(&file, "/metrics");
+    for (s, m) in report.log.iter().zip(&metrics) {
+        assert_eq!(m["step"], s.step);
+        assert_eq!(m["t"], s.t);
+        assert_eq!(m["collision"], u8::from(s.collision));
+        assert_eq!(m["infeasible"], json!(s.feasible.map(|f| u8::from(!f))));
+        assert_eq!(
+            m["guarantee"],
+            s.guarantee.map_or("warm-up", |g| g.label()),
+            "step {}",
+            s.step
+        );
+        assert!(
+            logged_as(
+                &m["realized_miscoverage"],
+                realized_until(&report.log, s.step)
+            ),
+            "step {}: {m}",
+            s.step
+        );
+        let d = (s.pose.x - spec.goal[0]).hypot(s.pose.y - spec.goal[1]);
+        assert!(
+            logged_as(&m["distance_to_goal"], Some(d)),
+            "step {}",
+            s.step
+        );
+        if s.guarantee.is_none() {
+            assert!(m["radius_h1"].is_null() && m["degraded"].is_null());
+        } else {
+            let used = s.used.first().copied().filter(|r| r.is_finite());
+            assert!(logged_as(&m["radius_h1"], used), "step {}", s.step);
+        }
+    }
+    assert!(
+        metrics
+            .iter()
+            .any(|m| m["realized_miscoverage"].is_number()),
+        "scores become known within the run"
+    );
+    // one pedestrian disc per pedestrian present at f_t; one forecast line per forecast,
+    // conformal discs once the plan has radii
+    let pedestrians = messages(&file, "/pedestrians");
+    let predictions = messages(&file, "/predictions");
+    for (i, s) in report.log.iter().enumerate() {
+        let present = crowd.pedestrians(spec.frame_at(200, s.t)).len();
+        assert_eq!(len(&pedestrians[i]["entities"][0]["cylinders"]), present);
+        let forecasts = s.predictions.as_ref().map_or(0, Vec::len);
+        let entity = &predictions[i]["entities"][0];
+        assert_eq!(len(&entity["lines"]), forecasts, "step {}", s.step);
+        if s.guarantee.is_none() {
+            assert_eq!(len(&entity["cylinders"]), 0);
+        } else if forecasts > 0 {
+            assert!(len(&entity["cylinders"]) > 0, "step {}", s.step);
+        }
+    }
+    let robot = messages(&file, "/robot");
+    assert_eq!(len(&robot[0]["entities"][0]["arrows"]), 1);
+    // without the forecasts: no /predictions
+    for s in &mut report.log {
+        s.predictions = None;
+    }
+    let plain = dir.path().join("plain.mcap");
+    write_crowd_run(&crowd, &report, Clock::default(), &plain).expect("written");
+    assert!(!read_back(&plain).contains_key("/predictions"));
+    // an empty run is refused before a file is made
+    report.log.clear();
+    let empty = dir.path().join("empty.mcap");
+    assert!(matches!(
+        write_crowd_run(&crowd, &report, Clock::default(), &empty),
+        Err(VizError::Empty(_))
+    ));
+    assert!(!empty.exists());
 }

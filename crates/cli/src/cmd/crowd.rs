@@ -100,7 +100,9 @@ pub struct Args {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
-    /// Write the run as an MCAP log (not yet supported: exits 2).
+    /// Also write the run as an MCAP log for Foxglove (pedestrians, forecasts and conformal
+    /// discs, robot, plan and trail, per-step metrics; 0.4 log seconds per step;
+    /// docs/mcap.md); stdout is unchanged.
     #[arg(long)]
     mcap: Option<PathBuf>,
     /// The labelled holonomic variant (0.8 m/s in any direction) instead of the unicycle.
@@ -165,11 +167,8 @@ impl Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
-    if let Some(path) = &args.mcap {
-        return Err(CliError::input(format!(
-            "--mcap {}: MCAP output is not yet supported by cpnav crowd",
-            path.display()
-        )));
+    if let Some(file) = &args.mcap {
+        super::mcap::check_path(file)?;
     }
     let miscoverage = parse_miscoverage("--miscoverage", &args.miscoverage)?;
     let method = args.method()?;
@@ -250,9 +249,24 @@ pub fn run(args: Args) -> Result<(), CliError> {
         settings.options.cell = cell;
     }
     settings.max_steps = args.max_steps;
-    settings.record_predictions = args.log_predictions;
+    // the log draws the forecasts: kept for it, left out of the JSON as without --mcap
+    settings.record_predictions = args.log_predictions || args.mcap.is_some();
     let mut report = run_crowd(&crowd, args.start_index, source, &settings)
         .map_err(|e| crowd_error(e, args.predictor.as_deref(), &tracks))?;
+    if let Some(file) = &args.mcap {
+        cpnav_viz::mcap::write_crowd_run(
+            &crowd,
+            &report,
+            cpnav_viz::mcap::Clock::seconds_per_step(cpnav_crowd::protocol::STEP_SECONDS),
+            file,
+        )
+        .map_err(|e| super::mcap::write_error(file, e))?;
+        if !args.log_predictions {
+            for s in &mut report.log {
+                s.predictions = None;
+            }
+        }
+    }
     if args.no_log {
         report.log.clear();
     }

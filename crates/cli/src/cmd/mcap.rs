@@ -1,5 +1,5 @@
-//! `--mcap FILE` of `cpnav plan` and `cpnav rrt`: the run as an MCAP log for Foxglove
-//! (channels in `docs/mcap.md`), written by `cpnav-viz`.
+//! `--mcap FILE` of `cpnav plan`, `cpnav rrt` and `cpnav crowd`: the run as an MCAP log for
+//! Foxglove (channels in `docs/mcap.md`), written by `cpnav-viz`.
 
 use crate::error::CliError;
 use cpnav_viz::VizError;

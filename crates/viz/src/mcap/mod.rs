@@ -8,20 +8,26 @@
 //!
 //! | topic | schema | messages |
 //! |---|---|---|
-//! | `/map` | `foxglove.SceneUpdate` | 1 (blocked cells or static obstacles, bounds, goal) |
+//! | `/map` | `foxglove.SceneUpdate` | 1 (blocked cells or static obstacles, bounds, the crowd run's start, goal) |
 //! | `/obstacles` | `foxglove.SceneUpdate` | one per step (true or predicted discs, conformal discs) |
-//! | `/predictions` | `foxglove.SceneUpdate` | one per step (closed loop with snapshots) |
+//! | `/pedestrians` | `foxglove.SceneUpdate` | one per step (crowd run: the true pedestrians) |
+//! | `/predictions` | `foxglove.SceneUpdate` | one per step (closed loop with snapshots; crowd run with forecasts) |
 //! | `/tree` | `foxglove.SceneUpdate` | one per step (closed loop with snapshots) |
 //! | `/path` | `foxglove.SceneUpdate` | one per step (the plan and the trail so far) |
 //! | `/robot` | `foxglove.SceneUpdate` | one per step |
-//! | `/metrics` | `cpnav.PlanMetrics` / `cpnav.ClosedLoopMetrics` | one per step |
+//! | `/metrics` | `cpnav.PlanMetrics` / `cpnav.ClosedLoopMetrics` / `cpnav.CrowdMetrics` | one per step |
+//!
+//! The writers: [`write_grid_plan`] (`cpnav plan --mcap`), [`write_closed_loop`]
+//! (`cpnav rrt --mcap`) and [`write_crowd_run`] (`cpnav crowd --mcap`).
 //!
 //! The writer uses the `mcap` crate without compression (no zstd or lz4 in the build); files
 //! are chunked and indexed, so Foxglove seeks in them.
 
+mod crowd;
 mod scene;
 pub mod schema;
 
+pub use crowd::write_crowd_run;
 pub use scene::{Rgba, SceneBuilder};
 
 use crate::VizError;
@@ -320,23 +326,17 @@ pub fn write_grid_plan(
             );
         }
     }
-    scene.line_loop(
-        &[
-            [-0.5, -0.5],
-            [grid.width() as f64 - 0.5, -0.5],
-            [grid.width() as f64 - 0.5, grid.height() as f64 - 0.5],
-            [-0.5, grid.height() as f64 - 0.5],
-        ],
-        0.05,
-        Rgba(0.0, 0.0, 0.0, 1.0),
+    border(
+        &mut scene,
+        [-0.5, -0.5],
+        [grid.width() as f64 - 0.5, grid.height() as f64 - 0.5],
     );
-    scene.cylinder(
+    goal_disc(
+        &mut scene,
         [problem.goal.0 as f64, problem.goal.1 as f64],
         0.5,
-        0.02,
-        Rgba(0.0, 0.62, 0.45, 0.8),
+        0.8,
     );
-    scene.text([problem.goal.0 as f64, problem.goal.1 as f64, 1.0], "goal");
     log.write(map, 0, &scene.update())?;
 
     let levels = problem.levels.as_slice();
@@ -406,6 +406,26 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
+/// The rectangle `[min, max]` as a thin black loop: a map's border.
+fn border(scene: &mut SceneBuilder, min: [f64; 2], max: [f64; 2]) {
+    scene.line_loop(
+        &[
+            [min[0], min[1]],
+            [max[0], min[1]],
+            [max[0], max[1]],
+            [min[0], max[1]],
+        ],
+        0.05,
+        Rgba(0.0, 0.0, 0.0, 1.0),
+    );
+}
+
+/// The goal region: a flat green disc of `radius` at `centre` (opacity `alpha`), labelled.
+fn goal_disc(scene: &mut SceneBuilder, centre: [f64; 2], radius: f64, alpha: f64) {
+    scene.cylinder(centre, radius, 0.02, Rgba(0.0, 0.62, 0.45, alpha));
+    scene.text([centre[0], centre[1], 1.0], "goal");
+}
+
 /// Horizons whose conformal discs the closed-loop log draws: every 5th and the last.
 fn drawn_horizons(h: usize) -> Vec<usize> {
     let mut ks: Vec<usize> = (5..=h).step_by(5).collect();
@@ -471,16 +491,7 @@ pub fn write_closed_loop(
     // the map
     let b = *scenario.world.bounds();
     let mut scene = SceneBuilder::new(0, FRAME, "map");
-    scene.line_loop(
-        &[
-            [b.min[0], b.min[1]],
-            [b.max[0], b.min[1]],
-            [b.max[0], b.max[1]],
-            [b.min[0], b.max[1]],
-        ],
-        0.05,
-        Rgba(0.0, 0.0, 0.0, 1.0),
-    );
+    border(&mut scene, b.min, b.max);
     for s in scenario.world.statics() {
         match &s.spec {
             StaticShape::Disc { center, radius } => {
@@ -501,16 +512,7 @@ pub fn write_closed_loop(
             }
         }
     }
-    scene.cylinder(
-        scenario.goal.center,
-        scenario.goal.radius,
-        0.02,
-        Rgba(0.0, 0.62, 0.45, 0.6),
-    );
-    scene.text(
-        [scenario.goal.center[0], scenario.goal.center[1], 1.0],
-        "goal",
-    );
+    goal_disc(&mut scene, scenario.goal.center, scenario.goal.radius, 0.6);
     log.write(map, 0, &scene.update())?;
 
     let robot_radius = scenario.robot.footprint.bounding_radius();

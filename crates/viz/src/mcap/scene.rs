@@ -36,6 +36,7 @@ pub struct SceneBuilder {
     timestamp: u64,
     frame_id: String,
     id: String,
+    arrows: Vec<Value>,
     cubes: Vec<Value>,
     cylinders: Vec<Value>,
     lines: Vec<Value>,
@@ -50,6 +51,7 @@ impl SceneBuilder {
             timestamp,
             frame_id: frame_id.into(),
             id: id.into(),
+            arrows: Vec::new(),
             cubes: Vec::new(),
             cylinders: Vec::new(),
             lines: Vec::new(),
@@ -80,6 +82,20 @@ impl SceneBuilder {
             "size": {"x": d, "y": d, "z": height},
             "bottom_scale": 1.0,
             "top_scale": 1.0,
+            "color": color.json(),
+        }));
+    }
+
+    /// An arrow `length` long from `tail` along `yaw` (about `z`), its shaft `diameter` thick
+    /// (the head is the last 30% of the length, twice as thick).
+    pub fn arrow(&mut self, tail: [f64; 3], yaw: f64, length: f64, diameter: f64, color: Rgba) {
+        let length = length.max(0.0);
+        self.arrows.push(json!({
+            "pose": pose(tail[0], tail[1], tail[2], yaw),
+            "shaft_length": 0.7 * length,
+            "shaft_diameter": diameter,
+            "head_length": 0.3 * length,
+            "head_diameter": 2.0 * diameter,
             "color": color.json(),
         }));
     }
@@ -153,7 +169,7 @@ impl SceneBuilder {
             "lifetime": {"sec": 0, "nsec": 0},
             "frame_locked": false,
             "metadata": [],
-            "arrows": [],
+            "arrows": self.arrows,
             "cubes": self.cubes,
             "spheres": [],
             "cylinders": self.cylinders,
@@ -196,6 +212,32 @@ mod tests {
         for f in fields.keys() {
             assert!(e.get(f).is_some(), "entity lacks {f}");
         }
+    }
+
+    #[test]
+    fn arrow_has_every_field_of_the_definition_and_turns_by_its_yaw() {
+        let mut b = SceneBuilder::new(0, "map", "robot");
+        b.arrow(
+            [1.0, 2.0, 0.9],
+            std::f64::consts::PI,
+            1.0,
+            0.1,
+            Rgba(1.0, 1.0, 1.0, 1.0),
+        );
+        let e = b.entity();
+        let a = &e["arrows"][0];
+        let schema = crate::mcap::schema::scene_update();
+        let fields = schema["properties"]["entities"]["items"]["properties"]["arrows"]["items"]
+            ["properties"]
+            .as_object()
+            .expect("object");
+        for f in fields.keys() {
+            assert!(a.get(f).is_some(), "arrow lacks {f}");
+        }
+        assert_eq!(a["shaft_length"], 0.7);
+        // yaw pi about z: the quaternion (0, 0, 1, ~0)
+        assert_eq!(a["pose"]["orientation"]["z"], 1.0);
+        assert!(a["pose"]["orientation"]["w"].as_f64().expect("w").abs() < 1e-12);
     }
 
     #[test]

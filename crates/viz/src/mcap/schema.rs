@@ -311,9 +311,23 @@ pub fn scene_update() -> Value {
 /// The JSON schema of a flat metrics message: `timestamp` plus the named number fields (a
 /// field may be null when undefined at a step), for Foxglove's Plot panel.
 pub fn metrics(title: &str, description: &str, fields: &[&str]) -> Value {
+    metrics_with_labels(title, description, fields, &[])
+}
+
+/// [`metrics`] with string fields `labels` after the numbers (a label may be null), shown by
+/// Foxglove's Raw Messages panel, not plotted.
+pub fn metrics_with_labels(
+    title: &str,
+    description: &str,
+    fields: &[&str],
+    labels: &[&str],
+) -> Value {
     let mut all: Vec<(&str, Value)> = vec![("timestamp", time()), ("t", integer())];
     for f in fields {
         all.push((f, json!({"type": ["number", "null"]})));
+    }
+    for l in labels {
+        all.push((l, json!({"type": ["string", "null"]})));
     }
     object(title, description, &all)
 }
