@@ -174,9 +174,14 @@ impl pulp::WithSimd for CellStep<'_> {
                     }
                 }
             }
-            for (hk, ck) in hv.chunks_mut(2).zip(cv.chunks(2)) {
-                if let ([h0, h1], [c0, c1]) = (&mut *hk, ck) {
-                    (*h0, *h1) = (hidden_state(s, *c0, *h0), hidden_state(s, *c1, *h1));
+            for (hk, ck) in hv.chunks_mut(4).zip(cv.chunks(4)) {
+                if let ([h0, h1, h2, h3], [c0, c1, c2, c3]) = (&mut *hk, ck) {
+                    (*h0, *h1, *h2, *h3) = (
+                        hidden_state(s, *c0, *h0),
+                        hidden_state(s, *c1, *h1),
+                        hidden_state(s, *c2, *h2),
+                        hidden_state(s, *c3, *h3),
+                    );
                 } else {
                     for (h, &c) in hk.iter_mut().zip(ck) {
                         *h = hidden_state(s, c, *h);
