@@ -10,13 +10,112 @@
 //! `t = 0`, where its history stands still, would calibrate every sample on the one moment
 //! it is about to start. Sample `j` uses its own random stream of `seed`.
 //!
+//! ## Mondrian calibration by motion state ([`simulate_grouped_calibration`])
+//!
+//! The score is the largest error over the obstacles, so one calibration mixes the moments an
+//! obstacle may start or stop (CV's error then grows by the obstacle's speed per horizon step)
+//! with the long stretches where every obstacle stands parked (CV predicts standing, error 0).
+//! A marginal quantile at `c = 0.95` is set by the first kind: on the crossing family it is
+//! about `1 m * k` at every step of a run, also after every obstacle has parked, which walls
+//! the parked obstacles off. Group-conditional (Mondrian) split conformal prediction (Vovk et
+//! al., *Algorithmic Learning in a Random World*, Sec. 4.5) calibrates each group of a
+//! taxonomy on its own scores: with the group a function of what is observed when the
+//! prediction is made, `P(R(k) <= r_g(k) | group g) >= c` for every group whose calibration
+//! and test scores are exchangeable, so the marginal guarantee of the paper's split quantile
+//! `C_t = Quantile_{1-a}{R_j(t)}` (Sec. 2.1, here computed per group) holds as well (it is the
+//! average of the conditional ones). An obstacle is *still* when its last
+//! observed step is at most `parked_step` long; the taxonomy has three groups: **moving**
+//! (some obstacle is not still), **standing** (every obstacle is still and some was never
+//! seen moving: it may be about to start) and **parked** (every obstacle is still after
+//! having been seen moving). With groups the prediction time `s_j` is uniform over `0..T`,
+//! `T = max(S + 1, max_steps)`: the times at which a run predicts, so that the parked stretch
+//! at the end of a run is in the calibration as often as in the run.
+//!
 //! [`Shift`]: crate::Shift
 
 use crate::closed_loop::rng_for;
 use crate::error::{Result, SamplingError};
 use crate::obstacles::MovingObstacle;
 use crate::world::{Bounds, distance};
-use cpnav_conformal::ScoreTable;
+use cpnav_conformal::{Point2, ScoreTable};
+
+/// Mondrian calibration by motion state (see the module docs): the scores of each group's
+/// calibration samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionGroups {
+    /// An obstacle is still when its last observed step is at most this long (world units).
+    pub parked_step: f64,
+    /// The scores by group index ([`MotionGroups::MOVING`], [`MotionGroups::STANDING`],
+    /// [`MotionGroups::PARKED`]).
+    pub tables: [ScoreTable; 3],
+}
+
+impl MotionGroups {
+    /// The group index of "some obstacle moving".
+    pub const MOVING: usize = 0;
+    /// The group index of "every obstacle still, some never seen moving".
+    pub const STANDING: usize = 1;
+    /// The group index of "every obstacle still after having been seen moving".
+    pub const PARKED: usize = 2;
+    /// The groups' names, by index.
+    pub const NAMES: [&'static str; 3] = ["moving", "standing", "parked"];
+
+    /// The group of a prediction made from these observed histories (one per obstacle, the
+    /// latest position last; see the module docs).
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_sampling::MotionGroups;
+    /// let still: &[[f64; 2]] = &[[1.0, 1.0], [1.0, 1.0]];
+    /// let stopped: &[[f64; 2]] = &[[0.5, 1.0], [1.0, 1.0], [1.0, 1.0]];
+    /// let walking: &[[f64; 2]] = &[[1.0, 1.0], [1.5, 1.0]];
+    /// assert_eq!(MotionGroups::group_of(0.05, [stopped, stopped]), MotionGroups::PARKED);
+    /// assert_eq!(MotionGroups::group_of(0.05, [stopped, still]), MotionGroups::STANDING);
+    /// assert_eq!(MotionGroups::group_of(0.05, [stopped, walking]), MotionGroups::MOVING);
+    /// ```
+    pub fn group_of<'a>(
+        parked_step: f64,
+        histories: impl IntoIterator<Item = &'a [Point2]>,
+    ) -> usize {
+        let moves = |a: &Point2, b: &Point2| distance(*a, *b) > parked_step;
+        let mut group = Self::PARKED;
+        for h in histories {
+            match h {
+                [.., a, b] if moves(a, b) => return Self::MOVING,
+                _ if !h.windows(2).any(|w| moves(&w[0], &w[1])) => group = Self::STANDING,
+                _ => {}
+            }
+        }
+        group
+    }
+
+    /// The calibration of each group of a layer: the groups' tables with `groups`, else the
+    /// one `pooled` table.
+    pub fn tables_or<'a>(groups: Option<&'a Self>, pooled: &'a ScoreTable) -> Vec<&'a ScoreTable> {
+        match groups {
+            Some(g) => g.tables.iter().collect(),
+            None => vec![pooled],
+        }
+    }
+}
+
+/// What [`simulate_grouped_calibration`] simulates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroupedSimulation {
+    /// Observed steps before `t = 0`.
+    pub history: usize,
+    /// Horizons `K`.
+    pub horizon: usize,
+    /// Calibration samples (both groups together).
+    pub samples: usize,
+    /// The seed of the samples' random streams.
+    pub seed: u64,
+    /// The run's step limit (`planner.max_steps`): prediction times are uniform over
+    /// `0..max(S + 1, max_steps)`.
+    pub max_steps: usize,
+    /// The parked threshold ([`MotionGroups::parked_step`]).
+    pub parked_step: f64,
+}
 
 /// Simulates `samples` calibration rows of `horizon` scores (see the module docs).
 ///
@@ -50,6 +149,125 @@ pub fn simulate_calibration(
     predictor: &dyn cpnav_predict::Predictor,
     seed: u64,
 ) -> Result<ScoreTable> {
+    let spec = Sampling {
+        history,
+        horizon,
+        samples,
+        seed,
+        grouping: None,
+    };
+    let rows = simulate_samples(obstacles, bounds, predictor, &spec)?;
+    let rows: Vec<Vec<f64>> = rows.into_iter().map(|(row, _)| row).collect();
+    Ok(ScoreTable::from_rows(&rows)?)
+}
+
+/// Simulates `spec.samples` calibration rows with prediction times over the whole run and
+/// splits them by motion state (see the module docs); returns the pooled table (every sample)
+/// and the groups.
+///
+/// # Errors
+/// As [`simulate_calibration`]; [`SamplingError::BadParameter`] naming
+/// `conformal.parked_step` for a threshold that is negative or not finite, or when a group
+/// has no sample (more samples would fill it).
+///
+/// # Example
+/// ```
+/// use cpnav_predict::ConstantVelocity;
+/// use cpnav_sampling::*;
+/// // an obstacle that moves 1 per step for 5 steps, then parks
+/// let path = (0..=5).map(|k| [k as f64, 5.0]).collect();
+/// let o = MovingObstacle { radius: 0.5, motion: ObstacleMotion::Scripted { path } };
+/// let bounds = Bounds::new([0.0, 0.0], [100.0, 100.0])?;
+/// let spec = GroupedSimulation {
+///     history: 2, horizon: 10, samples: 200, seed: 1, max_steps: 40, parked_step: 0.05,
+/// };
+/// let (pooled, groups) = simulate_grouped_calibration(&[o], &bounds, &ConstantVelocity, &spec)?;
+/// assert_eq!(pooled.samples(), 200);
+/// assert_eq!(groups.tables.iter().map(|t| t.samples()).sum::<usize>(), 200);
+/// // it never moves again once parked; it stands only before its start at t = 0
+/// assert!(groups.tables[MotionGroups::PARKED].column(10).iter().all(|&r| r == 0.0));
+/// assert!(groups.tables[MotionGroups::STANDING].column(10).iter().all(|&r| r > 0.0));
+/// # Ok::<(), cpnav_sampling::SamplingError>(())
+/// ```
+pub fn simulate_grouped_calibration(
+    obstacles: &[MovingObstacle],
+    bounds: &Bounds,
+    predictor: &dyn cpnav_predict::Predictor,
+    spec: &GroupedSimulation,
+) -> Result<(ScoreTable, MotionGroups)> {
+    let step = spec.parked_step;
+    if !(step.is_finite() && step >= 0.0) {
+        return Err(SamplingError::bad(
+            "conformal.parked_step",
+            step,
+            "must be finite and >= 0",
+        ));
+    }
+    let sampling = Sampling {
+        history: spec.history,
+        horizon: spec.horizon,
+        samples: spec.samples,
+        seed: spec.seed,
+        grouping: Some((spec.max_steps, step)),
+    };
+    let rows = simulate_samples(obstacles, bounds, predictor, &sampling)?;
+    let pooled: Vec<&Vec<f64>> = rows.iter().map(|(row, _)| row).collect();
+    let group = |g: usize| -> Result<ScoreTable> {
+        let members: Vec<&Vec<f64>> = rows
+            .iter()
+            .filter(|(_, of)| *of == g)
+            .map(|(row, _)| row)
+            .collect();
+        if members.is_empty() {
+            return Err(SamplingError::bad(
+                "conformal.parked_step",
+                step,
+                format!(
+                    "no calibration sample is in the {} group: raise conformal.simulate.samples, or drop conformal.parked_step if it never happens",
+                    MotionGroups::NAMES[g]
+                ),
+            ));
+        }
+        Ok(ScoreTable::from_rows(&members)?)
+    };
+    Ok((
+        ScoreTable::from_rows(&pooled)?,
+        MotionGroups {
+            parked_step: step,
+            tables: [
+                group(MotionGroups::MOVING)?,
+                group(MotionGroups::STANDING)?,
+                group(MotionGroups::PARKED)?,
+            ],
+        },
+    ))
+}
+
+/// What [`simulate_samples`] draws: with `grouping = Some((max_steps, parked_step))` the
+/// prediction times cover the run and each sample gets its motion group; without, every
+/// sample is in group 0.
+struct Sampling {
+    history: usize,
+    horizon: usize,
+    samples: usize,
+    seed: u64,
+    grouping: Option<(usize, f64)>,
+}
+
+/// The rows of the calibration samples and the motion group of each.
+fn simulate_samples(
+    obstacles: &[MovingObstacle],
+    bounds: &Bounds,
+    predictor: &dyn cpnav_predict::Predictor,
+    spec: &Sampling,
+) -> Result<Vec<(Vec<f64>, usize)>> {
+    let &Sampling {
+        history,
+        horizon,
+        samples,
+        seed,
+        grouping,
+    } = spec;
     if samples == 0 || horizon == 0 {
         return Err(SamplingError::bad(
             "conformal.simulate.samples",
@@ -73,7 +291,7 @@ pub fn simulate_calibration(
     }
     let nominal: Vec<MovingObstacle> = obstacles.iter().map(MovingObstacle::nominal).collect();
     let mut rows = Vec::with_capacity(samples);
-    let span = nominal
+    let scripted = nominal
         .iter()
         .map(|o| match &o.motion {
             crate::ObstacleMotion::Scripted { path } => path.len(),
@@ -81,6 +299,11 @@ pub fn simulate_calibration(
         })
         .max()
         .unwrap_or(0);
+    // prediction times 0..=S, or with groups over the run, 0..max(S + 1, max_steps)
+    let span = match grouping {
+        Some((max_steps, _)) => scripted.max(max_steps.saturating_sub(1)),
+        None => scripted,
+    };
     for j in 0..samples {
         let mut rng = rng_for(seed, 1_000_000 + j as u64);
         let s = if span > 0 {
@@ -90,9 +313,13 @@ pub fn simulate_calibration(
             0
         };
         let mut row = vec![0.0_f64; horizon];
+        let mut pasts = Vec::new();
         for o in &nominal {
             let tr = o.simulate(history, s as usize + horizon, Some(bounds), &mut rng);
             let past = tr.history_until(s);
+            if grouping.is_some() {
+                pasts.push(past.to_vec());
+            }
             let pred = if past.len() < 2 {
                 vec![past[past.len() - 1]; horizon]
             } else {
@@ -104,7 +331,10 @@ pub fn simulate_calibration(
                 *r = r.max(distance(pred[k], tr.at(s + k as i64 + 1)));
             }
         }
-        rows.push(row);
+        let group = grouping.map_or(0, |(_, step)| {
+            MotionGroups::group_of(step, pasts.iter().map(Vec::as_slice))
+        });
+        rows.push((row, group));
     }
-    Ok(ScoreTable::from_rows(&rows)?)
+    Ok(rows)
 }

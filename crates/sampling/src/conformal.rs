@@ -22,6 +22,16 @@
 //!   calibrated quantile at `c_k` (default) or the paper's `d_min(s_t)`, the smallest
 //!   distance from the robot's position to any predicted obstacle centre over the horizon.
 //!
+//! With [`MotionGroups`](crate::MotionGroups) (`[conformal] parked_step`) the layer is
+//! Mondrian: each group of the taxonomy (some obstacle moving / all still, some never seen
+//! moving / all parked, from the histories observed when the prediction is made; see
+//! `calibration`) has its own calibration and its own online regions, every
+//! prediction is issued its group's radii and its scores are fed back to that group only, so
+//! each group's regions keep their target conditionally on the group (and hence marginally).
+//! With a gate, each group has its own gate at level `alpha_gate / G` (`G` groups), so the
+//! chance that any of them ever switches under exchangeability stays at most `alpha_gate`
+//! (union bound).
+//!
 //! Besides the method's own (issued) regions, [`ConformalLayer`] tallies the regions the robot
 //! actually planned with (the issued radii times the fallback scale of that step, 0 for the
 //! baseline) and, for comparison, calibrated CP alone.
@@ -132,14 +142,24 @@ struct Pending {
     predictions: Vec<Vec<Point2>>,
     /// Radii planned with, `[k - 1]`.
     used: Vec<f64>,
+    /// The Mondrian group it was issued in.
+    group: usize,
+}
+
+/// One Mondrian group's regions and calibration.
+#[derive(Debug)]
+struct Group {
+    method: OnlineConformal,
+    split: OnlineConformal,
+    calibration: CalibratedScores,
 }
 
 /// The conformal state of one run (see the module docs).
 #[derive(Debug)]
 pub struct ConformalLayer {
-    method: OnlineConformal,
-    split: OnlineConformal,
-    calibration: CalibratedScores,
+    groups: Vec<Group>,
+    /// The group of the latest issue.
+    current: usize,
     horizon: usize,
     base: BaseKind,
     targets: Vec<Miscoverage>,
@@ -189,11 +209,36 @@ impl ConformalLayer {
         acp: &AcpConfig,
         gate: Option<GateSettings>,
     ) -> Result<Self> {
+        Self::grouped(&[calibration], schedule, horizon, reference, acp, gate)
+    }
+
+    /// A Mondrian layer: one group per calibration table (the groups of
+    /// [`MotionGroups`](crate::MotionGroups), by index), each with its own regions and, with
+    /// `gate`, its own gate at level `gate.level / groups` (see the module docs).
+    /// [`ConformalLayer::new`] is one group.
+    ///
+    /// # Errors
+    /// As [`ConformalLayer::new`]; no table.
+    pub fn grouped(
+        calibrations: &[&ScoreTable],
+        schedule: &ConfidenceSchedule,
+        horizon: usize,
+        reference: Miscoverage,
+        acp: &AcpConfig,
+        gate: Option<GateSettings>,
+    ) -> Result<Self> {
+        if calibrations.is_empty() {
+            return Err(SamplingError::bad(
+                "conformal",
+                0,
+                "need at least one calibration table",
+            ));
+        }
         if horizon == 0 {
             return Err(SamplingError::bad("planner.horizon", 0, "must be >= 1"));
         }
         let targets = horizon_targets(schedule, horizon)?;
-        let k_cal = calibration.horizons();
+        let k_cal = calibrations.iter().map(|c| c.horizons()).min().unwrap_or(0);
         if let Some(g) = gate
             && g.horizon > k_cal
         {
@@ -217,7 +262,10 @@ impl ConformalLayer {
         };
         let method = match gate {
             Some(gate) => Method::Gate {
-                gate,
+                gate: GateSettings {
+                    level: gate.level / calibrations.len() as f64,
+                    ..gate
+                },
                 acp: settings,
             },
             None => Method::Split,
@@ -245,18 +293,26 @@ impl ConformalLayer {
             ),
             other => SamplingError::Conformal(other),
         };
-        let mut m = OnlineConformal::per_horizon(method, &targets, 1).map_err(acp_err)?;
-        let mut split =
-            OnlineConformal::per_horizon(Method::Split, &targets, 1).map_err(acp_err)?;
-        for k in 1..=horizon {
-            let col = calibration.column(k.min(k_cal));
-            m.calibrate(k, &col)?;
-            split.calibrate(k, &col)?;
+        let mut groups = Vec::with_capacity(calibrations.len());
+        for calibration in calibrations {
+            let mut m = OnlineConformal::per_horizon(method, &targets, 1).map_err(acp_err)?;
+            let mut split =
+                OnlineConformal::per_horizon(Method::Split, &targets, 1).map_err(acp_err)?;
+            let k_cal = calibration.horizons();
+            for k in 1..=horizon {
+                let col = calibration.column(k.min(k_cal));
+                m.calibrate(k, &col)?;
+                split.calibrate(k, &col)?;
+            }
+            groups.push(Group {
+                method: m,
+                split,
+                calibration: CalibratedScores::new(calibration),
+            });
         }
         Ok(ConformalLayer {
-            method: m,
-            split,
-            calibration: CalibratedScores::new(calibration),
+            groups,
+            current: 0,
             horizon,
             base: acp.base,
             targets,
@@ -273,24 +329,50 @@ impl ConformalLayer {
         self.horizon
     }
 
-    /// The mode in use.
+    /// The Mondrian groups (1 without [`MotionGroups`](crate::MotionGroups)).
+    pub fn groups(&self) -> usize {
+        self.groups.len()
+    }
+
+    /// The group of the latest issue (0 before the first).
+    pub fn current_group(&self) -> usize {
+        self.current
+    }
+
+    fn group(&self) -> &Group {
+        &self.groups[self.current]
+    }
+
+    /// The mode in use (in the group of the latest issue).
     pub fn mode(&self) -> CpMode {
-        if self.method.adaptive() {
+        if self.group().method.adaptive() {
             CpMode::Adaptive
         } else {
             CpMode::Calibrated
         }
     }
 
-    /// The gate's state, if the run has a gate.
+    /// The gate's state, if the run has a gate. With several groups: their tests summed, the
+    /// earliest switch, and the block length and last test of the first group that has one.
     pub fn gate_state(&self) -> Option<cpnav_conformal::online::GateState> {
-        self.method.gate_state()
+        let states: Vec<_> = self
+            .groups
+            .iter()
+            .filter_map(|g| g.method.gate_state())
+            .collect();
+        let first = *states.first()?;
+        Some(cpnav_conformal::online::GateState {
+            tests: states.iter().map(|s| s.tests).sum(),
+            block: first.block,
+            last: states.iter().find_map(|s| s.last),
+            switched_at: states.iter().filter_map(|s| s.switched_at).min(),
+        })
     }
 
-    /// ACP's `lambda_k` of horizon `k` (in use, or learning in the gate's shadow); `None`
-    /// when the layer has no ACP region for `k`.
+    /// ACP's `lambda_k` of horizon `k` (in use, or learning in the gate's shadow; in the group
+    /// of the latest issue); `None` when the layer has no ACP region for `k`.
     pub fn lambda(&self, k: usize) -> Option<f64> {
-        let regions = self.method.acp_regions();
+        let regions = self.group().method.acp_regions();
         let r = regions.first()?.get(k.checked_sub(1)?)?;
         Some(r.lambda())
     }
@@ -301,7 +383,7 @@ impl ConformalLayer {
     }
 
     /// Issues the radii for the predictions made at step `now` (`[k - 1]`, `k = 1..=H`) from
-    /// the robot's position `robot` (for the `d_min` base).
+    /// the robot's position `robot` (for the `d_min` base), in group 0.
     ///
     /// # Errors
     /// A prediction without `H` positions, or a clock error of the online layer.
@@ -311,6 +393,30 @@ impl ConformalLayer {
         robot: Point2,
         predictions: &[Vec<Point2>],
     ) -> Result<Vec<f64>> {
+        self.issue_in(now, robot, predictions, 0)
+    }
+
+    /// [`ConformalLayer::issue`] in Mondrian group `group` (e.g.
+    /// [`MotionGroups::group_of`](crate::MotionGroups::group_of) the observed histories): its
+    /// regions issue, and the scores of these predictions will
+    /// be fed back to it.
+    ///
+    /// # Errors
+    /// As [`ConformalLayer::issue`]; a group out of range.
+    pub fn issue_in(
+        &mut self,
+        now: i64,
+        robot: Point2,
+        predictions: &[Vec<Point2>],
+        group: usize,
+    ) -> Result<Vec<f64>> {
+        if group >= self.groups.len() {
+            return Err(SamplingError::bad(
+                "conformal group",
+                group,
+                format!("the layer has {} groups", self.groups.len()),
+            ));
+        }
         if let Some(p) = predictions.iter().find(|p| p.len() != self.horizon) {
             return Err(SamplingError::bad(
                 "predictor",
@@ -318,8 +424,12 @@ impl ConformalLayer {
                 format!("must return {} positions", self.horizon),
             ));
         }
-        self.method.advance(now)?;
-        self.split.advance(now)?;
+        for g in &mut self.groups {
+            g.method.advance(now)?;
+            g.split.advance(now)?;
+        }
+        self.current = group;
+        let g = &mut self.groups[group];
         if self.base == BaseKind::DMin {
             let d_min = predictions
                 .iter()
@@ -328,21 +438,22 @@ impl ConformalLayer {
                 .fold(f64::INFINITY, f64::min);
             let d_min = if d_min.is_finite() { d_min } else { 0.0 };
             for k in 1..=self.horizon {
-                self.method.set_base(0, k, d_min)?;
+                g.method.set_base(0, k, d_min)?;
             }
         }
-        let issued = self.method.issue(now)?;
-        self.split.issue(now)?;
+        let issued = g.method.issue(now)?;
+        g.split.issue(now)?;
         Ok(issued.radii[0].clone())
     }
 
-    /// Remembers the predictions made at `now` and the radii the robot planned with, to score
-    /// them when their times arrive.
+    /// Remembers the predictions made at `now` (in the group of the latest issue) and the
+    /// radii the robot planned with, to score them when their times arrive.
     pub fn remember(&mut self, now: i64, predictions: Vec<Vec<Point2>>, used: Vec<f64>) {
         self.pending.push_back(Pending {
             made_at: now,
             predictions,
             used,
+            group: self.current,
         });
     }
 
@@ -379,30 +490,35 @@ impl ConformalLayer {
             let r = score(&p.predictions, truth, k);
             self.used_scored[k - 1] += 1;
             self.used_misses[k - 1] += usize::from(r > p.used[k - 1]);
-            scores.push((p.made_at, k, r));
+            scores.push((p.made_at, k, r, p.group));
         }
-        for &(made_at, k, r) in &scores {
-            self.method.record(made_at, k, r)?;
-            self.split.record(made_at, k, r)?;
+        for &(made_at, k, r, group) in &scores {
+            let g = &mut self.groups[group];
+            g.method.record(made_at, k, r)?;
+            g.split.record(made_at, k, r)?;
         }
-        self.method.advance(now)?;
-        self.split.advance(now)?;
+        for g in &mut self.groups {
+            g.method.advance(now)?;
+            g.split.advance(now)?;
+        }
         let h = self.horizon as i64;
         while self.pending.front().is_some_and(|p| p.made_at + h <= now) {
             self.pending.pop_front();
         }
-        Ok(scores.into_iter().map(|(_, k, r)| (k, r)).collect())
+        Ok(scores.into_iter().map(|(_, k, r, _)| (k, r)).collect())
     }
 
-    /// The confidence, under the regions in use, of a clearance `d` at horizon `k`:
+    /// The confidence, under the regions in use (of the group of the latest issue), of a
+    /// clearance `d` at horizon `k`:
     /// calibrated, `#{j : R_j(k) <= d} / (n + 1)`; ACP with the calibrated base, the same at
     /// `d / lambda_k` (ACP's region at confidence `c` is `lambda_k` times the calibrated one);
     /// ACP with `d_min`, `c_k` if `d` reaches the issued radius, else 0.
     pub fn confidence(&self, k: usize, d: f64, issued_radius: f64) -> f64 {
         let k = k.clamp(1, self.horizon);
+        let group = self.group();
         let cal = |x: f64| {
-            self.calibration.confidence(
-                k.min(self.calibration.horizons()),
+            group.calibration.confidence(
+                k.min(group.calibration.horizons()),
                 x,
                 ConfidenceForm::FiniteSample,
             )
@@ -411,7 +527,7 @@ impl ConformalLayer {
             CpMode::Calibrated => cal(d),
             CpMode::Adaptive => match self.base {
                 BaseKind::Calibrated => {
-                    let lambda = self.method.acp_regions()[0][k - 1].lambda();
+                    let lambda = group.method.acp_regions()[0][k - 1].lambda();
                     cal(d / lambda)
                 }
                 BaseKind::DMin => {
@@ -425,14 +541,17 @@ impl ConformalLayer {
         }
     }
 
-    /// The miscoverage tallies so far.
+    /// The miscoverage tallies so far (over every group).
     pub fn miscoverage(&self) -> MiscoverageReport {
-        let family = |oc: &OnlineConformal| {
-            let t = &oc.tallies()[0];
-            HorizonMiscoverage::from_counts(
-                t.iter().map(|x| x.scored).collect(),
-                t.iter().map(|x| x.misses).collect(),
-            )
+        let family = |of: fn(&Group) -> &OnlineConformal| {
+            let (mut scored, mut misses) = (vec![0; self.horizon], vec![0; self.horizon]);
+            for g in &self.groups {
+                for (k, x) in of(g).tallies()[0].iter().enumerate() {
+                    scored[k] += x.scored;
+                    misses[k] += x.misses;
+                }
+            }
+            HorizonMiscoverage::from_counts(scored, misses)
         };
         MiscoverageReport {
             target: self.reference.value(),
@@ -441,8 +560,8 @@ impl ConformalLayer {
                 self.used_scored.clone(),
                 self.used_misses.clone(),
             ),
-            issued: family(&self.method),
-            calibrated_only: family(&self.split),
+            issued: family(|g| &g.method),
+            calibrated_only: family(|g| &g.split),
         }
     }
 }

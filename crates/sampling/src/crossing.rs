@@ -2,7 +2,9 @@
 //! robot's way, each stopping at the end of its line, random speeds and angles, start and goal
 //! on opposite sides of a 10 x 10 world. A constant-velocity predictor is exact on them except
 //! where an obstacle starts or stops, which is what makes them a test of whether ACP-RRT gives
-//! way (waits) instead of being trapped.
+//! way (waits) instead of being trapped. They are calibrated by motion state
+//! (`[conformal] parked_step = 0.05`, 1000 simulated samples: `crate::MotionGroups`), so the
+//! obstacles that have parked are not inflated by the errors of the starts and stops.
 //!
 //! [`crossing_scenario_text`] writes the problem as a scenario file (so any instance can be
 //! saved and rerun with `cpnav rrt`); [`crossing_scenario`] parses it.
@@ -48,7 +50,7 @@ pub fn crossing_scenario_text(seed: u64, gate: bool) -> String {
     let _ = writeln!(t, "[confidence]\nstart = 0.95\nend = 0.75");
     let _ = writeln!(
         t,
-        "[conformal]\nmiscoverage = 0.1\n[conformal.simulate]\nsamples = 300\nseed = {seed}"
+        "[conformal]\nmiscoverage = 0.1\nparked_step = 0.05\n[conformal.simulate]\nsamples = 1000\nseed = {seed}"
     );
     if gate {
         let _ = writeln!(

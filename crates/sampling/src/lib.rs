@@ -22,6 +22,11 @@
 //!   r_k = lambda_k * base_k,   lambda_k <- clip(lambda_k exp(kappa (e - (1 - c(k - 1)))))
 //!   ```
 //!   with `e` the error of the radius issued `k` steps earlier (delayed feedback).
+//!   Optionally Mondrian ([`MotionGroups`], `[conformal] parked_step`): the same quantile per
+//!   group of the observed motion (some obstacle moving / all still, one never seen moving /
+//!   all parked), each group calibrated, issued and fed back on its own, so a parked
+//!   obstacle is no longer inflated by the start-and-stop errors of moving ones
+//!   ([`simulate_grouped_calibration`]).
 //! - **ACP-RRT** ([`plan`], Algorithm 1): a space-time-confidence tree `(x, t, c)` with
 //!   `t_new = t_near + |x_new - x_near| / v_max`, checked waits, committed partial branches,
 //!   and the schedule ([`ConfidenceSchedule`])
@@ -74,7 +79,9 @@ mod summary;
 mod termination;
 mod world;
 
-pub use calibration::simulate_calibration;
+pub use calibration::{
+    GroupedSimulation, MotionGroups, simulate_calibration, simulate_grouped_calibration,
+};
 pub use closed_loop::report::{
     GateReport, Guarantee, GuaranteeCounts, RunReport, Snapshot, StepRecord, TimingReport,
 };

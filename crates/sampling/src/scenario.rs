@@ -4,7 +4,9 @@
 //! file and the key at fault. Relative paths (scores, URDF, tracks) are relative to the
 //! scenario file.
 
-use crate::calibration::simulate_calibration;
+use crate::calibration::{
+    GroupedSimulation, MotionGroups, simulate_calibration, simulate_grouped_calibration,
+};
 use crate::closed_loop::scenario::{
     DEFAULT_FALLBACK, Fallback, GateSpec, PlannerSettings, PredictorChoice, Scenario,
 };
@@ -142,6 +144,8 @@ struct RawConformal {
     scores: Option<PathBuf>,
     #[serde(default)]
     simulate: Option<RawSimulate>,
+    #[serde(default)]
+    parked_step: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -531,6 +535,14 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
     let c = raw.conformal;
     let miscoverage =
         Miscoverage::new(c.miscoverage).map_err(|e| err(format!("conformal.miscoverage: {e}")))?;
+    if c.parked_step.is_some() && c.simulate.is_none() {
+        return Err(err(
+            "conformal.parked_step needs [conformal.simulate]: a scores file does not say which \
+             obstacles were parked"
+                .into(),
+        ));
+    }
+    let mut groups = None;
     let calibration = match (c.scores, c.simulate) {
         (Some(path), None) => ScoreTable::read_csv(rel(&path))?,
         (None, Some(sim)) => {
@@ -549,16 +561,37 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                     .map_err(|e| err(format!("predictor.name: {e}")))?,
                 PredictorChoice::External { .. } => Box::new(ConstantVelocity),
             };
-            simulate_calibration(
-                &obstacles,
-                world.bounds(),
-                history,
-                p.horizon,
-                sim.samples,
-                model.as_ref(),
-                sim.seed,
-            )
-            .map_err(wrap)?
+            match c.parked_step {
+                Some(parked_step) => {
+                    let spec = GroupedSimulation {
+                        history,
+                        horizon: p.horizon,
+                        samples: sim.samples,
+                        seed: sim.seed,
+                        max_steps: p.max_steps,
+                        parked_step,
+                    };
+                    let (pooled, g) = simulate_grouped_calibration(
+                        &obstacles,
+                        world.bounds(),
+                        model.as_ref(),
+                        &spec,
+                    )
+                    .map_err(wrap)?;
+                    groups = Some(g);
+                    pooled
+                }
+                None => simulate_calibration(
+                    &obstacles,
+                    world.bounds(),
+                    history,
+                    p.horizon,
+                    sim.samples,
+                    model.as_ref(),
+                    sim.seed,
+                )
+                .map_err(wrap)?,
+            }
         }
         _ => {
             return Err(err(
@@ -641,8 +674,8 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         permutations: g.permutations,
         seed: 0,
     });
-    ConformalLayer::new(
-        &calibration,
+    ConformalLayer::grouped(
+        &MotionGroups::tables_or(groups.as_ref(), &calibration),
         &schedule,
         p.horizon,
         miscoverage,
@@ -665,6 +698,7 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         planner,
         schedule,
         calibration,
+        groups,
         miscoverage,
         acp,
         gate,

@@ -366,19 +366,19 @@ fn acp_rrt_gives_way_on_crossings_at_least_as_often_as_the_baseline() {
     let n = 12;
     let [plain, gated, baseline] = crossing_runs(0..n);
     let n = n as usize;
-    // small seeded sample: the long-tests feature runs 200 problems
+    // small seeded sample: the long-tests feature runs 200 problems (before the Mondrian
+    // calibration ACP-RRT reached 10 of these 12: it gave up next to parked obstacles)
     assert!(
-        plain.0 + 1 >= baseline.0,
+        plain.0 >= baseline.0,
         "acp-rrt {plain:?} vs rrt {baseline:?}"
     );
     assert!(
-        gated.0 + 1 >= baseline.0,
+        gated.0 >= baseline.0,
         "acp-rrt+gate {gated:?} vs rrt {baseline:?}"
     );
     assert!(
-        plain.0 * 100 >= 80 * n,
-        "acp-rrt reached {} of {n}",
-        plain.0
+        plain.0 * 100 >= 95 * n && gated.0 * 100 >= 95 * n,
+        "acp-rrt {plain:?}, acp-rrt+gate {gated:?} of {n}"
     );
 }
 

@@ -106,8 +106,11 @@ fn layer_for(scenario: &Scenario, kind: PlannerKind, seed: u64) -> Result<Confor
         }),
         _ => None,
     };
-    ConformalLayer::new(
-        &scenario.calibration,
+    ConformalLayer::grouped(
+        &crate::calibration::MotionGroups::tables_or(
+            scenario.groups.as_ref(),
+            &scenario.calibration,
+        ),
         &scenario.schedule,
         scenario.planner.horizon,
         scenario.miscoverage,
@@ -126,6 +129,16 @@ fn gate_report(layer: &ConformalLayer) -> GateReport {
         last_p_value: st.and_then(|s| s.last.map(|l| l.1)),
         switched_at: st.and_then(|s| s.switched_at),
     }
+}
+
+/// The Mondrian group of the predictions made at step `t` (0 without groups).
+fn group_at(scenario: &Scenario, truth: &[TrueTrajectory], t: i64) -> usize {
+    scenario.groups.as_ref().map_or(0, |g| {
+        crate::calibration::MotionGroups::group_of(
+            g.parked_step,
+            truth.iter().map(|tr| tr.history_until(t)),
+        )
+    })
 }
 
 /// Predicts every obstacle at step `t`: `[i][k - 1]` for `k = 1..=H`, and the obstacles as
@@ -190,7 +203,7 @@ pub fn run_closed_loop(
     while !reached && (t as usize) < scenario.max_steps {
         let (raw, predicted, fallbacks) = predict_step(scenario, &predictor, &truth, t)?;
         fallback_predictions += fallbacks;
-        let issued = layer.issue(t, x, &raw)?;
+        let issued = layer.issue_in(t, x, &raw, group_at(scenario, &truth, t))?;
         let started = Instant::now();
         let planned = step::plan_step(
             &scenario.step_setting(),
@@ -294,7 +307,7 @@ pub fn run_conformal_stream(
     let mut layer = layer_for(scenario, PlannerKind::AcpRrt, seed)?;
     for t in 0..steps as i64 {
         let (raw, _, _) = predict_step(scenario, &predictor, &truth, t)?;
-        let issued = layer.issue(t, scenario.start, &raw)?;
+        let issued = layer.issue_in(t, scenario.start, &raw, group_at(scenario, &truth, t))?;
         layer.remember(t, raw, issued);
         let now: Vec<Point2> = truth.iter().map(|tr| tr.at(t + 1)).collect();
         layer.observe(t + 1, &now)?;

@@ -163,6 +163,9 @@ pub struct Scenario {
     pub schedule: ConfidenceSchedule,
     /// Calibration scores (`K` horizons; horizons beyond `K` use column `K`).
     pub calibration: ScoreTable,
+    /// Mondrian calibration by motion state (`[conformal] parked_step`): the conformal layer
+    /// then calibrates and learns per group, `calibration` pooling both.
+    pub groups: Option<crate::calibration::MotionGroups>,
     /// The reference miscoverage of the report.
     pub miscoverage: Miscoverage,
     /// ACP settings (used after the gate switches).
