@@ -6,7 +6,9 @@
 //! is a cell centre, and turned so that the straight line from the start to the goal runs
 //! along the grid's diagonal. The robot makes one 8-connected move (or waits) per step, so a
 //! diagonal move is exactly the protocol's top speed (`0.8 m/s`, the direct route) and a side
-//! move is `0.57 m/s`.
+//! move is `0.57 m/s`. The turned grid covers more than the area: a cell whose centre lies
+//! outside the area is blocked, so no plan leaves it (a robot the tracker left just outside
+//! gets the cells between it and the area opened for its plan).
 //!
 //! **The confidence.** The online layer issues a radius `r_t(h)` per horizon at the target
 //! miscoverage `a`. CP-SIPP's field is built from calibration scores; a table of `n` identical
@@ -64,6 +66,7 @@ pub struct SceneGrid {
     rotation: [f64; 2],
     cell: f64,
     grid: Grid,
+    area: Bounds,
 }
 
 impl SceneGrid {
@@ -127,13 +130,52 @@ impl SceneGrid {
             size[a] = n as usize;
         }
         let grid = Grid::open(size[0], size[1])?;
-        Ok(SceneGrid {
+        let mut scene = SceneGrid {
             anchor,
             anchor_cell: [-lo[0], -lo[1]],
             rotation,
             cell,
             grid,
-        })
+            area: *bounds,
+        };
+        // the turned grid covers more than the area: the cells whose centre lies outside it
+        // are blocked, so a plan never leaves the navigable area
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                if !bounds.contains(scene.centre((x, y))) {
+                    scene.grid.set_passable(x as i64, y as i64, false);
+                }
+            }
+        }
+        Ok(scene)
+    }
+
+    /// The grid for a plan from `start` (in cell `s`): a robot outside the area (the
+    /// tracker's rounding) gets the cells within its distance to the area plus two cells
+    /// opened, so it can always come back in.
+    fn usable_from(&self, start: Point2, s: (usize, usize)) -> Grid {
+        let mut cells = self.grid.clone();
+        if self.grid.is_passable(s.0 as i64, s.1 as i64) {
+            return cells;
+        }
+        let b = &self.area;
+        let out = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+        let reach = out(start[0], b.min[0], b.max[0]).hypot(out(start[1], b.min[1], b.max[1]))
+            + 2.0 * self.cell;
+        let k = (reach / self.cell).ceil() as i64 + 1;
+        for y in s.1 as i64 - k..=s.1 as i64 + k {
+            for x in s.0 as i64 - k..=s.0 as i64 + k {
+                if x < 0 || y < 0 || x as usize >= cells.width() || y as usize >= cells.height() {
+                    continue;
+                }
+                let c = self.centre((x as usize, y as usize));
+                if (c[0] - start[0]).hypot(c[1] - start[1]) <= reach {
+                    cells.set_passable(x, y, true);
+                }
+            }
+        }
+        cells.set_passable(s.0 as i64, s.1 as i64, true);
+        cells
     }
 
     /// The cell side (m).
@@ -316,13 +358,14 @@ pub fn plan_sipp_step(
         let c = grid.centre(s);
         (start[0] - c[0]).hypot(start[1] - c[1])
     };
-    let width = grid.grid.width();
-    let to_goal = bfs_steps(&grid.grid, g.1 * width + g.0, Connectivity::Eight)[s.1 * width + s.0];
+    let cells = grid.usable_from(start, s);
+    let width = cells.width();
+    let to_goal = bfs_steps(&cells, g.1 * width + g.0, Connectivity::Eight)[s.1 * width + s.0];
     if to_goal == UNREACHABLE {
         return Err(CrowdError::bad("goal", format!("{goal:?}"), "unreachable"));
     }
     let problem = Problem {
-        grid: grid.grid.clone(),
+        grid: cells,
         connectivity: Connectivity::Eight,
         start: s,
         goal: g,
@@ -411,7 +454,9 @@ fn escape_cell(grid: &SceneGrid, s: (usize, usize), forecasts: &[Forecast]) -> P
     for dy in -1..=1i64 {
         for dx in -1..=1i64 {
             let (x, y) = (s.0 as i64 + dx, s.1 as i64 + dy);
-            if !(0..w).contains(&x) || !(0..h).contains(&y) {
+            let own = dx == 0 && dy == 0;
+            if !(0..w).contains(&x) || !(0..h).contains(&y) || !(own || grid.grid.is_passable(x, y))
+            {
                 continue;
             }
             let c = grid.centre((x as usize, y as usize));
@@ -461,6 +506,65 @@ mod tests {
         );
         assert!((DEFAULT_CELL * 2f64.sqrt() - MAX_SPEED * STEP_SECONDS).abs() < 1e-12);
         assert_eq!(rows_for(0.9), Some(9));
+    }
+
+    #[test]
+    fn the_turned_grid_never_leaves_the_area() {
+        // the grid is turned by 45 degrees: its cells cover a square larger than the area
+        let a = area();
+        let g = SceneGrid::new(&a, DEFAULT_CELL, [1.0, 3.0], [9.0, 3.0]).expect("grid");
+        let (mut open, mut blocked) = (0, 0);
+        for y in 0..g.grid().height() {
+            for x in 0..g.grid().width() {
+                let c = g.centre((x, y));
+                if g.grid().is_passable(x as i64, y as i64) {
+                    assert!(a.contains(c), "open cell {c:?} outside the area");
+                    open += 1;
+                } else {
+                    assert!(!a.contains(c), "blocked cell {c:?} inside the area");
+                    blocked += 1;
+                }
+            }
+        }
+        assert!(open > 0 && blocked > 0, "{open} open, {blocked} blocked");
+        // a pedestrian walking at the robot from the goal with a wide margin pushes it back:
+        // the plan retreats, but stays in the area
+        let ped = Forecast {
+            ped: 1,
+            observed: [4.0, 3.0],
+            path: (1..=12).map(|h| [4.0 - 0.5 * h as f64, 3.0]).collect(),
+            kind: ForecastKind::Model,
+        };
+        let radii: Vec<f64> = (1..=12).map(|h| 0.3 * h as f64).collect();
+        let p = plan_sipp_step(
+            &g,
+            [1.0, 3.0],
+            [9.0, 3.0],
+            std::slice::from_ref(&ped),
+            &radii,
+            &policy(&[]),
+        )
+        .expect("plan");
+        for q in &p.path {
+            assert!(a.contains(*q), "{q:?} outside the area");
+        }
+        // a robot a little outside the area, in a blocked cell (the tracker's rounding), still
+        // plans
+        let edge = g.nearest([-0.3, 3.0]);
+        assert!(!g.grid().is_passable(edge.0 as i64, edge.1 as i64));
+        let out = plan_sipp_step(&g, [-0.3, 3.0], [9.0, 3.0], &[], &[0.5; 12], &policy(&[]))
+            .expect("plan from the edge");
+        assert_eq!(out.guarantee, Guarantee::Full);
+        // it comes back in at once and stays in
+        let back = out
+            .path
+            .iter()
+            .position(|q| a.contains(*q))
+            .expect("back in");
+        assert!(back <= 3, "{:?}", &out.path[..4]);
+        for q in &out.path[back..] {
+            assert!(a.contains(*q), "{q:?} outside the area");
+        }
     }
 
     #[test]
