@@ -184,7 +184,7 @@ impl Network {
         let z = MatRef::from_column_major_slice(&buf.z, e + h, b).subrows(0, k);
         let gates = MatMut::from_column_major_slice_mut(&mut buf.gates, g4, b);
         matmul(gates, Accum::Add, w, z, 1.0f32, Par::Seq);
-        // the activations are a third of the work: compiled for the widest SIMD the CPU has
+        // the activations are about a fifth of the time: compiled for the widest SIMD the CPU has
         // (pulp detects AVX2/FMA at run time; the same IEEE operations, so the same bits,
         // everywhere)
         pulp::Arch::new().dispatch(activation::CellStep {
