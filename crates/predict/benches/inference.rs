@@ -33,10 +33,15 @@ fn bench(c: &mut Criterion) {
         (Scene::Univ, "students003.txt"),
     ] {
         let frame = busiest_frame(file);
-        let faer = LstmPredictor::shipped(scene);
+        let faer = LstmPredictor::shipped(scene).with_parallel(false);
+        let faer_pool = LstmPredictor::shipped(scene);
         let mut g = c.benchmark_group(format!("{}_frame_of_{}", scene.name(), frame.len()));
         g.bench_function("lstm_faer", |b| {
             b.iter(|| faer.predict_batch(black_box(&frame), 12).unwrap())
+        });
+        // the default: a large batch in parts on rayon's pool (`RAYON_NUM_THREADS`)
+        g.bench_function("lstm_faer_pool", |b| {
+            b.iter(|| faer_pool.predict_batch(black_box(&frame), 12).unwrap())
         });
         #[cfg(feature = "train")]
         {

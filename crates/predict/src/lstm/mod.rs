@@ -21,7 +21,9 @@
 //! **Inference** ([`LstmPredictor`]) runs every pedestrian of a frame as one batch: per time
 //! step, one faer GEMM of the batch's `[x h]` rows (`B x (E+H)`) against the stacked gate
 //! weights (`(E+H) x 4H`), then the gate nonlinearities over contiguous gate blocks, all in
-//! `f32` like the trained model. It depends on faer and safetensors only.
+//! `f32` like the trained model; a large batch runs in parts of rows on rayon's pool, with the
+//! same bits as on one thread ([`LstmPredictor::with_parallel`]). It needs faer, safetensors
+//! and rayon, not burn.
 //!
 //! **Training** (`train` feature, burn 0.22 flex backend on the CPU, `train()`): the loss is
 //! the mean squared position error over the `K` horizons; Adam with a cosine learning-rate
@@ -331,7 +333,14 @@ impl Network {
 pub struct LstmPredictor {
     net: Network,
     info: ModelInfo,
+    /// Run a large batch in parts on rayon's pool (see [`LstmPredictor::with_parallel`]).
+    parallel: bool,
 }
+
+/// A batch is split into parts of at least this many rows, one per thread of rayon's pool: a
+/// row costs about 15 us of one core, a part's hand-over a few, so the 15 pedestrians of a
+/// HOTEL frame already run in two parts (0.23 -> 0.14 ms, `benches/inference.rs`).
+const MIN_ROWS_PER_PART: usize = 6;
 
 fn model_error(file: &Path, message: impl std::fmt::Display) -> PredictError {
     PredictError::Model {
@@ -371,6 +380,7 @@ impl LstmPredictor {
         LstmPredictor {
             net: Network::init(architecture, seed),
             info: ModelInfo::default(),
+            parallel: true,
         }
     }
 
@@ -606,7 +616,49 @@ impl LstmPredictor {
                 })
                 .collect(),
         };
-        Ok(LstmPredictor { net, info })
+        Ok(LstmPredictor {
+            net,
+            info,
+            parallel: true,
+        })
+    }
+
+    /// The same model, with a large batch run in parts on rayon's thread pool (`true`, the
+    /// default; the pool's size follows `RAYON_NUM_THREADS`) or all on the calling thread.
+    /// A part has at least 6 rows, and every row is computed by the same operations in the
+    /// same order whatever the split, so the predictions are bit-identical either way.
+    ///
+    /// ```
+    /// use cpnav_predict::{Predictor, Scene, lstm::LstmPredictor};
+    /// let walks: Vec<Vec<[f64; 2]>> = (0..40)
+    ///     .map(|i| (0..8).map(|t| [0.4 * t as f64, 0.1 * i as f64]).collect())
+    ///     .collect();
+    /// let pool = LstmPredictor::shipped(Scene::Univ);
+    /// let one = pool.clone().with_parallel(false);
+    /// assert_eq!(pool.predict_batch(&walks, 12)?, one.predict_batch(&walks, 12)?);
+    /// # Ok::<(), cpnav_predict::PredictError>(())
+    /// ```
+    #[must_use]
+    pub fn with_parallel(mut self, parallel: bool) -> Self {
+        self.parallel = parallel;
+        self
+    }
+
+    /// [`Network::forward`], in parts of contiguous rows on rayon's pool when the batch is
+    /// large enough.
+    fn forward_parts(&self, disp: &[Vec<[f32; 2]>], horizon: usize) -> Vec<Vec<[f32; 2]>> {
+        let parts = if self.parallel {
+            rayon::current_num_threads().min(disp.len() / MIN_ROWS_PER_PART)
+        } else {
+            1
+        };
+        if parts <= 1 {
+            return self.net.forward(disp, horizon);
+        }
+        use rayon::prelude::*;
+        disp.par_chunks(disp.len().div_ceil(parts))
+            .flat_map_iter(|c| self.net.forward(c, horizon))
+            .collect()
     }
 
     fn predict_same_length(&self, observed: &[&Vec<Point2>], horizon: usize) -> Vec<Vec<Point2>> {
@@ -618,7 +670,7 @@ impl LstmPredictor {
                     .collect()
             })
             .collect();
-        let rel = self.net.forward(&disp, horizon);
+        let rel = self.forward_parts(&disp, horizon);
         observed
             .iter()
             .zip(rel)

@@ -304,7 +304,11 @@ pub fn train(
     info.entries
         .insert("cpnav.training_samples".into(), samples.len().to_string());
     let net = model.valid().to_network(config.architecture)?;
-    Ok(LstmPredictor { net, info })
+    Ok(LstmPredictor {
+        net,
+        info,
+        parallel: true,
+    })
 }
 
 /// burn's forward pass of a model file, loaded by burn's own safetensors store: the reference
