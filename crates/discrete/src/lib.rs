@@ -65,6 +65,7 @@ mod error;
 mod field;
 mod grid;
 mod obstacle_csv;
+mod placement;
 mod plan;
 mod problem;
 mod scenario;

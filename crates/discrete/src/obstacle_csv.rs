@@ -30,7 +30,8 @@
 //! order, to their ids' paths, checking that each continues its id (`t0` = the path's length, the
 //! same radius). So the first fault in file order is the one reported, and interleaved ids cost
 //! nothing special. The rows are cut at line ends into chunks of about 256 KiB, which the
-//! calling thread and one helper thread per further core take in turn (each chunk streams its
+//! calling thread and one helper thread per further core take in turn (each helper first moves
+//! to another core than the caller's, see `placement.rs`; each chunk streams its
 //! byte range through a file handle of its own: the file is never held whole); the merge takes
 //! them in file order. The result and the first error are those of one chunk, since a cut only
 //! splits a segment in two and the merge checks the second half like any other segment. A quoted
@@ -38,6 +39,7 @@
 //! The line of an error is counted only when there is one (for a file, by reading it again).
 
 use crate::error::{DiscreteError, Result};
+use crate::placement::Spread;
 use crate::problem::DiscObstacle;
 use cpnav_conformal::{parse_csv_integer, parse_csv_number};
 use rustc_hash::FxHashMap;
@@ -296,12 +298,16 @@ impl<'a> CsvJob<'a> {
 
     /// [`CsvJob::work`] on [`CsvJob::helpers`] threads and this one, then [`CsvJob::finish`].
     pub(crate) fn run_with_helpers(&self) -> Result<Vec<DiscObstacle>> {
+        let spread = Spread::here();
         let chunks = std::thread::scope(|scope| {
             let helpers: Vec<_> = (0..self.helpers())
-                .filter_map(|_| {
+                .filter_map(|i| {
                     std::thread::Builder::new()
                         .name("obstacles_csv".into())
-                        .spawn_scoped(scope, || self.work())
+                        .spawn_scoped(scope, move || {
+                            spread.enter(i);
+                            self.work()
+                        })
                         .ok()
                 })
                 .collect();

@@ -36,6 +36,7 @@
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
 use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source};
+use crate::placement::Spread;
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
@@ -308,12 +309,16 @@ pub fn parse_scenario(
     let (problem, csv_obstacles) = std::thread::scope(|scope| {
         let job = csv_job.as_ref().and_then(|job| job.as_ref().ok());
         let count = job.map_or(0, CsvJob::helpers);
+        let spread = Spread::here();
         let helpers: Vec<_> = (0..count)
-            .filter_map(|_| {
+            .filter_map(|i| {
                 let job = job?;
                 std::thread::Builder::new()
                     .name("obstacles_csv".into())
-                    .spawn_scoped(scope, move || job.work())
+                    .spawn_scoped(scope, move || {
+                        spread.enter(i);
+                        job.work()
+                    })
                     .ok()
             })
             .collect();
