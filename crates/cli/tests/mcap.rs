@@ -16,34 +16,14 @@ use with_mcap::stdout_with_and_without_mcap;
 type Channels = BTreeMap<String, (String, String, usize, Vec<u64>)>;
 
 fn read_back(path: &Path) -> Channels {
-    let bytes = std::fs::read(path).expect("written");
-    let summary = mcap::Summary::read(&bytes)
-        .expect("a valid MCAP file")
-        .expect("with a summary section");
+    let read = cpnav_viz::mcap::read_channels(path).expect("a valid MCAP file, summary agreeing");
+    assert!(read.has_summary, "cpnav writes a summary section");
     let mut out = Channels::new();
-    for m in mcap::MessageStream::new(&bytes).expect("valid") {
-        let m = m.expect("a message");
-        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON message");
-        assert!(v.is_object(), "{}: an object", m.channel.topic);
-        let schema = m.channel.schema.as_ref().expect("a schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        let e = out.entry(m.channel.topic.clone()).or_insert_with(|| {
-            (
-                schema.name.clone(),
-                m.channel.message_encoding.clone(),
-                0,
-                Vec::new(),
-            )
-        });
-        e.2 += 1;
-        e.3.push(m.log_time);
+    for c in read.channels {
+        assert_eq!(c.schema_encoding, "jsonschema", "{}", c.topic);
+        let n = c.log_times.len();
+        out.insert(c.topic, (c.schema, c.message_encoding, n, c.log_times));
     }
-    let stats = summary.stats.expect("statistics");
-    assert_eq!(
-        stats.message_count,
-        out.values().map(|c| c.2 as u64).sum::<u64>()
-    );
-    assert_eq!(summary.channels.len(), out.len());
     out
 }
 

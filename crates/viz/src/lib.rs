@@ -14,7 +14,7 @@
 //! | confidence along a run, ACP-RRT vs the baseline | [`confidence_curves`] | Sec. 4.2 |
 //! | a grid plan, a closed-loop run or a crowd run as MCAP (Foxglove schemas, JSON) | [`mcap::write_grid_plan`], [`mcap::write_closed_loop`], [`mcap::write_crowd_run`] | |
 //! | a robot crossing a real crowd as an animated GIF | [`crowd_animation`] | |
-//! | what an MCAP file holds (channels, schemas, message counts) | [`mcap::summarize`] | |
+//! | what an MCAP file holds (channels, schemas, message counts; every log time, checked against the summary) | [`mcap::summarize`], [`mcap::read_channels`] | |
 //!
 //! Figures are PNG or SVG by the file extension ([`Format`]); colours come from one
 //! colour-blind friendly [`PALETTE`]. Tests check the data behind a figure, not its pixels.

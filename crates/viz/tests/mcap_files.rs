@@ -8,7 +8,9 @@ use cpnav_discrete::{Planner, parse_scenario, plan};
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use cpnav_sampling::{PlannerKind, RunOptions, load_scenario, run_closed_loop};
 use cpnav_viz::VizError;
-use cpnav_viz::mcap::{Clock, summarize, write_closed_loop, write_crowd_run, write_grid_plan};
+use cpnav_viz::mcap::{
+    Clock, read_channels, summarize, write_closed_loop, write_crowd_run, write_grid_plan,
+};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -35,37 +37,22 @@ path = [[4.0, 3.0], [4.0, 2.0], [4.0, 1.0], [4.0, 0.0]]
 type Channels = BTreeMap<String, (String, String, String, usize, Vec<u64>)>;
 
 fn read_back(path: &std::path::Path) -> Channels {
-    let bytes = std::fs::read(path).expect("written");
-    let summary = mcap::Summary::read(&bytes)
-        .expect("valid")
-        .expect("has a summary");
-    let stats = summary.stats.expect("statistics");
-    let mut out = Channels::new();
-    for m in mcap::MessageStream::new(&bytes).expect("valid") {
-        let m = m.expect("message");
-        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON message");
-        assert!(v.is_object());
-        let schema = m
-            .channel
-            .schema
-            .as_ref()
-            .expect("every channel has a schema");
-        let e = out.entry(m.channel.topic.clone()).or_insert_with(|| {
-            (
-                schema.name.clone(),
-                schema.encoding.clone(),
-                m.channel.message_encoding.clone(),
-                0,
-                Vec::new(),
-            )
-        });
-        e.3 += 1;
-        e.4.push(m.log_time);
-    }
-    let total: usize = out.values().map(|c| c.3).sum();
-    assert_eq!(stats.message_count, total as u64);
-    assert_eq!(summary.channels.len(), out.len());
-    out
+    let read = read_channels(path).expect("a valid MCAP file, summary agreeing");
+    assert!(read.has_summary, "cpnav writes a summary section");
+    read.channels
+        .into_iter()
+        .map(|c| {
+            let n = c.log_times.len();
+            let row = (
+                c.schema,
+                c.schema_encoding,
+                c.message_encoding,
+                n,
+                c.log_times,
+            );
+            (c.topic, row)
+        })
+        .collect()
 }
 
 #[test]

@@ -213,51 +213,137 @@ pub struct ChannelSummary {
     pub log_time_range: (u64, u64),
 }
 
-/// Reads an MCAP file and lists its channels in topic order with their message counts
-/// (every message is read and its JSON parsed).
+/// One channel of an MCAP file with the log time of every message on it, in file order.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChannelLog {
+    /// The topic.
+    pub topic: String,
+    /// The schema's name (`foxglove.SceneUpdate`, ...), empty without a schema.
+    pub schema: String,
+    /// The schema's encoding (`jsonschema`), empty without a schema.
+    pub schema_encoding: String,
+    /// The message encoding (`json`).
+    pub message_encoding: String,
+    /// The log time (ns) of each message, in file order.
+    pub log_times: Vec<u64>,
+}
+
+/// What [`read_channels`] found in a file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct McapContents {
+    /// The channels that carry messages, in topic order.
+    pub channels: Vec<ChannelLog>,
+    /// Whether the file has a summary section with statistics (every file cpnav writes has
+    /// one); its message and channel counts were checked against the messages read.
+    pub has_summary: bool,
+}
+
+/// Reads every message of an MCAP file: per channel, its schema, encodings and log times.
+/// A JSON message must parse to a JSON object, and where the file has a summary section its
+/// statistics must agree with what was read (messages and channels).
+///
+/// # Example
+/// ```
+/// # use cpnav_viz::mcap::{Clock, McapLog, read_channels};
+/// # let dir = tempfile::tempdir()?;
+/// let file = dir.path().join("log.mcap");
+/// let mut log = McapLog::create(&file)?;
+/// let metrics = log.channel("/metrics", "my.Metrics", &serde_json::json!({"type": "object"}))?;
+/// for t in 0..3 {
+///     log.write(metrics, Clock::seconds_per_step(0.5).at(t), &serde_json::json!({"t": t}))?;
+/// }
+/// log.finish()?;
+/// let read = read_channels(&file)?;
+/// assert!(read.has_summary);
+/// assert_eq!(read.channels[0].log_times, [0, 500_000_000, 1_000_000_000]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 ///
 /// # Errors
 /// [`VizError::Io`] if the file cannot be read, [`VizError::Mcap`] if it is not a valid MCAP
-/// file or a JSON message does not parse.
-pub fn summarize(path: impl AsRef<Path>) -> Result<Vec<ChannelSummary>, VizError> {
+/// file, a JSON message is not a JSON object, or the summary disagrees with the messages.
+pub fn read_channels(path: impl AsRef<Path>) -> Result<McapContents, VizError> {
     let path = path.as_ref();
     let file = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| VizError::Io {
         file: file.clone(),
         source,
     })?;
-    let mut by_topic: BTreeMap<String, ChannelSummary> = BTreeMap::new();
+    let bad = |message: String| VizError::Mcap {
+        file: file.clone(),
+        message,
+    };
+    let mut by_topic: BTreeMap<String, ChannelLog> = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).map_err(mcap_err(&file))? {
         let m = m.map_err(mcap_err(&file))?;
         if m.channel.message_encoding == "json" {
-            serde_json::from_slice::<Value>(&m.data).map_err(|e| VizError::Mcap {
-                file: file.clone(),
-                message: format!("{}: message {}: {e}", m.channel.topic, m.sequence),
-            })?;
+            let v = serde_json::from_slice::<Value>(&m.data)
+                .map_err(|e| bad(format!("{}: message {}: {e}", m.channel.topic, m.sequence)))?;
+            if !v.is_object() {
+                return Err(bad(format!(
+                    "{}: message {}: not a JSON object",
+                    m.channel.topic, m.sequence
+                )));
+            }
         }
-        let entry = by_topic
+        let schema = m.channel.schema.as_ref();
+        by_topic
             .entry(m.channel.topic.clone())
-            .or_insert_with(|| ChannelSummary {
+            .or_insert_with(|| ChannelLog {
                 topic: m.channel.topic.clone(),
-                schema: m
-                    .channel
-                    .schema
-                    .as_ref()
-                    .map_or(String::new(), |s| s.name.clone()),
-                schema_encoding: m
-                    .channel
-                    .schema
-                    .as_ref()
-                    .map_or(String::new(), |s| s.encoding.clone()),
+                schema: schema.map_or(String::new(), |s| s.name.clone()),
+                schema_encoding: schema.map_or(String::new(), |s| s.encoding.clone()),
                 message_encoding: m.channel.message_encoding.clone(),
-                messages: 0,
-                log_time_range: (m.log_time, m.log_time),
-            });
-        entry.messages += 1;
-        entry.log_time_range.0 = entry.log_time_range.0.min(m.log_time);
-        entry.log_time_range.1 = entry.log_time_range.1.max(m.log_time);
+                log_times: Vec::new(),
+            })
+            .log_times
+            .push(m.log_time);
     }
-    Ok(by_topic.into_values().collect())
+    let summary = mcap::Summary::read(&bytes).map_err(mcap_err(&file))?;
+    let stats = summary.as_ref().and_then(|s| s.stats.as_ref());
+    if let (Some(summary), Some(stats)) = (&summary, stats) {
+        let read: usize = by_topic.values().map(|c| c.log_times.len()).sum();
+        if stats.message_count != read as u64 {
+            return Err(bad(format!(
+                "the summary counts {} messages, the file holds {read}",
+                stats.message_count
+            )));
+        }
+        if summary.channels.len() != by_topic.len() {
+            return Err(bad(format!(
+                "the summary lists {} channels, {} carry messages",
+                summary.channels.len(),
+                by_topic.len()
+            )));
+        }
+    }
+    Ok(McapContents {
+        channels: by_topic.into_values().collect(),
+        has_summary: stats.is_some(),
+    })
+}
+
+/// Reads an MCAP file and lists its channels in topic order with their message counts and
+/// log-time ranges ([`read_channels`], condensed).
+///
+/// # Errors
+/// As [`read_channels`].
+pub fn summarize(path: impl AsRef<Path>) -> Result<Vec<ChannelSummary>, VizError> {
+    Ok(read_channels(path)?
+        .channels
+        .into_iter()
+        .map(|c| ChannelSummary {
+            messages: c.log_times.len(),
+            log_time_range: (
+                c.log_times.iter().copied().min().unwrap_or(0),
+                c.log_times.iter().copied().max().unwrap_or(0),
+            ),
+            topic: c.topic,
+            schema: c.schema,
+            schema_encoding: c.schema_encoding,
+            message_encoding: c.message_encoding,
+        })
+        .collect())
 }
 
 const FRAME: &str = "map";
