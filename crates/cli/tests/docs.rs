@@ -1,7 +1,8 @@
 //! The documentation cannot drift from the code:
 //!
 //! - every `cpnav` command of the README's shell blocks (and of `docs/*.md`, where its input
-//!   files exist) runs and exits 0, in a scratch folder that sees the bundled `datasets/`;
+//!   files exist) runs and exits 0, in a scratch folder that sees the bundled `datasets/`, and
+//!   writes the files named after its output options (`--mcap`, `--out`);
 //! - every function, type, module and file named in the code column of
 //!   `docs/architecture.md` exists in the workspace.
 //!
@@ -97,6 +98,26 @@ fn the_readme_commands_run() {
     assert!(ran >= 3, "{ran} README commands");
 }
 
+/// Options whose value is a file the command writes.
+const OUTPUT_OPTIONS: [&str; 2] = ["--mcap", "--out"];
+
+/// The file arguments of a documented command (they contain a `.` and are no number), split
+/// into the outputs (values of [`OUTPUT_OPTIONS`]) and the inputs.
+fn files_of(args: &[String]) -> (Vec<&str>, Vec<&str>) {
+    let (mut outputs, mut inputs) = (Vec::new(), Vec::new());
+    for (i, a) in args.iter().enumerate() {
+        if !a.contains('.') || a.starts_with('-') || a.parse::<f64>().is_ok() {
+            continue;
+        }
+        if i > 0 && OUTPUT_OPTIONS.contains(&args[i - 1].as_str()) {
+            outputs.push(a.as_str());
+        } else {
+            inputs.push(a.as_str());
+        }
+    }
+    (outputs, inputs)
+}
+
 #[test]
 fn the_docs_commands_with_bundled_inputs_run() {
     let dir = scratch();
@@ -111,12 +132,10 @@ fn the_docs_commands_with_bundled_inputs_run() {
             let Some(args) = cpnav_args(&line) else {
                 continue;
             };
-            // an illustration on the reader's own files (e.g. `cal.csv`) is not run
-            let inputs_exist = args
-                .iter()
-                .filter(|a| a.contains('.') && !a.starts_with('-') && a.parse::<f64>().is_err())
-                .all(|a| dir.path().join(a).exists());
-            if !inputs_exist {
+            // an illustration on the reader's own files (e.g. `cal.csv`) is not run; the
+            // value of an output option is written, not read
+            let (outputs, inputs) = files_of(&args);
+            if !inputs.iter().all(|a| dir.path().join(a).exists()) {
                 continue;
             }
             let out = cpnav()
@@ -130,10 +149,18 @@ fn the_docs_commands_with_bundled_inputs_run() {
                 path.display(),
                 String::from_utf8_lossy(&out.stderr)
             );
+            for o in outputs {
+                assert!(
+                    dir.path().join(o).is_file(),
+                    "{}: {line}: wrote no {o}",
+                    path.display()
+                );
+            }
             ran += 1;
         }
     }
-    assert!(ran >= 1, "{ran} docs commands");
+    // the crowd and plan examples and the three `--mcap` examples of docs/mcap.md
+    assert!(ran >= 5, "{ran} docs commands");
 }
 
 /// The backticked items of the second (code) column of the tables of a Markdown file.
