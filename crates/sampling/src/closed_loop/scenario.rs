@@ -86,13 +86,20 @@ pub enum Fallback {
     Escape,
 }
 
-/// The default policy: wait, shrink to 1/2, 1/4, 0, escape.
+/// The default policy: wait, shrink to 1/2 and 1/4, escape, then (only when no escape step is
+/// statically free) plan on the raw predictions.
+///
+/// Escape comes before `shrink:0`: when even a quarter of the margin leaves no valid motion, an
+/// obstacle is close, and the step that gets farthest from every prediction is safer than a plan
+/// to the goal that trusts them exactly (measured, `docs/rrt-scenario.md`: on the paper scenario
+/// ACP-RRT's collision rate over 200 seeds falls from 0.025 to 0.015; on the crossing family it
+/// avoids problem 172, whose obstacle starts beside the robot with its velocity still unknown).
 pub const DEFAULT_FALLBACK: [Fallback; 5] = [
     Fallback::Wait,
     Fallback::Shrink { scale: 0.5 },
     Fallback::Shrink { scale: 0.25 },
-    Fallback::Shrink { scale: 0.0 },
     Fallback::Escape,
+    Fallback::Shrink { scale: 0.0 },
 ];
 
 /// Planner settings of a scenario.
