@@ -165,12 +165,14 @@ impl StepPlanner {
                 time_limit_ms: None,
                 rrt: options.rrt,
                 posthoc_retries: options.posthoc_retries,
-                // the crowd's own escape replaces the sampling crate's (module docs)
+                // the rungs before `escape`: the crowd's own escape replaces the sampling
+                // crate's, and it always finds a step, so no rung after it is ever tried
+                // (module docs)
                 fallback: options
                     .fallback
                     .iter()
                     .copied()
-                    .filter(|f| *f != Fallback::Escape)
+                    .take_while(|f| *f != Fallback::Escape)
                     .collect(),
             },
             fallback: options.fallback.clone(),
