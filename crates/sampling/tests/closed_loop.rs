@@ -286,6 +286,40 @@ fn every_degraded_operation_path_is_reached_and_labelled() {
     assert_eq!(s.planner.fallback[0], Fallback::Wait);
 }
 
+/// Crossing problem 172: an obstacle starts 0.15 m (clearance) beside the robot and moves
+/// across its way, with its velocity still unknown at `t = 0`, so no motion keeps even a
+/// quarter of the margin. Planning on the raw predictions (`shrink:0`), which have it
+/// standing, drives into its path; the default policy escapes first and succeeds.
+#[test]
+fn the_default_policy_escapes_before_it_trusts_the_raw_predictions() {
+    let mut s = crossing_scenario(172, false).expect("scenario");
+    assert_eq!(
+        s.planner.fallback,
+        cpnav_sampling::DEFAULT_FALLBACK.to_vec()
+    );
+    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 172, quiet()).expect("run");
+    assert!(
+        r.success,
+        "default: reached {}, {} collisions",
+        r.reached, r.collisions
+    );
+    assert_eq!(
+        r.log[0].guarantee,
+        Guarantee::Escape,
+        "the first step escapes"
+    );
+    s.planner.fallback = vec![
+        Fallback::Wait,
+        Fallback::Shrink { scale: 0.5 },
+        Fallback::Shrink { scale: 0.25 },
+        Fallback::Shrink { scale: 0.0 },
+        Fallback::Escape,
+    ];
+    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 172, quiet()).expect("run");
+    assert_eq!(r.log[0].guarantee, Guarantee::Degraded { scale: 0.0 });
+    assert!(r.collisions > 0, "shrink:0 first collides");
+}
+
 #[test]
 fn posthoc_retries_replan_the_baseline_until_the_check_passes_or_the_budget_ends() {
     let s = paper();
