@@ -296,27 +296,43 @@ impl<'a> CsvJob<'a> {
         merge(parts).map_err(|f| self.fail(f))
     }
 
+    /// Starts [`CsvJob::helpers`] threads on `scope`, each first moved to another core than
+    /// the caller's (`placement.rs`), each running [`CsvJob::work`]; a thread that cannot be
+    /// started is left out (the caller takes its chunks).
+    pub(crate) fn start_helpers<'scope, 'env>(
+        &'env self,
+        scope: &'scope std::thread::Scope<'scope, 'env>,
+    ) -> Vec<std::thread::ScopedJoinHandle<'scope, Vec<Chunk>>> {
+        let spread = Spread::here();
+        (0..self.helpers())
+            .filter_map(|i| {
+                std::thread::Builder::new()
+                    .name("obstacles_csv".into())
+                    .spawn_scoped(scope, move || {
+                        spread.enter(i);
+                        self.work()
+                    })
+                    .ok()
+            })
+            .collect()
+    }
+
+    /// [`CsvJob::work`] on this thread, then the chunks of `helpers` (from
+    /// [`CsvJob::start_helpers`]): every chunk, for [`CsvJob::finish`].
+    pub(crate) fn work_and_join(
+        &self,
+        helpers: Vec<std::thread::ScopedJoinHandle<'_, Vec<Chunk>>>,
+    ) -> Vec<Chunk> {
+        let mut chunks = self.work();
+        for h in helpers {
+            chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        }
+        chunks
+    }
+
     /// [`CsvJob::work`] on [`CsvJob::helpers`] threads and this one, then [`CsvJob::finish`].
     pub(crate) fn run_with_helpers(&self) -> Result<Vec<DiscObstacle>> {
-        let spread = Spread::here();
-        let chunks = std::thread::scope(|scope| {
-            let helpers: Vec<_> = (0..self.helpers())
-                .filter_map(|i| {
-                    std::thread::Builder::new()
-                        .name("obstacles_csv".into())
-                        .spawn_scoped(scope, move || {
-                            spread.enter(i);
-                            self.work()
-                        })
-                        .ok()
-                })
-                .collect();
-            let mut chunks = self.work();
-            for h in helpers {
-                chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-            }
-            chunks
-        });
+        let chunks = std::thread::scope(|scope| self.work_and_join(self.start_helpers(scope)));
         self.finish(chunks)
     }
 

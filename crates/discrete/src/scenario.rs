@@ -36,7 +36,6 @@
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
 use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source};
-use crate::placement::Spread;
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
@@ -308,28 +307,9 @@ pub fn parse_scenario(
         .map(|f| CsvJob::open(Source::File(f), f, CSV_CHUNK_BYTES));
     let (problem, csv_obstacles) = std::thread::scope(|scope| {
         let job = csv_job.as_ref().and_then(|job| job.as_ref().ok());
-        let count = job.map_or(0, CsvJob::helpers);
-        let spread = Spread::here();
-        let helpers: Vec<_> = (0..count)
-            .filter_map(|i| {
-                let job = job?;
-                std::thread::Builder::new()
-                    .name("obstacles_csv".into())
-                    .spawn_scoped(scope, move || {
-                        spread.enter(i);
-                        job.work()
-                    })
-                    .ok()
-            })
-            .collect();
+        let helpers = job.map(|job| (job, job.start_helpers(scope)));
         let problem = problem_without_obstacles(&raw, label, base, form);
-        let chunks = job.map(|job| {
-            let mut chunks = job.work();
-            for h in helpers {
-                chunks.extend(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-            }
-            chunks
-        });
+        let chunks = helpers.map(|(job, helpers)| job.work_and_join(helpers));
         (problem, chunks)
     });
     let mut problem = problem?;
