@@ -35,7 +35,7 @@ fn short_run(planner: &str, seed: &str) -> Vec<u8> {
 
 #[test]
 fn the_json_has_the_contract_keys_in_range_for_every_planner() {
-    for planner in ["acp-rrt", "rrt", "cp-sipp"] {
+    for planner in ["acp-rrt", "rrt", "cp-sipp", "acp-mpc"] {
         let text = String::from_utf8(short_run(planner, "3")).unwrap();
         assert_eq!(text.trim().lines().count(), 1, "{text}");
         let j: serde_json::Value = serde_json::from_str(&text).unwrap();

@@ -412,10 +412,7 @@ pub fn plan_sipp_step(
             // a wait is part of every search: nothing more to try
             Fallback::Wait => {}
             Fallback::Shrink { scale } => {
-                let radii: Vec<f64> = issued
-                    .iter()
-                    .map(|&r| if scale == 0.0 { 0.0 } else { r * scale })
-                    .collect();
+                let radii = cpnav_sampling::scaled_radii(issued, scale);
                 if let Some((h, p)) = searcher.largest(&radii, finite(&radii))? {
                     return Ok(done(
                         world(p),

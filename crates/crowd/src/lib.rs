@@ -60,6 +60,7 @@ mod conformal;
 mod crowd;
 mod error;
 mod grid;
+mod mpc;
 mod planner;
 pub mod protocol;
 pub mod report;
@@ -71,6 +72,7 @@ pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crow
 pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind};
 pub use error::{CrowdError, Result};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
+pub use mpc::{MpcPlan, MpcSettings, plan_mpc_step};
 pub use planner::{CrowdPlan, CrowdPlanner, ESCAPE_HEADINGS, PlannerOptions, escape_step};
 pub use protocol::{Pose, SCENES, SceneSpec};
 pub use report::{CrowdReport, CrowdStep, is_degraded, is_feasible, realized_until};

@@ -1,8 +1,9 @@
-//! The three planners of a crowd step: ACP-RRT and the baseline RRT (through
-//! [`cpnav_sampling::plan_step`]) and receding-horizon CP-SIPP on the rasterised scene
-//! ([`crate::plan_sipp_step`]).
+//! The planners of a crowd step: ACP-RRT and the baseline RRT (through
+//! [`cpnav_sampling::plan_step`]), receding-horizon CP-SIPP on the rasterised scene
+//! ([`crate::plan_sipp_step`]) and ACP-MPC in the robot's own commands
+//! ([`crate::plan_mpc_step`]).
 //!
-//! All three plan holonomically at the protocol's top speed, `0.8 m/s x 0.4 s = 0.32 m` per
+//! The first three plan holonomically at the protocol's top speed, `0.8 m/s x 0.4 s = 0.32 m` per
 //! step, over the prediction horizon `H = 12`, against every present pedestrian's forecast
 //! inflated by its radius `1/sqrt 2` and the conformal radius of the horizon; the robot is a
 //! disc of radius 0.4. ACP-RRT grows its space-time tree in a window of the scene around the
@@ -25,9 +26,11 @@
 use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
 use crate::grid::{SceneGrid, SippPolicy, plan_sipp_step};
+use crate::mpc::{MpcSettings, plan_mpc_step};
 use crate::protocol::{
-    GOAL_TOLERANCE, HORIZON, MAX_SPEED, PEDESTRIAN_RADIUS, ROBOT_RADIUS, STEP_SECONDS,
+    GOAL_TOLERANCE, HORIZON, MAX_SPEED, PEDESTRIAN_RADIUS, Pose, ROBOT_RADIUS, STEP_SECONDS,
 };
+use crate::robot::{Command, RobotModel};
 use cpnav_conformal::Point2;
 use cpnav_sampling::{
     Bounds, ConfidenceSchedule, Fallback, Footprint, Goal, Guarantee, PlannerKind, PlannerSettings,
@@ -45,6 +48,9 @@ pub enum CrowdPlanner {
     Rrt,
     /// Receding-horizon CP-SIPP on the scene's grid, confidence from the online layer.
     CpSipp,
+    /// ACP-MPC: sampled command sequences of the robot itself against the conformally
+    /// inflated forecasts (`crate::mpc`).
+    AcpMpc,
 }
 
 impl CrowdPlanner {
@@ -54,14 +60,16 @@ impl CrowdPlanner {
             CrowdPlanner::AcpRrt => "acp-rrt",
             CrowdPlanner::Rrt => "rrt",
             CrowdPlanner::CpSipp => "cp-sipp",
+            CrowdPlanner::AcpMpc => "acp-mpc",
         }
     }
 
-    /// All three, in the order of the tables.
-    pub const ALL: [CrowdPlanner; 3] = [
+    /// All four, in the order of the tables.
+    pub const ALL: [CrowdPlanner; 4] = [
         CrowdPlanner::AcpRrt,
         CrowdPlanner::Rrt,
         CrowdPlanner::CpSipp,
+        CrowdPlanner::AcpMpc,
     ];
 }
 
@@ -82,6 +90,8 @@ pub struct PlannerOptions {
     pub certify: usize,
     /// ACP-RRT: shorten the path before executing it (module docs).
     pub shortcut: bool,
+    /// ACP-MPC's settings.
+    pub mpc: MpcSettings,
 }
 
 impl Default for PlannerOptions {
@@ -99,6 +109,7 @@ impl Default for PlannerOptions {
             cell: crate::grid::DEFAULT_CELL,
             certify: HORIZON,
             shortcut: true,
+            mpc: MpcSettings::default(),
         }
     }
 }
@@ -114,14 +125,18 @@ pub struct CrowdPlan {
     pub used: Vec<f64>,
     /// CP-SIPP: the certified horizon `h*`.
     pub certified: Option<usize>,
-    /// RRT: tree size; CP-SIPP: states expanded.
+    /// RRT: tree size; CP-SIPP: states expanded; ACP-MPC: sequences scored.
     pub effort: u64,
+    /// ACP-MPC: the unicycle command of the step, executed as planned instead of tracking
+    /// `positions` (`None`: the robot tracks the plan).
+    pub command: Option<Command>,
 }
 
 /// What a run's steps are planned with.
 #[derive(Debug)]
 pub(crate) struct StepPlanner {
     kind: CrowdPlanner,
+    model: RobotModel,
     area: Bounds,
     robot: Robot,
     goal: Goal,
@@ -132,12 +147,15 @@ pub(crate) struct StepPlanner {
     confidence: f64,
     certify: usize,
     shortcut: bool,
+    mpc: MpcSettings,
 }
 
 impl StepPlanner {
-    /// The planner of a run in `area` from `start` to `goal` at confidence `1 - a`.
+    /// The planner of a run in `area` from `start` to `goal` at confidence `1 - a`, for the
+    /// robot `model`.
     pub(crate) fn new(
         kind: CrowdPlanner,
+        model: RobotModel,
         options: &PlannerOptions,
         area: Bounds,
         start: Point2,
@@ -152,6 +170,7 @@ impl StepPlanner {
         };
         Ok(StepPlanner {
             kind,
+            model,
             area,
             robot,
             goal: Goal {
@@ -180,17 +199,19 @@ impl StepPlanner {
             confidence,
             certify: options.certify,
             shortcut: options.shortcut,
+            mpc: options.mpc,
         })
     }
 
-    /// Plans one step from `start` with the issued radii.
+    /// Plans one step from `pose` with the issued radii.
     pub(crate) fn plan(
         &self,
-        start: Point2,
+        pose: Pose,
         forecasts: &[Forecast],
         issued: &[f64],
         rng: &mut ChaCha8Rng,
     ) -> Result<CrowdPlan> {
+        let start = pose.position();
         let h = issued.len();
         let hold = |mut p: Vec<Point2>| {
             let last = p.last().copied().unwrap_or(start);
@@ -225,6 +246,27 @@ impl StepPlanner {
                     used: s.used,
                     certified: Some(s.certified),
                     effort: s.expanded,
+                    command: None,
+                });
+            }
+            CrowdPlanner::AcpMpc => {
+                let m = plan_mpc_step(
+                    pose,
+                    self.model,
+                    self.goal.center,
+                    forecasts,
+                    issued,
+                    &self.area,
+                    &self.fallback,
+                    &self.mpc,
+                );
+                return Ok(CrowdPlan {
+                    positions: m.positions,
+                    guarantee: m.guarantee,
+                    used: m.used,
+                    certified: Some(m.certified),
+                    effort: m.candidates as u64,
+                    command: (self.model == RobotModel::Unicycle).then_some(m.command),
                 });
             }
             CrowdPlanner::AcpRrt => PlannerKind::AcpRrt,
@@ -281,6 +323,7 @@ impl StepPlanner {
                 used: vec![0.0; h],
                 certified: None,
                 effort: out.plan.nodes.len() as u64,
+                command: None,
             });
         }
         let mut nodes: Vec<(Point2, f64)> =
@@ -310,6 +353,7 @@ impl StepPlanner {
             used,
             certified: None,
             effort: out.plan.nodes.len() as u64,
+            command: None,
         })
     }
 }

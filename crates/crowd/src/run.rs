@@ -15,7 +15,7 @@
 use crate::conformal::{CrowdConformal, Scored};
 use crate::crowd::{Crowd, ForecastCounts};
 use crate::error::{CrowdError, Result};
-use crate::planner::{CrowdPlanner, PlannerOptions, StepPlanner};
+use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
 use crate::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS};
 use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_feasible};
 use crate::robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle};
@@ -179,6 +179,7 @@ pub fn run_crowd(
     let mut conformal = CrowdConformal::new(settings.method, a, HORIZON)?;
     let planner = StepPlanner::new(
         settings.planner,
+        settings.robot,
         &settings.options,
         *crowd.bounds(),
         spec.start.position(),
@@ -218,7 +219,7 @@ pub fn run_crowd(
         let (plan, issued) = if planning {
             let issued = conformal.issue(t)?;
             (
-                Some(planner.plan(pose.position(), &forecasts, &issued, &mut rng)?),
+                Some(planner.plan(pose, &forecasts, &issued, &mut rng)?),
                 issued,
             )
         } else {
@@ -230,6 +231,10 @@ pub fn run_crowd(
         let start = pose;
         let (next, command) = match &plan {
             None => (pose, Command::default()),
+            // ACP-MPC's unicycle: the planned command itself
+            Some(CrowdPlan {
+                command: Some(c), ..
+            }) => (integrate_unicycle(pose, *c, STEP_SECONDS), *c),
             Some(p) => {
                 let target = p.positions.get(1).copied().unwrap_or(pose.position());
                 match settings.robot {
@@ -322,7 +327,10 @@ pub fn run_crowd(
     let collisions = log.iter().filter(|s| s.collision).count();
     let motion = log.iter().filter(|s| s.motion_collision).count();
     let ratio = |x: usize, n: usize| if n == 0 { 0.0 } else { x as f64 / n as f64 };
-    let sipp = settings.planner == CrowdPlanner::CpSipp && !planning.is_empty();
+    let sipp = matches!(
+        settings.planner,
+        CrowdPlanner::CpSipp | CrowdPlanner::AcpMpc
+    ) && !planning.is_empty();
     let certified: Vec<usize> = planning
         .iter()
         .filter_map(|s| s.certified_horizon)

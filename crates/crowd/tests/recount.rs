@@ -35,8 +35,10 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
         (CrowdPlanner::Rrt, 100),
         (CrowdPlanner::AcpRrt, 200),
         (CrowdPlanner::CpSipp, 100),
+        (CrowdPlanner::AcpMpc, 300),
     ] {
-        let settings = CrowdSettings::new(planner, a, "cv");
+        let mut settings = CrowdSettings::new(planner, a, "cv");
+        settings.record_predictions = true;
         let source = PredictionSource::Model {
             predictor: &ConstantVelocity,
             observe: 8,
@@ -83,6 +85,33 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
             realized_until(&report.log, report.steps).is_some(),
             "{planner:?}: scores known within the run"
         );
+        if planner == CrowdPlanner::AcpMpc {
+            // ACP-MPC executes the step it planned, exactly; a full-margin step's certified
+            // positions keep the margin from the forecasts it was planned against
+            let mut checked = 0;
+            for s in report.log.iter().filter(|s| s.guarantee.is_some()) {
+                assert!(
+                    (s.plan[1][0] - s.pose.x).hypot(s.plan[1][1] - s.pose.y) < 1e-9,
+                    "step {}",
+                    s.step
+                );
+                if s.feasible != Some(true) {
+                    continue;
+                }
+                let certified = s.certified_horizon.expect("certified horizon");
+                assert!(certified >= 1);
+                for h in 1..=certified {
+                    let x = s.plan[h];
+                    for f in s.predictions.as_ref().expect("recorded") {
+                        let q = f.path[h - 1];
+                        let margin = 0.4 + std::f64::consts::FRAC_1_SQRT_2 + s.used[h - 1];
+                        assert!((x[0] - q[0]).hypot(x[1] - q[1]) >= margin - 1e-9);
+                        checked += 1;
+                    }
+                }
+            }
+            assert!(checked >= 30, "{checked}");
+        }
         total_collisions += collisions;
     }
     // the recount has something to count (the baseline RRT collides on ETH from 100)

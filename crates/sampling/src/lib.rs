@@ -90,7 +90,7 @@ pub use closed_loop::scenario::{
 };
 pub use closed_loop::{
     PlannedStep, RunOptions, StepSetting, plan_step, run_closed_loop, run_conformal_stream,
-    simulate_obstacles,
+    scaled_radii, simulate_obstacles,
 };
 pub use conformal::{
     AcpConfig, BaseKind, ConformalLayer, CpMode, HorizonMiscoverage, MiscoverageReport,

@@ -53,6 +53,8 @@ pub enum PlannerName {
     Rrt,
     /// Receding-horizon CP-SIPP on the rasterised scene, confidence from the online layer.
     CpSipp,
+    /// ACP-MPC: the robot's own command sequences checked against the conformally inflated forecasts.
+    AcpMpc,
 }
 
 /// The online conformal methods.
@@ -229,6 +231,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerName::AcpRrt => CrowdPlanner::AcpRrt,
         PlannerName::Rrt => CrowdPlanner::Rrt,
         PlannerName::CpSipp => CrowdPlanner::CpSipp,
+        PlannerName::AcpMpc => CrowdPlanner::AcpMpc,
     };
     let mut settings = CrowdSettings::new(planner, miscoverage, &label);
     settings.method = method;

@@ -60,8 +60,14 @@ fn budget(planner: &PlannerSettings) -> Box<dyn Termination> {
     }
 }
 
-/// Radii scaled by `scale`, with `0 * inf = 0` (the raw predictions), never NaN.
-pub(crate) fn scaled(radii: &[f64], scale: f64) -> Vec<f64> {
+/// Radii scaled by a degraded rung's `scale`, with `0 * inf = 0` (the raw predictions), never
+/// NaN.
+///
+/// ```
+/// assert_eq!(cpnav_sampling::scaled_radii(&[1.0, f64::INFINITY], 0.0), vec![0.0, 0.0]);
+/// assert_eq!(cpnav_sampling::scaled_radii(&[1.0, f64::INFINITY], 0.5), vec![0.5, f64::INFINITY]);
+/// ```
+pub fn scaled_radii(radii: &[f64], scale: f64) -> Vec<f64> {
     radii
         .iter()
         .map(|&r| if scale == 0.0 { 0.0 } else { r * scale })
@@ -169,7 +175,7 @@ pub fn plan_step(
                         }
                     }
                     Fallback::Shrink { scale } => {
-                        let radii = scaled(issued, scale);
+                        let radii = scaled_radii(issued, scale);
                         let q = plan(
                             &problem_of(setting, start, predicted, &radii),
                             rrt,

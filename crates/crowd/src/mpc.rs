@@ -1,0 +1,485 @@
+//! ACP-MPC: receding-horizon sampling model-predictive control of the robot itself against
+//! the conformally inflated forecasts.
+//!
+//! ACP-RRT and CP-SIPP plan holonomically and the unicycle then tracks their plans, so the
+//! executed motion leaves the certified one (it turns at most 0.28 rad per step). ACP-MPC plans
+//! in the robot's own commands instead, so the step it executes is exactly the step it
+//! certified. Every step it scores a fixed set of command sequences over the prediction
+//! horizon `H = 12`, integrated exactly (the unicycle's arcs, [`integrate_unicycle`]):
+//!
+//! ```text
+//! unicycle:  (v1, w1) on a 9 x 9 grid of [-0.8, 0.8] m/s x [-0.7, 0.7] rad/s held for steps 1..=4,
+//!            then (v2, w2) on a 5 x 5 grid of the same box for steps 5..=12   (2025 sequences)
+//! holonomic: a velocity held for steps 1..=4, then another: standing or 0.4 / 0.8 m/s
+//!            in one of 16 headings, then standing or 0.8 m/s in one of 16     (561 sequences)
+//! ```
+//!
+//! (the grids contain standing still and turning in place). A sequence's position `x_h` at
+//! step `h` keeps the margin of scale `s` when
+//!
+//! ```text
+//! |x_h - pred_i(h)| >= 0.4 + 1/sqrt 2 + s r_t(h)   for every forecast pedestrian i,
+//! ```
+//!
+//! and `x_h` lies in the navigable area; its *certified horizon* `c` is the number of leading
+//! steps that keep it. As CP-SIPP, the step is planned at full margin when some sequence has
+//! `c >= 1`; ACP-MPC then picks, among the sequences with `c >= min(D, c_max)` (`D =`
+//! [`MpcSettings::depth`], `c_max` the best `c` of any sequence), the one of least cost
+//!
+//! ```text
+//! J = (1/H) sum_h max(0, |x_h - goal| - 0.5) - b c        (b = MpcSettings::certified_bonus)
+//! ```
+//!
+//! (mean distance to a point 0.1 m inside the goal's tolerance over the whole horizon, so
+//! early progress counts; a bonus per certified step, so a longer certificate wins near-ties;
+//! ties: the first sequence in the grid order). It executes the first step of the chosen
+//! sequence and replans. When no sequence keeps the full margin for one step, the rungs of the
+//! degraded-operation policy are tried in order: `shrink:S` repeats the choice with the radii
+//! scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still is in
+//! every grid), and `escape` takes the sequence whose first two steps end farthest from the
+//! raw forecasts (`min_h min_i |x_h - pred_i(h)|`, `h = 1, 2`). With no rung left the robot
+//! stands still, labelled `stuck`. Nothing is random: the same inputs give the same command.
+
+use crate::crowd::Forecast;
+use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
+use crate::robot::{Command, RobotModel, integrate_unicycle};
+use cpnav_conformal::Point2;
+use cpnav_sampling::{Bounds, Fallback, Guarantee};
+
+/// The cost's aim inside the goal: distances below this count as 0 (m).
+const GOAL_AIM: f64 = 0.5;
+
+/// Settings of ACP-MPC (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MpcSettings {
+    /// Steps the first command is held (the rest of the horizon holds the second).
+    pub first_steps: usize,
+    /// The certificate depth `D` a chosen sequence should reach (at most the best available).
+    pub depth: usize,
+    /// `b`: the cost bonus per certified step (m).
+    pub certified_bonus: f64,
+}
+
+impl Default for MpcSettings {
+    /// `first_steps = 4`, `depth = 6`, `certified_bonus = 0.1` (measured in `docs/crowd.md`).
+    fn default() -> Self {
+        MpcSettings {
+            first_steps: 4,
+            depth: 6,
+            certified_bonus: 0.1,
+        }
+    }
+}
+
+/// One ACP-MPC step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcPlan {
+    /// The command of the first step (the holonomic robot: its velocity, see
+    /// [`Command::linear`]).
+    pub command: Command,
+    /// The chosen sequence's positions at steps `0..=H`.
+    pub positions: Vec<Point2>,
+    /// The guarantee of the step.
+    pub guarantee: Guarantee,
+    /// The radii the choice kept, `[h - 1]` (0 on an escape or stuck step).
+    pub used: Vec<f64>,
+    /// The chosen sequence's certified horizon under those radii.
+    pub certified: usize,
+    /// Sequences scored.
+    pub candidates: usize,
+}
+
+/// A command sequence: the first command, and the poses at steps `1..=H`.
+struct Sequence {
+    first: Command,
+    poses: Vec<Pose>,
+}
+
+fn grid(n: usize, max: f64) -> impl Iterator<Item = f64> {
+    (0..n).map(move |i| max * (2.0 * i as f64 / (n - 1) as f64 - 1.0))
+}
+
+/// The holonomic robot's velocities: standing, then `speeds` in 16 headings.
+fn velocities(speeds: &[f64]) -> Vec<[f64; 2]> {
+    let mut out = vec![[0.0, 0.0]];
+    for &s in speeds {
+        for k in 0..16 {
+            let a = std::f64::consts::TAU * k as f64 / 16.0;
+            out.push([s * a.cos(), s * a.sin()]);
+        }
+    }
+    out
+}
+
+fn sequences(pose: Pose, model: RobotModel, horizon: usize, first_steps: usize) -> Vec<Sequence> {
+    let k1 = first_steps.clamp(1, horizon.max(1));
+    let mut out = Vec::new();
+    match model {
+        RobotModel::Unicycle => {
+            for v1 in grid(9, MAX_SPEED) {
+                for w1 in grid(9, MAX_TURN_RATE) {
+                    let c1 = Command {
+                        linear: v1,
+                        angular: w1,
+                    };
+                    let head: Vec<Pose> = (1..=k1.min(horizon))
+                        .map(|j| integrate_unicycle(pose, c1, STEP_SECONDS * j as f64))
+                        .collect();
+                    let mid = integrate_unicycle(pose, c1, STEP_SECONDS * k1 as f64);
+                    for v2 in grid(5, MAX_SPEED) {
+                        for w2 in grid(5, MAX_TURN_RATE) {
+                            let c2 = Command {
+                                linear: v2,
+                                angular: w2,
+                            };
+                            let mut poses = head.clone();
+                            poses.extend((k1 + 1..=horizon).map(|j| {
+                                integrate_unicycle(mid, c2, STEP_SECONDS * (j - k1) as f64)
+                            }));
+                            out.push(Sequence { first: c1, poses });
+                        }
+                    }
+                }
+            }
+        }
+        RobotModel::Holonomic => {
+            let at = |p: Pose, v: [f64; 2], steps: usize| {
+                let tau = STEP_SECONDS * steps as f64;
+                let heading = if v[0] == 0.0 && v[1] == 0.0 {
+                    p.heading
+                } else {
+                    v[1].atan2(v[0])
+                };
+                Pose {
+                    x: p.x + v[0] * tau,
+                    y: p.y + v[1] * tau,
+                    heading,
+                }
+            };
+            for v1 in velocities(&[0.5 * MAX_SPEED, MAX_SPEED]) {
+                let mid = at(pose, v1, k1);
+                for v2 in velocities(&[MAX_SPEED]) {
+                    let poses = (1..=horizon)
+                        .map(|j| {
+                            if j <= k1 {
+                                at(pose, v1, j)
+                            } else {
+                                at(mid, v2, j - k1)
+                            }
+                        })
+                        .collect();
+                    out.push(Sequence {
+                        first: Command {
+                            linear: v1[0].hypot(v1[1]),
+                            angular: 0.0,
+                        },
+                        poses,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Plans one ACP-MPC step from `pose` (module docs): `issued[h - 1]` is the conformal radius
+/// of horizon `h`, `fallback` the degraded-operation policy.
+///
+/// # Example
+/// ```
+/// use cpnav_crowd::{Forecast, ForecastKind, MpcSettings, Pose, RobotModel, plan_mpc_step};
+/// use cpnav_sampling::{Bounds, Guarantee};
+/// // a pedestrian standing 3 m ahead of the robot, on its way to the goal
+/// let ped = Forecast { ped: 1, observed: [3.0, 0.0], path: vec![[3.0, 0.0]; 12], kind: ForecastKind::Model };
+/// let area = Bounds::new([-10.0, -10.0], [10.0, 10.0])?;
+/// let pose = Pose { x: 0.0, y: 0.0, heading: 0.0 };
+/// let plan = plan_mpc_step(pose, RobotModel::Unicycle, [6.0, 0.0], &[ped], &[0.3; 12], &area,
+///     &cpnav_sampling::DEFAULT_FALLBACK, &MpcSettings::default());
+/// assert_eq!(plan.guarantee, Guarantee::Full);
+/// assert!(plan.certified >= 6);
+/// // every certified position keeps 0.4 + 1/sqrt 2 + 0.3 from the pedestrian
+/// for x in &plan.positions[1..=plan.certified] {
+///     assert!((x[0] - 3.0).hypot(x[1]) >= 0.4 + std::f64::consts::FRAC_1_SQRT_2 + 0.3);
+/// }
+/// # Ok::<(), cpnav_sampling::SamplingError>(())
+/// ```
+#[allow(clippy::too_many_arguments)]
+pub fn plan_mpc_step(
+    pose: Pose,
+    model: RobotModel,
+    goal: Point2,
+    forecasts: &[Forecast],
+    issued: &[f64],
+    area: &Bounds,
+    fallback: &[Fallback],
+    settings: &MpcSettings,
+) -> MpcPlan {
+    let h = issued.len();
+    let seqs = sequences(pose, model, h, settings.first_steps);
+    // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
+    // the collision distance (-inf outside the area)
+    // the forecasts per step, contiguous
+    let at: Vec<Vec<Point2>> = (0..h)
+        .map(|j| {
+            forecasts
+                .iter()
+                .filter_map(|f| f.path.get(j).copied())
+                .collect()
+        })
+        .collect();
+    let mut clearance = Vec::with_capacity(seqs.len() * h);
+    for s in &seqs {
+        for (x, peds) in s.poses.iter().zip(&at) {
+            let c = if area.contains(x.position()) {
+                peds.iter()
+                    .map(|q| (x.x - q[0]).powi(2) + (x.y - q[1]).powi(2))
+                    .fold(f64::INFINITY, f64::min)
+                    .sqrt()
+                    - COLLISION_DISTANCE
+            } else {
+                f64::NEG_INFINITY
+            };
+            clearance.push(c);
+        }
+    }
+    let row = |k: usize| &clearance[k * h..(k + 1) * h];
+    let out = |k: usize, guarantee, used: Vec<f64>, certified| {
+        let s: &Sequence = &seqs[k];
+        let mut positions = Vec::with_capacity(h + 1);
+        positions.push(pose.position());
+        positions.extend(s.poses.iter().map(Pose::position));
+        MpcPlan {
+            command: s.first,
+            positions,
+            guarantee,
+            used,
+            certified,
+            candidates: seqs.len(),
+        }
+    };
+    let choose = |radii: &[f64]| -> Option<(usize, usize)> {
+        let certified: Vec<usize> = (0..seqs.len())
+            .map(|k| {
+                row(k)
+                    .iter()
+                    .zip(radii)
+                    .take_while(|(c, r)| **c >= **r)
+                    .count()
+            })
+            .collect();
+        let best = certified.iter().copied().max().unwrap_or(0);
+        if best == 0 {
+            return None;
+        }
+        let need = settings.depth.clamp(1, h).min(best);
+        let mut pick: Option<(f64, usize)> = None;
+        for (k, s) in seqs.iter().enumerate() {
+            if certified[k] < need {
+                continue;
+            }
+            let cost = s
+                .poses
+                .iter()
+                .map(|x| ((x.x - goal[0]).hypot(x.y - goal[1]) - GOAL_AIM).max(0.0))
+                .sum::<f64>()
+                / h as f64
+                - settings.certified_bonus * certified[k] as f64;
+            if pick.is_none_or(|(c, _)| cost < c) {
+                pick = Some((cost, k));
+            }
+        }
+        pick.map(|(_, k)| (k, certified[k]))
+    };
+    if h == 0 {
+        return out(0, Guarantee::Stuck, Vec::new(), 0);
+    }
+    if let Some((k, c)) = choose(issued) {
+        return out(k, Guarantee::Full, issued.to_vec(), c);
+    }
+    for rung in fallback {
+        match *rung {
+            // standing still is a candidate of every choice
+            Fallback::Wait => {}
+            Fallback::Shrink { scale } => {
+                let radii = cpnav_sampling::scaled_radii(issued, scale);
+                if let Some((k, c)) = choose(&radii) {
+                    return out(k, Guarantee::Degraded { scale }, radii, c);
+                }
+            }
+            Fallback::Escape => {
+                let mut pick = (f64::NEG_INFINITY, 0);
+                for k in 0..seqs.len() {
+                    let c = row(k).iter().take(2).copied().fold(f64::INFINITY, f64::min);
+                    if c > pick.0 {
+                        pick = (c, k);
+                    }
+                }
+                return out(pick.1, Guarantee::Escape, vec![0.0; h], 0);
+            }
+        }
+    }
+    // stuck: stand still (the first standing sequence of the grid)
+    let still = seqs
+        .iter()
+        .position(|s| s.first.linear == 0.0 && s.first.angular == 0.0)
+        .unwrap_or(0);
+    let mut plan = out(still, Guarantee::Stuck, vec![0.0; h], 0);
+    plan.positions = vec![pose.position(); h + 1];
+    plan
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::crowd::ForecastKind;
+    use crate::protocol::MAX_SPEED;
+
+    fn standing(ped: i64, at: Point2) -> Forecast {
+        Forecast {
+            ped,
+            observed: at,
+            path: vec![at; 12],
+            kind: ForecastKind::Model,
+        }
+    }
+
+    fn area() -> Bounds {
+        Bounds::new([-20.0, -20.0], [20.0, 20.0]).expect("area")
+    }
+
+    const ORIGIN: Pose = Pose {
+        x: 0.0,
+        y: 0.0,
+        heading: 0.0,
+    };
+
+    #[test]
+    fn every_sequence_respects_the_unicycle_limits_and_the_first_step_is_the_command() {
+        let seqs = sequences(ORIGIN, RobotModel::Unicycle, 12, 4);
+        assert_eq!(seqs.len(), 81 * 25);
+        for s in &seqs {
+            assert!(s.first.linear.abs() <= MAX_SPEED + 1e-12);
+            assert!(s.first.angular.abs() <= MAX_TURN_RATE + 1e-12);
+            assert_eq!(
+                s.poses[0],
+                integrate_unicycle(ORIGIN, s.first, STEP_SECONDS)
+            );
+            let mut prev = ORIGIN;
+            for p in &s.poses {
+                assert!((p.x - prev.x).hypot(p.y - prev.y) <= MAX_SPEED * STEP_SECONDS + 1e-9);
+                prev = *p;
+            }
+        }
+        assert!(
+            seqs.iter()
+                .any(|s| s.poses.iter().all(|p| p.position() == [0.0, 0.0]))
+        );
+    }
+
+    #[test]
+    fn a_clear_way_drives_straight_at_the_goal_at_full_speed() {
+        let p = plan_mpc_step(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [8.0, 0.0],
+            &[],
+            &[0.5; 12],
+            &area(),
+            &[],
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Full);
+        assert_eq!(p.certified, 12);
+        assert_eq!(
+            p.command,
+            Command {
+                linear: MAX_SPEED,
+                angular: 0.0
+            }
+        );
+    }
+
+    #[test]
+    fn a_robot_inside_every_margin_degrades_then_escapes_away_from_the_pedestrian() {
+        // a pedestrian 1.0 m ahead, inside the collision distance 1.107 already
+        let ped = standing(1, [1.0, 0.0]);
+        let radii = [2.0; 12];
+        let run = |fallback: &[Fallback]| {
+            plan_mpc_step(
+                ORIGIN,
+                RobotModel::Unicycle,
+                [5.0, 0.0],
+                std::slice::from_ref(&ped),
+                &radii,
+                &area(),
+                fallback,
+                &MpcSettings::default(),
+            )
+        };
+        // half the radius: 1.107 + 1.0 from the pedestrian is out of a step's reach
+        let p = run(&[Fallback::Shrink { scale: 0.5 }, Fallback::Escape]);
+        assert_eq!(p.guarantee, Guarantee::Escape);
+        assert_eq!(p.used, vec![0.0; 12]);
+        assert!(p.positions[1][0] < 0.0, "{:?}", p.positions[1]);
+        // the raw forecasts: a reverse step keeps 1.107 from it
+        let p = run(&[Fallback::Shrink { scale: 0.0 }]);
+        assert_eq!(p.guarantee, Guarantee::Degraded { scale: 0.0 });
+        let x = p.positions[1];
+        assert!((x[0] - 1.0).hypot(x[1]) >= COLLISION_DISTANCE);
+        // no rung left: stuck, standing
+        let p = run(&[]);
+        assert_eq!(p.guarantee, Guarantee::Stuck);
+        assert_eq!(p.positions[1], [0.0, 0.0]);
+        assert_eq!(p.command, Command::default());
+    }
+
+    #[test]
+    fn the_certificate_keeps_the_margin_at_every_certified_step() {
+        let peds = [standing(1, [2.5, 0.3]), standing(2, [4.0, -1.5])];
+        let radii: Vec<f64> = (1..=12).map(|h| 0.1 * h as f64).collect();
+        for model in [RobotModel::Unicycle, RobotModel::Holonomic] {
+            let p = plan_mpc_step(
+                ORIGIN,
+                model,
+                [7.0, 0.0],
+                &peds,
+                &radii,
+                &area(),
+                &cpnav_sampling::DEFAULT_FALLBACK,
+                &MpcSettings::default(),
+            );
+            assert_eq!(p.guarantee, Guarantee::Full, "{model:?}");
+            assert!(p.certified >= 6, "{model:?}: {}", p.certified);
+            for h in 1..=p.certified {
+                let x = p.positions[h];
+                for f in &peds {
+                    let q = f.path[h - 1];
+                    assert!(
+                        (x[0] - q[0]).hypot(x[1] - q[1]) >= COLLISION_DISTANCE + radii[h - 1],
+                        "{model:?} h = {h}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn positions_outside_the_area_are_never_certified() {
+        // the goal lies outside the area: the robot stops at the edge
+        let small = Bounds::new([-1.0, -1.0], [1.0, 1.0]).expect("area");
+        let p = plan_mpc_step(
+            ORIGIN,
+            RobotModel::Holonomic,
+            [5.0, 0.0],
+            &[],
+            &[0.1; 12],
+            &small,
+            &[],
+            &MpcSettings::default(),
+        );
+        for x in &p.positions[1..=p.certified] {
+            assert!(small.contains(*x));
+        }
+        assert!(p.certified >= 6);
+    }
+}
