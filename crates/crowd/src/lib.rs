@@ -32,10 +32,12 @@
 //! 3. **Plan** ([`CrowdPlanner`]): ACP-RRT checks every motion against the forecasts inflated
 //!    by `1/sqrt 2 + r_t(h)`; the baseline RRT plans on the raw forecasts and checks the margin
 //!    afterwards; CP-SIPP searches the rasterised scene ([`SceneGrid`], [`plan_sipp_step`]) at
-//!    confidence `1 - a` exactly equal to the online regions. When no plan keeps the full
-//!    margin, the degraded-operation policy of `cpnav-sampling` applies, labelled.
-//! 4. **Execute** ([`Tracker`], [`integrate_unicycle`]): one step towards the plan, exactly
-//!    integrated; collisions against the true pedestrians.
+//!    confidence `1 - a` exactly equal to the online regions; ACP-MPC (an extension,
+//!    [`plan_mpc_step`]) scores sampled command sequences of the unicycle itself against the
+//!    same inflated forecasts. When no plan keeps the full margin, the degraded-operation
+//!    policy of `cpnav-sampling` applies, labelled.
+//! 4. **Execute** ([`Tracker`], [`integrate_unicycle`]): one step towards the plan (ACP-MPC:
+//!    its own first command), exactly integrated; collisions against the true pedestrians.
 //!
 //! ## Example
 //! ```
