@@ -36,8 +36,9 @@
 //! sequence and replans. When no sequence keeps the full margin for one step, the rungs of the
 //! degraded-operation policy are tried in order: `shrink:S` repeats the choice with the radii
 //! scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still is in
-//! every grid), and `escape` takes the sequence whose first two steps end farthest from the
-//! raw forecasts (`min_h min_i |x_h - pred_i(h)|`, `h = 1, 2`). With no rung left the robot
+//! every grid), and `escape` takes the sequence that violates the full margin least over its
+//! first two steps (the largest `min_h (min_i |x_h - pred_i(h)| - 0.4 - 1/sqrt 2 - r_t(h))`,
+//! `h = 1, 2`; an infinite radius counts as 0 there). With no rung left the robot
 //! stands still, labelled `stuck`. Nothing is random: the same inputs give the same command.
 
 use crate::crowd::Forecast;
@@ -309,7 +310,14 @@ pub fn plan_mpc_step(
             Fallback::Escape => {
                 let mut pick = (f64::NEG_INFINITY, 0);
                 for k in 0..seqs.len() {
-                    let c = row(k).iter().take(2).copied().fold(f64::INFINITY, f64::min);
+                    // the least violation of the full margin over the first two steps (an
+                    // infinite radius counts as 0 there)
+                    let c = row(k)
+                        .iter()
+                        .zip(issued)
+                        .take(2)
+                        .map(|(c, r)| if r.is_finite() { c - r } else { *c })
+                        .fold(f64::INFINITY, f64::min);
                     if c > pick.0 {
                         pick = (c, k);
                     }
@@ -431,6 +439,58 @@ mod tests {
         assert_eq!(p.guarantee, Guarantee::Stuck);
         assert_eq!(p.positions[1], [0.0, 0.0]);
         assert_eq!(p.command, Command::default());
+    }
+
+    #[test]
+    fn escape_takes_the_least_violation_of_the_full_margin_over_two_steps() {
+        // a pedestrian forecast right beside the robot in one step and on its other side in
+        // two, with a small radius at h = 1 and a large one at h = 2: nothing certifies, and
+        // the raw forecasts' farthest step (a compromise) is not the least violation
+        let mut path = vec![[0.5, 0.3], [-1.2, 0.0]];
+        path.resize(12, [-1.2, 0.0]);
+        let peds = [Forecast {
+            ped: 1,
+            observed: [0.5, 0.3],
+            path,
+            kind: ForecastKind::Model,
+        }];
+        let mut radii = vec![0.2, 4.0];
+        radii.resize(12, 5.0);
+        let pose = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.7,
+        };
+        let p = plan_mpc_step(
+            pose,
+            RobotModel::Unicycle,
+            [5.0, 5.0],
+            &peds,
+            &radii,
+            &area(),
+            &[Fallback::Escape],
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Escape);
+        let value = |poses: &[Point2]| {
+            poses
+                .iter()
+                .zip(&radii)
+                .enumerate()
+                .map(|(j, (x, r))| {
+                    peds.iter()
+                        .map(|f| (x[0] - f.path[j][0]).hypot(x[1] - f.path[j][1]))
+                        .fold(f64::INFINITY, f64::min)
+                        - COLLISION_DISTANCE
+                        - r
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let chosen = value(&p.positions[1..3]);
+        for s in sequences(pose, RobotModel::Unicycle, 12, 4) {
+            let x: Vec<Point2> = s.poses[..2].iter().map(Pose::position).collect();
+            assert!(value(&x) <= chosen + 1e-12);
+        }
     }
 
     #[test]
