@@ -14,6 +14,8 @@ pub struct RunSummary {
     pub planner: String,
     /// The start sample index.
     pub start_index: usize,
+    /// The run's seed.
+    pub seed: u64,
     /// Whether the goal was reached.
     pub reached: bool,
     /// Exit time (steps).
@@ -46,6 +48,7 @@ impl RunSummary {
             scene: report.scene.to_string(),
             planner: report.planner.to_string(),
             start_index: report.start_index,
+            seed: report.seed,
             reached: report.reached,
             exit_time: report.exit_time,
             collision_ratio: report.collision_ratio,
@@ -103,7 +106,7 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
 /// ```
 /// use cpnav_crowd::summary::{RunSummary, table};
 /// let run = |scene: &str, c: f64, exit: usize| RunSummary {
-///     predictor: "cv".into(), scene: scene.into(), planner: "acp-rrt".into(), start_index: 100,
+///     predictor: "cv".into(), scene: scene.into(), planner: "acp-rrt".into(), start_index: 100, seed: 0,
 ///     reached: true, exit_time: exit, collision_ratio: c, collision_ratio_after_warmup: c,
 ///     motion_collision_ratio: c, infeasible_ratio: 0.0, miscoverage: Some(0.1),
 ///     degraded_steps: 0, warmup_collision_steps: 0, wall_seconds: 0.0,
