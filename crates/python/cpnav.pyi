@@ -352,6 +352,23 @@ def rrt_replan(
 
 _SceneName = Literal["eth", "hotel", "univ", "zara1", "zara2"]
 
+# --- crowd navigation -----------------------------------------------------------------------
+
+def crowd(
+    scene: _SceneName,
+    planner: Literal["acp-rrt", "rrt", "cp-sipp", "acp-mpc"] = "acp-rrt",
+    *,
+    predictor: Optional[str] = "cv",
+    predictions: Optional[_PathLike] = None,
+    start_index: int = 100,
+    miscoverage: float = 0.1,
+    seed: int = 0,
+    holonomic: bool = False,
+    max_steps: Optional[int] = None,
+    log: bool = True,
+) -> dict[str, Any]:
+    """One run of the crowd-navigation protocol on ETH/UCY, as ``cpnav crowd --json``."""
+
 class Predictor:
     """``"cv"``, ``"linear"``, ``"lstm"`` (with ``scene``) or ``"lstm:PATH"``."""
 

@@ -17,7 +17,7 @@
 use crate::error::{CrowdError, Result};
 use crate::protocol::{FRAMES_PER_STEP, SceneSpec};
 use cpnav_conformal::Point2;
-use cpnav_predict::{ConstantVelocity, PredictionSource, Predictor, Tracks};
+use cpnav_predict::{ConstantVelocity, ExternalPredictions, PredictionSource, Predictor, Tracks};
 use cpnav_sampling::Bounds;
 
 /// Margin around the tracks' bounding box (and the start and goal) of the navigable area (m).
@@ -46,6 +46,44 @@ pub enum ForecastKind {
     ConstantVelocity,
     /// Standing still (one observed position only).
     Standing,
+}
+
+/// Where a run's forecasts come from, owned: a predictor (fed the protocol's
+/// [`OBSERVE`](crate::protocol::OBSERVE) positions) or a predictions file.
+pub enum Forecaster {
+    /// A predictor of `cpnav-predict`.
+    Model(Box<dyn Predictor>),
+    /// A predictions file (`frame,ped,horizon,x,y`).
+    External(ExternalPredictions),
+}
+
+impl Forecaster {
+    /// The source [`Crowd::forecast`] and [`crate::run_crowd`] read.
+    ///
+    /// ```
+    /// use cpnav_crowd::Forecaster;
+    /// use cpnav_predict::{ConstantVelocity, PredictionSource};
+    /// let f = Forecaster::Model(Box::new(ConstantVelocity));
+    /// assert!(matches!(f.source(), PredictionSource::Model { observe: 8, .. }));
+    /// ```
+    pub fn source(&self) -> PredictionSource<'_> {
+        match self {
+            Forecaster::Model(m) => PredictionSource::Model {
+                predictor: m.as_ref(),
+                observe: crate::protocol::OBSERVE,
+            },
+            Forecaster::External(e) => PredictionSource::External(e),
+        }
+    }
+}
+
+impl std::fmt::Debug for Forecaster {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Forecaster::Model(_) => f.write_str("Forecaster::Model"),
+            Forecaster::External(_) => f.write_str("Forecaster::External"),
+        }
+    }
 }
 
 /// One pedestrian's forecast at one step.

@@ -71,7 +71,7 @@ mod run;
 pub mod summary;
 
 pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crowd_score};
-pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind};
+pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind, Forecaster};
 pub use error::{CrowdError, Result};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
 pub use mpc::{MpcPlan, MpcSettings, plan_mpc_step};

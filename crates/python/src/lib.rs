@@ -26,6 +26,7 @@
 
 mod arrays;
 mod conformal;
+mod crowd;
 pub mod errors;
 mod exchangeability;
 mod online;
@@ -69,6 +70,7 @@ fn cpnav_python(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::plan_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(rrt::rrt, m)?)?;
     m.add_function(wrap_pyfunction!(rrt::rrt_replan, m)?)?;
+    m.add_function(wrap_pyfunction!(crowd::crowd, m)?)?;
     m.add_class::<predict::PyPredictor>()?;
     m.add_function(wrap_pyfunction!(predict::predict, m)?)?;
     m.add_function(wrap_pyfunction!(predict::calibrate, m)?)?;

@@ -30,7 +30,7 @@ impl Model {
     }
 }
 
-fn scene(name: &str) -> PyResult<Scene> {
+pub(crate) fn scene(name: &str) -> PyResult<Scene> {
     Scene::from_name(name).ok_or_else(|| {
         errors::input(format!(
             "scene {name:?}: expected eth, hotel, univ, zara1 or zara2"
@@ -38,7 +38,7 @@ fn scene(name: &str) -> PyResult<Scene> {
     })
 }
 
-fn predictor_name(text: &str) -> PyResult<PredictorName> {
+pub(crate) fn predictor_name(text: &str) -> PyResult<PredictorName> {
     text.parse()
         .map_err(|e: PredictError| errors::input(format!("predictor: {e}")))
 }

@@ -7,10 +7,10 @@ use super::{outln, parse_miscoverage, print_json};
 use crate::error::{CliError, predictor_error};
 use cpnav_conformal::online::{Method, PidSettings};
 use cpnav_crowd::{
-    Crowd, CrowdError, CrowdPlanner, CrowdSettings, DEFAULT_ACP_STEP, RobotModel, SceneSpec,
-    acp_settings, gate_method, run_crowd,
+    Crowd, CrowdError, CrowdPlanner, CrowdSettings, DEFAULT_ACP_STEP, Forecaster, RobotModel,
+    SceneSpec, acp_settings, gate_method, run_crowd,
 };
-use cpnav_predict::{ExternalPredictions, PredictionSource, Scene};
+use cpnav_predict::{ExternalPredictions, Scene};
 use std::path::PathBuf;
 
 /// The largest `--iterations` (RRT iterations per replan; the default 1000 keeps a whole
@@ -193,13 +193,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let spec = SceneSpec::of(scene);
     let tracks = spec.tracks_path();
     let crowd = Crowd::load(spec).map_err(|e| crowd_error(e, None, &tracks))?;
-    let (model, external, label) = match (&args.predictor, &args.predictions) {
+    let (forecaster, label) = match (&args.predictor, &args.predictions) {
         (Some(name), _) => {
             let parsed = predictor_name(name)?;
             let model = parsed
                 .build_for_scene(scene)
                 .map_err(|e| CliError::input(format!("--predictor {name}: {e}")))?;
-            (Some(model), None, name.clone())
+            (Forecaster::Model(model), name.clone())
         }
         (None, Some(file)) => {
             let ext = ExternalPredictions::read(file)
@@ -215,16 +215,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     tracks.display()
                 )));
             }
-            (None, Some(ext), format!("predictions:{}", file.display()))
+            let label = format!("predictions:{}", file.display());
+            (Forecaster::External(ext), label)
         }
-        (None, None) => return Err(CliError::input("--predictor or --predictions is needed")),
-    };
-    let source = match (&model, &external) {
-        (Some(m), _) => PredictionSource::Model {
-            predictor: m.as_ref(),
-            observe: cpnav_crowd::protocol::OBSERVE,
-        },
-        (None, Some(e)) => PredictionSource::External(e),
         (None, None) => return Err(CliError::input("--predictor or --predictions is needed")),
     };
     let planner = match args.planner {
@@ -254,7 +247,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     settings.max_steps = args.max_steps;
     // the log draws the forecasts: kept for it, left out of the JSON as without --mcap
     settings.record_predictions = args.log_predictions || args.mcap.is_some();
-    let mut report = run_crowd(&crowd, args.start_index, source, &settings)
+    let mut report = run_crowd(&crowd, args.start_index, forecaster.source(), &settings)
         .map_err(|e| crowd_error(e, args.predictor.as_deref(), &tracks))?;
     if let Some(file) = &args.mcap {
         cpnav_viz::mcap::write_crowd_run(

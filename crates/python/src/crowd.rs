@@ -1,0 +1,125 @@
+//! Crowd navigation (`cpnav-crowd`): one run of the protocol on real ETH/UCY pedestrians, as
+//! `cpnav crowd --json` runs it ([`run_crowd`] with [`CrowdSettings`]; the predictor by name or a
+//! predictions file).
+
+use crate::arrays;
+use crate::errors;
+use crate::predict::{predictor_name, scene as scene_of};
+use cpnav_conformal::Miscoverage;
+use cpnav_crowd::{
+    Crowd, CrowdError, CrowdPlanner, CrowdSettings, Forecaster, RobotModel, SceneSpec, run_crowd,
+};
+use cpnav_predict::{ExternalPredictions, Tracks};
+use pyo3::prelude::*;
+use std::path::PathBuf;
+
+/// As `cpnav crowd`: a failed geometry or I/O query is a failure, the rest bad input.
+fn crowd_error(e: CrowdError) -> PyErr {
+    match e {
+        CrowdError::Predict(p) => errors::predict(p),
+        CrowdError::Conformal(c) => errors::conformal(c),
+        CrowdError::Discrete(d) => errors::discrete(d),
+        e @ CrowdError::Sampling(_) => errors::input(e),
+        e @ CrowdError::StartPastData { .. } => errors::input(format!("start_index: {e}")),
+        e @ CrowdError::BadParameter { .. } => errors::input(e),
+    }
+}
+
+/// One run of the crowd-navigation protocol (ECP-MPC's, on the bundled ETH/UCY tracks), as
+/// ``cpnav crowd --json``: the robot waits 15 steps while the conformal state collects scores,
+/// then plans every 0.4 s step against the pedestrians' forecasts inflated by the online
+/// conformal radii (ACP, target ``miscoverage``).
+///
+/// Args:
+///     scene: ``"eth"``, ``"hotel"``, ``"univ"``, ``"zara1"`` or ``"zara2"``.
+///     planner: ``"acp-rrt"``, ``"rrt"`` (the baseline), ``"cp-sipp"`` or ``"acp-mpc"``.
+///     predictor: ``"cv"``, ``"linear"``, ``"lstm"`` (the shipped model trained without the
+///         scene) or ``"lstm:MODEL"``; or None with ``predictions``.
+///     predictions: a predictions CSV ``frame,ped,horizon,x,y`` instead of a predictor (e.g.
+///         ``datasets/trajectron/biwi_eth.csv``).
+///     start_index: the sample index the run starts at (the protocol's are 100, 200, 300).
+///     miscoverage: the target of every horizon's region, in ``(0, 1)``.
+///     seed: seed of the RRTs' sampling.
+///     holonomic: the labelled holonomic variant instead of the unicycle.
+///     max_steps: a step cap below the scene's.
+///     log: keep the per-step log (``False`` is ``--no-log``).
+///
+/// Returns:
+///     The dict of ``cpnav crowd --json``: ``reached``, ``exit_time``, ``collision_ratio``,
+///     ``infeasible_ratio``, ``miscoverage`` (``target``, ``realized``, ``issued``, ``used``),
+///     ``degraded_steps``, ``guarantees``, ``log``, ...
+///
+/// Raises:
+///     InputError: a bad scene, planner, predictor, file or parameter.
+///
+/// Example:
+///     >>> out = cpnav.crowd("eth", "acp-mpc", start_index=300, log=False)
+///     >>> out["reached"], out["exit_time"], out["collision_ratio"]
+///     (True, 43, 0.0)
+#[pyfunction]
+#[pyo3(signature = (
+    scene, planner = "acp-rrt", *, predictor = Some("cv"), predictions = None,
+    start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
+    log = true
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn crowd<'py>(
+    py: Python<'py>,
+    scene: &str,
+    planner: &str,
+    predictor: Option<&str>,
+    predictions: Option<PathBuf>,
+    start_index: usize,
+    miscoverage: f64,
+    seed: u64,
+    holonomic: bool,
+    max_steps: Option<usize>,
+    log: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let scene = scene_of(scene)?;
+    let Some(kind) = CrowdPlanner::ALL.into_iter().find(|p| p.name() == planner) else {
+        return Err(errors::input(format!(
+            "planner {planner:?}: expected acp-rrt, rrt, cp-sipp or acp-mpc"
+        )));
+    };
+    let a = Miscoverage::new(miscoverage).map_err(errors::conformal)?;
+    if max_steps == Some(0) {
+        return Err(errors::input("max_steps 0: must be >= 1"));
+    }
+    let spec = SceneSpec::of(scene);
+    let crowd = Crowd::load(spec).map_err(crowd_error)?;
+    let (forecaster, label) = match (predictions, predictor) {
+        (Some(file), _) => {
+            let ext = ExternalPredictions::read(&file).map_err(errors::predict)?;
+            let frames = Tracks::read(spec.tracks_path()).map_err(errors::predict)?;
+            if !frames.frames().any(|f| ext.has_frame(f)) {
+                return Err(errors::input(format!(
+                    "predictions: {}: no frame of {} has a prediction (predictions for another scene?)",
+                    file.display(),
+                    spec.tracks_path().display()
+                )));
+            }
+            let label = format!("predictions:{}", file.display());
+            (Forecaster::External(ext), label)
+        }
+        (None, Some(name)) => {
+            let model = predictor_name(name)?
+                .build_for_scene(scene)
+                .map_err(|e| errors::input(format!("predictor {name}: {e}")))?;
+            (Forecaster::Model(model), name.to_string())
+        }
+        (None, None) => return Err(errors::input("a predictor or predictions is needed")),
+    };
+    let mut settings = CrowdSettings::new(kind, a, &label);
+    settings.seed = seed;
+    settings.max_steps = max_steps;
+    if holonomic {
+        settings.robot = RobotModel::Holonomic;
+    }
+    let mut report =
+        run_crowd(&crowd, start_index, forecaster.source(), &settings).map_err(crowd_error)?;
+    if !log {
+        report.log.clear();
+    }
+    arrays::json(py, &report)
+}

@@ -1,0 +1,55 @@
+"""Crowd navigation: `cpnav.crowd` is `cpnav crowd --json`."""
+
+import pytest
+
+import cpnav
+
+
+@pytest.mark.parametrize(
+    "planner,predictor,start,seed",
+    [("acp-mpc", "cv", 300, 0), ("acp-rrt", "lstm", 200, 3), ("cp-sipp", "cv", 100, 0)],
+)
+def test_crowd_is_the_cli_json(cli, planner, predictor, start, seed):
+    args = ["--planner", planner, "--predictor", predictor, "--start-index", start]
+    want = cli.json("crowd", "--scene", "eth", *args, "--seed", seed, "--max-steps", 40)
+    got = cpnav.crowd(
+        "eth", planner, predictor=predictor, start_index=start, seed=seed, max_steps=40
+    )
+    assert got == want
+    no_log = cpnav.crowd(
+        "eth", planner, predictor=predictor, start_index=start, seed=seed, max_steps=40, log=False
+    )
+    assert "log" not in no_log and no_log["steps"] == want["steps"]  # as --no-log
+    assert len(got["log"]) == got["steps"]
+
+
+def test_trajectron_predictions(datasets):
+    out = cpnav.crowd(
+        "eth",
+        "acp-mpc",
+        predictor=None,
+        predictions=datasets / "trajectron" / "biwi_eth.csv",
+        start_index=300,
+        log=False,
+    )
+    assert out["predictor"].startswith("predictions:")
+    assert out["forecasts"]["external"] > 0 and out["reached"]
+
+
+def test_errors(tmp_path):
+    with pytest.raises(cpnav.InputError, match="planner"):
+        cpnav.crowd("eth", "prm")
+    with pytest.raises(cpnav.InputError, match="scene"):
+        cpnav.crowd("mars")
+    with pytest.raises(cpnav.InputError, match="start_index"):
+        cpnav.crowd("eth", start_index=100_000)
+    with pytest.raises(cpnav.InputError):
+        cpnav.crowd("eth", miscoverage=1.5)
+    elsewhere = tmp_path / "elsewhere.csv"
+    elsewhere.write_text("frame,ped,horizon,x,y\n99999990,1,1,0.0,0.0\n")
+    with pytest.raises(cpnav.InputError, match="another scene"):
+        cpnav.crowd("eth", predictor=None, predictions=elsewhere)
+    with pytest.raises(cpnav.InputError, match="lstm:nowhere"):
+        cpnav.crowd("eth", predictor="lstm:nowhere.safetensors")
+    with pytest.raises(cpnav.InputError, match="needed"):
+        cpnav.crowd("eth", predictor=None)
