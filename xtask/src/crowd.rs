@@ -174,7 +174,7 @@ fn fmt(x: f64) -> String {
 
 fn markdown(rows: &[TableRow], title: &str) -> String {
     let mut s = format!(
-        "### {title}\n\n| predictor | planner | scene | runs | reached | collision ratio | after warm-up | along motion | exit time | infeasible ratio | miscoverage |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "### {title}\n\n| predictor | planner | scene | runs | reached | collision ratio | after warm-up | along motion | exit time | infeasible ratio | miscoverage | cornered |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let bold = |x: String| {
@@ -185,7 +185,7 @@ fn markdown(rows: &[TableRow], title: &str) -> String {
             }
         };
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} |\n",
             r.predictor,
             r.planner,
             bold(r.scene.clone()),
@@ -197,6 +197,8 @@ fn markdown(rows: &[TableRow], title: &str) -> String {
             bold(format!("{:.1}", r.exit_time)),
             bold(fmt(r.infeasible_ratio)),
             r.miscoverage.map_or("-".into(), |m| bold(fmt(m))),
+            r.cornered_collision_steps,
+            r.collision_steps_after_warmup,
         );
     }
     s

@@ -112,6 +112,43 @@ fn velocities(speeds: &[f64]) -> Vec<[f64; 2]> {
     out
 }
 
+/// Where the robot can be one step (0.4 s) after `pose`: the end of every first command
+/// ACP-MPC scores (the unicycle: the 9 x 9 grid of `[-0.8, 0.8]` m/s x `[-0.7, 0.7]` rad/s;
+/// holonomic: standing, or 0.4 or 0.8 m/s in one of 16 headings). A run uses it to tell a
+/// collision the step could have avoided from one it could not
+/// ([`CrowdStep::cornered`](crate::CrowdStep::cornered)).
+///
+/// # Example
+/// ```
+/// use cpnav_crowd::{Pose, RobotModel, one_step_reach};
+/// let ends = one_step_reach(Pose { x: 0.0, y: 0.0, heading: 0.0 }, RobotModel::Unicycle);
+/// assert_eq!(ends.len(), 81);
+/// // full speed ahead, full speed in reverse, and standing still are among them
+/// for end in [[0.32, 0.0], [-0.32, 0.0], [0.0, 0.0]] {
+///     assert!(ends.iter().any(|e| (e[0] - end[0]).hypot(e[1] - end[1]) < 1e-12));
+/// }
+/// assert!(ends.iter().all(|e| e[0].hypot(e[1]) <= 0.32 + 1e-12));
+/// ```
+pub fn one_step_reach(pose: Pose, model: RobotModel) -> Vec<Point2> {
+    match model {
+        RobotModel::Unicycle => grid(9, MAX_SPEED)
+            .flat_map(|v| {
+                grid(9, MAX_TURN_RATE).map(move |w| {
+                    let c = Command {
+                        linear: v,
+                        angular: w,
+                    };
+                    integrate_unicycle(pose, c, STEP_SECONDS).position()
+                })
+            })
+            .collect(),
+        RobotModel::Holonomic => velocities(&[0.5 * MAX_SPEED, MAX_SPEED])
+            .into_iter()
+            .map(|v| [pose.x + v[0] * STEP_SECONDS, pose.y + v[1] * STEP_SECONDS])
+            .collect(),
+    }
+}
+
 fn sequences(pose: Pose, model: RobotModel, horizon: usize, first_steps: usize) -> Vec<Sequence> {
     let k1 = first_steps.clamp(1, horizon.max(1));
     let mut out = Vec::new();

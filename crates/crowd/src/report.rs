@@ -14,7 +14,9 @@
 //! guarantee is not a full one: degraded, escape or stuck for ACP-RRT and CP-SIPP, a failed
 //! post-hoc check (or no motion) for the baseline RRT. The protocol's collision is checked at
 //! the step's end; `motion_collision_steps` also checks the executed motion in between (20
-//! samples, pedestrians on straight lines between frames).
+//! samples, pedestrians on straight lines between frames). A collision after the warm-up is
+//! *cornered* when no command of the step could have avoided it (`cornered_collision_steps`):
+//! the planner's decision that mattered came earlier.
 
 use crate::conformal::MiscoverageReport;
 use crate::crowd::{Forecast, ForecastCounts};
@@ -59,6 +61,12 @@ pub struct CrowdStep {
     pub clearance: f64,
     /// The protocol's collision: `clearance < 0`.
     pub collision: bool,
+    /// A collision on a planning step that no step could have avoided: from the pose before
+    /// the step, every end in [`one_step_reach`](crate::one_step_reach) is in collision with
+    /// the true pedestrians at `frame` (the robot was cornered earlier). `false` without a
+    /// collision, in the warm-up (the protocol keeps the robot standing) and for a collision
+    /// some command would have avoided.
+    pub cornered: bool,
     /// The smallest clearance along the executed motion.
     pub motion_clearance: f64,
     /// A collision anywhere along the motion.
@@ -111,6 +119,9 @@ pub struct CrowdReport {
     pub collision_steps: usize,
     /// Of those, in the warm-up (the robot standing at its start).
     pub warmup_collision_steps: usize,
+    /// Of those, after the warm-up and [`cornered`](CrowdStep::cornered): no step could
+    /// have avoided them.
+    pub cornered_collision_steps: usize,
     /// Steps with a collision anywhere along the executed motion.
     pub motion_collision_steps: usize,
     /// `motion_collision_steps / steps`.

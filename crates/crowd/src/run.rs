@@ -15,6 +15,7 @@
 use crate::conformal::{CrowdConformal, Scored};
 use crate::crowd::{Crowd, ForecastCounts};
 use crate::error::{CrowdError, Result};
+use crate::mpc::one_step_reach;
 use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
 use crate::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS};
 use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_feasible};
@@ -273,6 +274,11 @@ pub fn run_crowd(
         };
         let after = crowd.pedestrians(frame(t + 1));
         let end_clearance = clearance(next.position(), after);
+        let cornered = planning
+            && end_clearance < 0.0
+            && one_step_reach(start, settings.robot)
+                .into_iter()
+                .all(|x| clearance(x, after) < 0.0);
         let along = motion_clearance(robot_at, now, after).min(end_clearance);
         path_length += (next.x - start.x).hypot(next.y - start.y);
         pose = next;
@@ -296,6 +302,7 @@ pub fn run_crowd(
             pedestrians: after.len(),
             clearance: end_clearance,
             collision: end_clearance < 0.0,
+            cornered,
             motion_clearance: along,
             motion_collision: along < 0.0,
             predictions: recorded,
@@ -362,6 +369,7 @@ pub fn run_crowd(
             .iter()
             .filter(|s| s.collision && s.guarantee.is_none())
             .count(),
+        cornered_collision_steps: log.iter().filter(|s| s.cornered).count(),
         motion_collision_steps: motion,
         motion_collision_ratio: ratio(motion, steps),
         min_clearance: log

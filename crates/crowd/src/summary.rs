@@ -34,6 +34,11 @@ pub struct RunSummary {
     pub degraded_steps: usize,
     /// Warm-up steps in collision.
     pub warmup_collision_steps: usize,
+    /// Steps in collision after the warm-up.
+    pub collision_steps_after_warmup: usize,
+    /// Of those, cornered: no command of the step could have avoided them
+    /// ([`CrowdStep::cornered`](crate::CrowdStep::cornered)).
+    pub cornered_collision_steps: usize,
     /// Wall time of the run (s).
     pub wall_seconds: f64,
 }
@@ -62,6 +67,8 @@ impl RunSummary {
             miscoverage: report.miscoverage.realized,
             degraded_steps: report.degraded_steps,
             warmup_collision_steps: report.warmup_collision_steps,
+            collision_steps_after_warmup: after_collisions,
+            cornered_collision_steps: report.cornered_collision_steps,
             wall_seconds,
         }
     }
@@ -92,6 +99,10 @@ pub struct TableRow {
     pub infeasible_ratio: f64,
     /// Mean realised miscoverage over the runs that scored a region.
     pub miscoverage: Option<f64>,
+    /// Steps in collision after the warm-up, summed over the runs.
+    pub collision_steps_after_warmup: usize,
+    /// Of those, cornered (no command of the step could have avoided them), summed.
+    pub cornered_collision_steps: usize,
 }
 
 fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
@@ -109,13 +120,15 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
 ///     predictor: "cv".into(), scene: scene.into(), planner: "acp-rrt".into(), start_index: 100, seed: 0,
 ///     reached: true, exit_time: exit, collision_ratio: c, collision_ratio_after_warmup: c,
 ///     motion_collision_ratio: c, infeasible_ratio: 0.0, miscoverage: Some(0.1),
-///     degraded_steps: 0, warmup_collision_steps: 0, wall_seconds: 0.0,
+///     degraded_steps: 0, warmup_collision_steps: 0, collision_steps_after_warmup: 2,
+///     cornered_collision_steps: 1, wall_seconds: 0.0,
 /// };
 /// let rows = table(&[run("eth", 0.1, 50), run("eth", 0.3, 70), run("univ", 0.0, 90)]);
 /// assert_eq!(rows.len(), 3);
 /// assert!((rows[0].collision_ratio - 0.2).abs() < 1e-12 && rows[0].exit_time == 60.0);
 /// assert_eq!(rows[2].scene, "mean");
 /// assert!((rows[2].exit_time - 75.0).abs() < 1e-12); // the mean of the scene means
+/// assert_eq!((rows[2].collision_steps_after_warmup, rows[2].cornered_collision_steps), (6, 3)); // sums
 /// ```
 pub fn table(runs: &[RunSummary]) -> Vec<TableRow> {
     let mut keys: Vec<(String, String, String)> = Vec::new();
@@ -146,6 +159,11 @@ pub fn table(runs: &[RunSummary]) -> Vec<TableRow> {
                 exit_time: m(&|r| r.exit_time as f64),
                 infeasible_ratio: m(&|r| r.infeasible_ratio),
                 miscoverage: mean(group.iter().filter_map(|r| r.miscoverage)),
+                collision_steps_after_warmup: group
+                    .iter()
+                    .map(|r| r.collision_steps_after_warmup)
+                    .sum(),
+                cornered_collision_steps: group.iter().map(|r| r.cornered_collision_steps).sum(),
             }
         })
         .collect();
@@ -175,6 +193,11 @@ pub fn table(runs: &[RunSummary]) -> Vec<TableRow> {
                 exit_time: m(&|r| r.exit_time),
                 infeasible_ratio: m(&|r| r.infeasible_ratio),
                 miscoverage: mean(group.iter().filter_map(|r| r.miscoverage)),
+                collision_steps_after_warmup: group
+                    .iter()
+                    .map(|r| r.collision_steps_after_warmup)
+                    .sum(),
+                cornered_collision_steps: group.iter().map(|r| r.cornered_collision_steps).sum(),
             }
         })
         .collect();

@@ -117,3 +117,73 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
     // the recount has something to count (the baseline RRT collides on ETH from 100)
     assert!(total_collisions > 0);
 }
+
+/// The unicycle's pose after `tau` seconds of `(v, w)` from `(x, y, heading)`, written out
+/// here (the exact arc; a straight line for `w = 0`).
+fn arc(x: f64, y: f64, th: f64, v: f64, w: f64, tau: f64) -> [f64; 2] {
+    if w == 0.0 {
+        return [x + v * tau * th.cos(), y + v * tau * th.sin()];
+    }
+    let r = v / w;
+    [
+        x + r * ((th + w * tau).sin() - th.sin()),
+        y - r * ((th + w * tau).cos() - th.cos()),
+    ]
+}
+
+#[test]
+fn cornered_collisions_match_a_recount_over_every_command_against_the_raw_tracks() {
+    // ACP-MPC with constant velocity on HOTEL from 100: two collisions after the warm-up,
+    // one of which no command could have avoided
+    let spec = SceneSpec::of(Scene::Hotel);
+    let crowd = Crowd::load(spec).expect("HOTEL");
+    let raw = raw_tracks(spec);
+    let settings = CrowdSettings::new(
+        CrowdPlanner::AcpMpc,
+        Miscoverage::new(0.1).expect("a"),
+        "cv",
+    );
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let report = run_crowd(&crowd, 100, source, &settings).expect("run");
+    let reach = 0.4 + std::f64::consts::FRAC_1_SQRT_2;
+    let (mut avoidable, mut cornered) = (0, 0);
+    for (i, s) in report.log.iter().enumerate() {
+        let hits = |p: [f64; 2]| {
+            raw[&s.frame]
+                .iter()
+                .any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) < reach)
+        };
+        if s.guarantee.is_none() || !s.collision {
+            assert!(!s.cornered, "step {}", s.step);
+            continue;
+        }
+        let before = if i == 0 {
+            spec.start
+        } else {
+            report.log[i - 1].pose
+        };
+        // every command of the 9 x 9 grid of [-0.8, 0.8] m/s x [-0.7, 0.7] rad/s
+        let all_hit = (0..9).all(|a| {
+            (0..9).all(|b| {
+                let (v, w) = (-0.8 + 0.2 * a as f64, -0.7 + 0.175 * b as f64);
+                hits(arc(before.x, before.y, before.heading, v, w, 0.4))
+            })
+        });
+        assert_eq!(s.cornered, all_hit, "step {}", s.step);
+        if all_hit {
+            cornered += 1;
+        } else {
+            avoidable += 1;
+        }
+    }
+    assert_eq!(report.cornered_collision_steps, cornered);
+    assert_eq!(
+        report.collision_steps - report.warmup_collision_steps,
+        cornered + avoidable
+    );
+    // the run has both kinds, so the recount can tell them apart
+    assert!(cornered >= 1 && avoidable >= 1, "{cornered} {avoidable}");
+}
