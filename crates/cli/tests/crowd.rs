@@ -150,6 +150,19 @@ fn bad_input_exits_2_with_one_line() {
             "--cell",
             "-1",
         ],
+        // the 15-step warm-up is too short a calibration for split at 0.05 (it needs 19)
+        vec![
+            "--scene",
+            "eth",
+            "--planner",
+            "acp-mpc",
+            "--predictor",
+            "cv",
+            "--method",
+            "split",
+            "--miscoverage",
+            "0.05",
+        ],
     ]
     .iter()
     .map(|c| c.iter().map(|s| s.to_string()).collect())

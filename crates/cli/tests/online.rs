@@ -182,6 +182,16 @@ fn bad_options_exit_2_naming_the_option() {
             vec!["--miscoverage", "0.1", "--method", "kalman"],
             "--method",
         ),
+        // five warm-up scores leave split (and PID, the gate, ACP on the calibrated base) with
+        // no finite radius at 0.1: it needs 9
+        (
+            vec!["--miscoverage", "0.1", "--method", "split", "--warmup", "5"],
+            "needs at least 9",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "acp", "--warmup", "8"],
+            "needs at least 9",
+        ),
         (
             vec![
                 "--miscoverage",

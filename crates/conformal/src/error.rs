@@ -53,6 +53,23 @@ pub enum ConformalError {
     /// A weight that is NaN, infinite or negative, or weights that do not match the scores.
     #[error("weights: {0}")]
     BadWeights(String),
+    /// A warm-up too short for a method whose radii rest on the warm-up's split-conformal
+    /// quantile (every radius would be infinite).
+    #[error(
+        "a warm-up of {warmup} samples gives `{method}` no finite radius at miscoverage {miscoverage}: \
+         its regions rest on the split-conformal quantile of the warm-up's scores, which needs at \
+         least {needed} of them (use a longer warm-up, or `aci`, or ACP on a running or windowed base)"
+    )]
+    WarmupTooShort {
+        /// The method's name.
+        method: &'static str,
+        /// The warm-up's samples.
+        warmup: usize,
+        /// The fewest scores with a finite quantile ([`crate::Miscoverage::min_samples`]).
+        needed: usize,
+        /// The target miscoverage.
+        miscoverage: f64,
+    },
     /// A parameter of an online method out of range.
     #[error("parameter {name} = {value}: {reason}")]
     BadParameter {

@@ -155,7 +155,8 @@ fn motion_clearance(
 ///
 /// # Errors
 /// [`CrowdError::StartPastData`] for a start after the tracks' last frame; bad settings
-/// (method parameters, cell size, a step cap of 0); a predictor's failure.
+/// (method parameters, cell size, a step cap of 0, a method that the 15-step warm-up leaves
+/// without a finite radius at the target, e.g. `split` at 0.05); a predictor's failure.
 pub fn run_crowd(
     crowd: &Crowd,
     start_index: usize,
@@ -177,6 +178,9 @@ pub fn run_crowd(
         return Err(CrowdError::bad("max-steps", 0, "must be >= 1"));
     }
     let a = settings.miscoverage;
+    // the warm-up's predictions are the calibration: split, PID, the gate and ACP on the
+    // calibrated base need enough of them for a finite radius
+    settings.method.check_warmup(WARMUP_STEPS, a)?;
     let mut conformal = CrowdConformal::new(settings.method, a, HORIZON)?;
     let planner = StepPlanner::new(
         settings.planner,

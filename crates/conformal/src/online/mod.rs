@@ -193,6 +193,47 @@ impl Method {
             Method::Gate { .. } => "gate",
         }
     }
+
+    /// Whether the method's radii rest on the split-conformal quantile of the calibration
+    /// (warm-up) scores: `split`, `pid` (its steps are relative to that quantile), `gate`
+    /// (split until it switches) and `acp` on [`AcpBase::Calibrated`]. With fewer than
+    /// [`Miscoverage::min_samples`] calibration scores such a method has no finite radius
+    /// at all; `aci` and ACP on a running, windowed or external base need none.
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_conformal::online::{AcpBase, AcpSettings, Method};
+    /// assert!(Method::Split.needs_calibration());
+    /// assert!(!Method::Aci { step: 0.05 }.needs_calibration());
+    /// let running = AcpSettings { base: AcpBase::Running, ..AcpSettings::default() };
+    /// assert!(!Method::Acp(running).needs_calibration());
+    /// assert!(Method::Acp(AcpSettings::default()).needs_calibration());
+    /// ```
+    pub fn needs_calibration(&self) -> bool {
+        match self {
+            Method::Split | Method::Pid(_) | Method::Gate { .. } => true,
+            Method::Acp(s) => s.base == AcpBase::Calibrated,
+            Method::Aci { .. } => false,
+        }
+    }
+
+    /// [`ConformalError::WarmupTooShort`] when `warmup` calibration samples leave the method
+    /// without a finite radius at `miscoverage` (see [`needs_calibration`](Self::needs_calibration)).
+    ///
+    /// # Errors
+    /// As said.
+    pub fn check_warmup(&self, warmup: usize, miscoverage: Miscoverage) -> Result<()> {
+        let needed = miscoverage.min_samples();
+        if self.needs_calibration() && warmup < needed {
+            return Err(ConformalError::WarmupTooShort {
+                method: self.name(),
+                warmup,
+                needed,
+                miscoverage: miscoverage.value(),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Per-horizon tallies of the regions handed out and their errors.
@@ -800,7 +841,9 @@ pub struct StreamReport {
 ///
 /// # Errors
 /// [`ConformalError::Shape`] for rows of different lengths, times out of order or of another
-/// count, or a warm-up that leaves nothing to score; bad method parameters; bad scores.
+/// count, or a warm-up that leaves nothing to score; [`ConformalError::WarmupTooShort`] for a
+/// warm-up that leaves the method without a finite radius ([`Method::check_warmup`]); bad
+/// method parameters; bad scores.
 ///
 /// # Example
 /// ```
@@ -844,6 +887,7 @@ pub fn replay(
             rows.len()
         )));
     }
+    method.check_warmup(warmup, miscoverage)?;
     let mut oc = OnlineConformal::new(method, &[miscoverage], k, delay)?;
     let mut switched_at = None;
     for (j, (&t, row)) in times.iter().zip(rows).enumerate() {

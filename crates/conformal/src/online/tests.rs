@@ -291,3 +291,44 @@ fn acp_and_pid_track_the_target_on_a_drifting_stream() {
     let split = run(Method::Split, &cal, &stream);
     assert!(split.tallies()[0][0].realized().unwrap() > 0.25);
 }
+
+#[test]
+fn a_warm_up_too_short_for_a_finite_quantile_is_refused_for_the_methods_that_rest_on_it() {
+    let times: Vec<i64> = (0..100).collect();
+    let rows: Vec<Vec<f64>> = lcg(3, 100).into_iter().map(|x| vec![x]).collect();
+    let a = Miscoverage::new(0.1).expect("a");
+    assert_eq!(a.min_samples(), 9);
+    let running = AcpSettings {
+        base: AcpBase::Running,
+        ..AcpSettings::default()
+    };
+    for method in [
+        Method::Split,
+        Method::Pid(PidSettings::default()),
+        Method::Acp(AcpSettings::default()),
+        Method::Gate {
+            gate: GateSettings::default(),
+            acp: AcpSettings::default(),
+        },
+    ] {
+        match replay(&times, &rows, 8, method, a, 1) {
+            Err(ConformalError::WarmupTooShort {
+                warmup: 8,
+                needed: 9,
+                ..
+            }) => {}
+            other => panic!("{}: {other:?}", method.name()),
+        }
+    }
+    // with 9 the split quantile is finite from the first scored sample on
+    let split = replay(&times, &rows, 9, Method::Split, a, 1).expect("9 is enough");
+    assert_eq!(split.infinite, vec![0]);
+    // ACI and ACP on a running base need no calibration
+    for method in [Method::Aci { step: 0.05 }, Method::Acp(running)] {
+        assert!(
+            replay(&times, &rows, 0, method, a, 1).is_ok(),
+            "{}",
+            method.name()
+        );
+    }
+}
