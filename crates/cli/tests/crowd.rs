@@ -150,6 +150,17 @@ fn bad_input_exits_2_with_one_line() {
             "--cell",
             "-1",
         ],
+        // an index whose frame id does not fit in 64 bits
+        vec![
+            "--scene",
+            "eth",
+            "--planner",
+            "acp-mpc",
+            "--predictor",
+            "cv",
+            "--start-index",
+            "4611686018427387904",
+        ],
         // the 15-step warm-up is too short a calibration for split at 0.05 (it needs 19)
         vec![
             "--scene",

@@ -74,7 +74,7 @@ pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crow
 pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind, Forecaster};
 pub use error::{CrowdError, Result};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
-pub use mpc::{MpcPlan, MpcSettings, one_step_reach, plan_mpc_step};
+pub use mpc::{MpcPlan, MpcSettings, REACH_GRID, one_step_reach, plan_mpc_step};
 pub use planner::{CrowdPlan, CrowdPlanner, ESCAPE_HEADINGS, PlannerOptions, escape_step};
 pub use protocol::{Pose, SCENES, SceneSpec};
 pub use report::{CrowdReport, CrowdStep, is_degraded, is_feasible, realized_until};

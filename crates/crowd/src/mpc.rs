@@ -38,8 +38,10 @@
 //! scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still is in
 //! every grid), and `escape` takes the sequence that violates the full margin least over its
 //! first two steps (the largest `min_h (min_i |x_h - pred_i(h)| - 0.4 - 1/sqrt 2 - r_t(h))`,
-//! `h = 1, 2`; an infinite radius counts as 0 there). With no rung left the robot
-//! stands still, labelled `stuck`. Nothing is random: the same inputs give the same command.
+//! `h = 1, 2`; an infinite radius counts as 0 there; ties: standing still, then the grid
+//! order). With no rung left, or with no horizon at all, the robot stands still, labelled
+//! `stuck`. A forecast shorter than the horizon holds its last point. Nothing is random: the
+//! same inputs give the same command.
 
 use crate::crowd::Forecast;
 use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
@@ -75,8 +77,9 @@ impl Default for MpcSettings {
 /// One ACP-MPC step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcPlan {
-    /// The command of the first step (the holonomic robot: its velocity, see
-    /// [`Command::linear`]).
+    /// The command of the first step. The holonomic robot keeps only its speed here
+    /// ([`Command::linear`]); its direction is `positions[1] - positions[0]`, which a run
+    /// steps to.
     pub command: Command,
     /// The chosen sequence's positions at steps `0..=H`.
     pub positions: Vec<Point2>,
@@ -112,28 +115,35 @@ fn velocities(speeds: &[f64]) -> Vec<[f64; 2]> {
     out
 }
 
-/// Where the robot can be one step (0.4 s) after `pose`: the end of every first command
-/// ACP-MPC scores (the unicycle: the 9 x 9 grid of `[-0.8, 0.8]` m/s x `[-0.7, 0.7]` rad/s;
-/// holonomic: standing, or 0.4 or 0.8 m/s in one of 16 headings). A run uses it to tell a
-/// collision the step could have avoided from one it could not
-/// ([`CrowdStep::cornered`](crate::CrowdStep::cornered)).
+/// Commands per axis of the grid [`one_step_reach`] integrates (the unicycle: 41 x 41, speeds
+/// 0.04 m/s and turn rates 0.035 rad/s apart).
+pub const REACH_GRID: usize = 41;
+
+/// Where the robot can be one step (0.4 s) after `pose`, on a fine grid of its commands: the
+/// unicycle's [`REACH_GRID`] x [`REACH_GRID`] grid of `[-0.8, 0.8]` m/s x `[-0.7, 0.7]`
+/// rad/s (exact arcs); the holonomic robot standing, or at 0.1, 0.2, ..., 0.8 m/s in one of 64
+/// headings. A run uses it to tell a collision the step could have avoided from one it could
+/// not ([`CrowdStep::cornered`](crate::CrowdStep::cornered)); a grid, so a gap narrower than
+/// its spacing can be missed.
 ///
 /// # Example
 /// ```
-/// use cpnav_crowd::{Pose, RobotModel, one_step_reach};
+/// use cpnav_crowd::{Pose, RobotModel, REACH_GRID, one_step_reach};
 /// let ends = one_step_reach(Pose { x: 0.0, y: 0.0, heading: 0.0 }, RobotModel::Unicycle);
-/// assert_eq!(ends.len(), 81);
+/// assert_eq!(ends.len(), REACH_GRID * REACH_GRID);
 /// // full speed ahead, full speed in reverse, and standing still are among them
 /// for end in [[0.32, 0.0], [-0.32, 0.0], [0.0, 0.0]] {
 ///     assert!(ends.iter().any(|e| (e[0] - end[0]).hypot(e[1] - end[1]) < 1e-12));
 /// }
 /// assert!(ends.iter().all(|e| e[0].hypot(e[1]) <= 0.32 + 1e-12));
+/// let holonomic = one_step_reach(Pose { x: 0.0, y: 0.0, heading: 0.0 }, RobotModel::Holonomic);
+/// assert_eq!(holonomic.len(), 1 + 8 * 64);
 /// ```
 pub fn one_step_reach(pose: Pose, model: RobotModel) -> Vec<Point2> {
     match model {
-        RobotModel::Unicycle => grid(9, MAX_SPEED)
+        RobotModel::Unicycle => grid(REACH_GRID, MAX_SPEED)
             .flat_map(|v| {
-                grid(9, MAX_TURN_RATE).map(move |w| {
+                grid(REACH_GRID, MAX_TURN_RATE).map(move |w| {
                     let c = Command {
                         linear: v,
                         angular: w,
@@ -142,10 +152,20 @@ pub fn one_step_reach(pose: Pose, model: RobotModel) -> Vec<Point2> {
                 })
             })
             .collect(),
-        RobotModel::Holonomic => velocities(&[0.5 * MAX_SPEED, MAX_SPEED])
-            .into_iter()
-            .map(|v| [pose.x + v[0] * STEP_SECONDS, pose.y + v[1] * STEP_SECONDS])
-            .collect(),
+        RobotModel::Holonomic => {
+            let mut out = vec![pose.position()];
+            for i in 1..=8 {
+                let speed = MAX_SPEED * f64::from(i) / 8.0;
+                for k in 0..64 {
+                    let a = std::f64::consts::TAU * f64::from(k) / 64.0;
+                    out.push([
+                        pose.x + speed * a.cos() * STEP_SECONDS,
+                        pose.y + speed * a.sin() * STEP_SECONDS,
+                    ]);
+                }
+            }
+            out
+        }
     }
 }
 
@@ -257,11 +277,12 @@ pub fn plan_mpc_step(
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
     // the collision distance (-inf outside the area)
     // the forecasts per step, contiguous
+    // (a forecast shorter than the horizon holds its last point)
     let at: Vec<Vec<Point2>> = (0..h)
         .map(|j| {
             forecasts
                 .iter()
-                .filter_map(|f| f.path.get(j).copied())
+                .filter_map(|f| f.path.get(j).or(f.path.last()).copied())
                 .collect()
         })
         .collect();
@@ -328,8 +349,18 @@ pub fn plan_mpc_step(
         }
         pick.map(|(_, k)| (k, certified[k]))
     };
+    // the first standing sequence of the grid (standing still is in every grid)
+    let still = seqs
+        .iter()
+        .position(|s| s.first.linear == 0.0 && s.first.angular == 0.0)
+        .unwrap_or(0);
+    let stand = |guarantee| {
+        let mut plan = out(still, guarantee, vec![0.0; h], 0);
+        plan.positions = vec![pose.position(); h + 1];
+        plan
+    };
     if h == 0 {
-        return out(0, Guarantee::Stuck, Vec::new(), 0);
+        return stand(Guarantee::Stuck);
     }
     if let Some((k, c)) = choose(issued) {
         return out(k, Guarantee::Full, issued.to_vec(), c);
@@ -345,16 +376,20 @@ pub fn plan_mpc_step(
                 }
             }
             Fallback::Escape => {
-                let mut pick = (f64::NEG_INFINITY, 0);
-                for k in 0..seqs.len() {
-                    // the least violation of the full margin over the first two steps (an
-                    // infinite radius counts as 0 there)
-                    let c = row(k)
+                // the least violation of the full margin over the first two steps (an
+                // infinite radius counts as 0 there); ties go to standing still, then to
+                // the first sequence in the grid order
+                let violation = |k: usize| {
+                    row(k)
                         .iter()
                         .zip(issued)
                         .take(2)
                         .map(|(c, r)| if r.is_finite() { c - r } else { *c })
-                        .fold(f64::INFINITY, f64::min);
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let mut pick = (violation(still), still);
+                for k in 0..seqs.len() {
+                    let c = violation(k);
                     if c > pick.0 {
                         pick = (c, k);
                     }
@@ -363,14 +398,8 @@ pub fn plan_mpc_step(
             }
         }
     }
-    // stuck: stand still (the first standing sequence of the grid)
-    let still = seqs
-        .iter()
-        .position(|s| s.first.linear == 0.0 && s.first.angular == 0.0)
-        .unwrap_or(0);
-    let mut plan = out(still, Guarantee::Stuck, vec![0.0; h], 0);
-    plan.positions = vec![pose.position(); h + 1];
-    plan
+    // stuck: stand still
+    stand(Guarantee::Stuck)
 }
 
 #[cfg(test)]
@@ -475,6 +504,69 @@ mod tests {
         let p = run(&[]);
         assert_eq!(p.guarantee, Guarantee::Stuck);
         assert_eq!(p.positions[1], [0.0, 0.0]);
+        assert_eq!(p.command, Command::default());
+    }
+
+    #[test]
+    fn no_horizon_stands_still_and_a_short_forecast_holds_its_last_point() {
+        let p = plan_mpc_step(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [8.0, 0.0],
+            &[],
+            &[],
+            &area(),
+            &[],
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Stuck);
+        assert_eq!(p.command, Command::default());
+        assert_eq!(p.positions, vec![[0.0, 0.0]]);
+        // a pedestrian forecast for one step only, standing 2 m ahead on the way to the goal:
+        // held there at every later step, so no certified position comes near it
+        let ped = Forecast {
+            ped: 1,
+            observed: [2.0, 0.0],
+            path: vec![[2.0, 0.0]],
+            kind: ForecastKind::Model,
+        };
+        let p = plan_mpc_step(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [8.0, 0.0],
+            &[ped],
+            &[0.3; 12],
+            &area(),
+            &[],
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Full);
+        for x in &p.positions[1..=p.certified] {
+            assert!((x[0] - 2.0).hypot(x[1]) >= COLLISION_DISTANCE + 0.3 - 1e-9);
+        }
+    }
+
+    #[test]
+    fn an_escape_with_every_sequence_alike_stands_still() {
+        // a robot 10 m outside the navigable area: no position of any sequence is in it, so
+        // nothing certifies, every sequence violates the margin alike (-inf), and the tie goes
+        // to standing still rather than the grid's first (full reverse, turning)
+        let outside = Pose {
+            x: 30.0,
+            y: 0.0,
+            heading: 0.0,
+        };
+        let p = plan_mpc_step(
+            outside,
+            RobotModel::Unicycle,
+            [8.0, 0.0],
+            &[standing(1, [25.0, 0.0])],
+            &[0.3; 12],
+            &area(),
+            &[Fallback::Escape],
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Escape);
         assert_eq!(p.command, Command::default());
     }
 

@@ -11,12 +11,12 @@
 //!
 //! Step `k` moves the robot from `x_{k-1}` (at frame `f_{k-1}`) to `x_k` (at frame `f_k`); the
 //! first 15 are the warm-up (standing still, no plan). A planning step is *infeasible* when its
-//! guarantee is not a full one: degraded, escape or stuck for ACP-RRT and CP-SIPP, a failed
+//! guarantee is not a full one: degraded, escape or stuck for ACP-RRT, CP-SIPP and ACP-MPC, a failed
 //! post-hoc check (or no motion) for the baseline RRT. The protocol's collision is checked at
 //! the step's end; `motion_collision_steps` also checks the executed motion in between (20
 //! samples, pedestrians on straight lines between frames). A collision after the warm-up is
-//! *cornered* when no command of the step could have avoided it (`cornered_collision_steps`):
-//! the planner's decision that mattered came earlier.
+//! *cornered* when no command of the step, on a fine grid, avoids it
+//! (`cornered_collision_steps`): the planner's decision that mattered came earlier.
 
 use crate::conformal::MiscoverageReport;
 use crate::crowd::{Forecast, ForecastCounts};
@@ -52,7 +52,10 @@ pub struct CrowdStep {
     pub scores: Vec<Option<f64>>,
     /// The plan's positions at `t, t + 1, ..., t + H` (empty in the warm-up).
     pub plan: Vec<Point2>,
-    /// CP-SIPP: the certified horizon `h*`.
+    /// CP-SIPP: the certified horizon `h*` (the largest with a plan). ACP-MPC: the chosen
+    /// sequence's certified horizon, which need only reach `min(D, best)` (`D =`
+    /// [`MpcSettings::depth`](crate::MpcSettings::depth)), so a step can count below 12 although
+    /// some sequence was certified for all 12.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certified_horizon: Option<usize>,
     /// Pedestrians present at `f_k`.
@@ -61,11 +64,11 @@ pub struct CrowdStep {
     pub clearance: f64,
     /// The protocol's collision: `clearance < 0`.
     pub collision: bool,
-    /// A collision on a planning step that no step could have avoided: from the pose before
-    /// the step, every end in [`one_step_reach`](crate::one_step_reach) is in collision with
-    /// the true pedestrians at `frame` (the robot was cornered earlier). `false` without a
-    /// collision, in the warm-up (the protocol keeps the robot standing) and for a collision
-    /// some command would have avoided.
+    /// A collision on a planning step that no command of the step avoids: from the pose
+    /// before the step, every end in [`one_step_reach`](crate::one_step_reach) (a fine grid
+    /// of the robot's commands) is in collision with the true pedestrians at `frame`, so the
+    /// robot was cornered earlier. `false` without a collision, in the warm-up (the protocol
+    /// keeps the robot standing) and for a collision some command of the grid avoids.
     pub cornered: bool,
     /// The smallest clearance along the executed motion.
     pub motion_clearance: f64,
@@ -81,7 +84,7 @@ pub struct CrowdStep {
 pub struct CrowdReport {
     /// The scene (`eth`, `hotel`, `univ`, `zara1`, `zara2`).
     pub scene: &'static str,
-    /// The planner (`acp-rrt`, `rrt`, `cp-sipp`).
+    /// The planner (`acp-rrt`, `rrt`, `cp-sipp`, `acp-mpc`).
     pub planner: &'static str,
     /// The start sample index.
     pub start_index: usize,
@@ -119,8 +122,8 @@ pub struct CrowdReport {
     pub collision_steps: usize,
     /// Of those, in the warm-up (the robot standing at its start).
     pub warmup_collision_steps: usize,
-    /// Of those, after the warm-up and [`cornered`](CrowdStep::cornered): no step could
-    /// have avoided them.
+    /// Of those, after the warm-up and [`cornered`](CrowdStep::cornered): no command of the
+    /// step (on a fine grid) avoids them.
     pub cornered_collision_steps: usize,
     /// Steps with a collision anywhere along the executed motion.
     pub motion_collision_steps: usize,
@@ -132,11 +135,12 @@ pub struct CrowdReport {
     pub path_length: f64,
     /// Planning steps by guarantee.
     pub guarantees: GuaranteeCounts,
-    /// CP-SIPP: planning steps without a plan certified over the whole horizon / planning
+    /// CP-SIPP and ACP-MPC (each with its [`CrowdStep::certified_horizon`]): planning steps
+    /// without a plan certified over the whole horizon / planning
     /// steps.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub full_horizon_infeasible_ratio: Option<f64>,
-    /// CP-SIPP: the mean certified horizon `h*` over the planning steps.
+    /// CP-SIPP and ACP-MPC: the mean [`CrowdStep::certified_horizon`] over the planning steps.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mean_certified_horizon: Option<f64>,
     /// Method `gate`: the step at whose observation the gate rejected exchangeability.

@@ -6,8 +6,9 @@
 //!         feed the scores back to the online layer
 //!     forecast every present pedestrian over 1..=12
 //!     t < 15 (warm-up): stand still; the prediction only calibrates
-//!     else: issue r_t(1..=12); plan (ACP-RRT, RRT or CP-SIPP); execute one step of 0.4 s
-//!           towards the plan's position one step ahead (unicycle or holonomic)
+//!     else: issue r_t(1..=12); plan (ACP-RRT, RRT, CP-SIPP or ACP-MPC); execute one step of
+//!           0.4 s towards the plan's position one step ahead (unicycle or holonomic; ACP-MPC's
+//!           unicycle executes its planned command itself)
 //!     step k = t + 1: collisions against the true pedestrians at f_{t+1}; stop within 0.6 m
 //! then score the issued regions whose truth comes after the end, from the tracks
 //! ```
@@ -17,7 +18,9 @@ use crate::crowd::{Crowd, ForecastCounts};
 use crate::error::{CrowdError, Result};
 use crate::mpc::one_step_reach;
 use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
-use crate::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS};
+use crate::protocol::{
+    COLLISION_DISTANCE, FRAMES_PER_STEP, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS,
+};
 use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_feasible};
 use crate::robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle};
 use cpnav_conformal::online::{AcpBase, AcpSettings, GateSettings, Method};
@@ -164,15 +167,20 @@ pub fn run_crowd(
     settings: &CrowdSettings,
 ) -> Result<CrowdReport> {
     let spec = *crowd.spec();
-    let first = spec.frame_at(start_index, 0);
-    if first > crowd.last_frame() {
+    // the first frame, in checked arithmetic (a huge index must not wrap into the data)
+    let first = i64::try_from(start_index)
+        .ok()
+        .and_then(|k| k.checked_add(spec.frame_offset))
+        .and_then(|k| k.checked_mul(FRAMES_PER_STEP));
+    if first.is_none_or(|f| f > crowd.last_frame()) {
         return Err(CrowdError::StartPastData {
             file: spec.tracks_path(),
             start_index,
-            frame: first,
+            frame: first.unwrap_or(i64::MAX),
             last: crowd.last_frame(),
         });
     }
+    let first = spec.frame_at(start_index, 0);
     let cap = settings.max_steps.unwrap_or(spec.max_steps);
     if cap == 0 {
         return Err(CrowdError::bad("max-steps", 0, "must be >= 1"));

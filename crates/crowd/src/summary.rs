@@ -36,7 +36,7 @@ pub struct RunSummary {
     pub warmup_collision_steps: usize,
     /// Steps in collision after the warm-up.
     pub collision_steps_after_warmup: usize,
-    /// Of those, cornered: no command of the step could have avoided them
+    /// Of those, cornered: no command of the step (on a fine grid) avoids them
     /// ([`CrowdStep::cornered`](crate::CrowdStep::cornered)).
     pub cornered_collision_steps: usize,
     /// Wall time of the run (s).
@@ -101,7 +101,7 @@ pub struct TableRow {
     pub miscoverage: Option<f64>,
     /// Steps in collision after the warm-up, summed over the runs.
     pub collision_steps_after_warmup: usize,
-    /// Of those, cornered (no command of the step could have avoided them), summed.
+    /// Of those, cornered (no command of the step, on a fine grid, avoids them), summed.
     pub cornered_collision_steps: usize,
 }
 

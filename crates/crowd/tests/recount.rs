@@ -121,7 +121,7 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
 /// The unicycle's pose after `tau` seconds of `(v, w)` from `(x, y, heading)`, written out
 /// here (the exact arc; a straight line for `w = 0`).
 fn arc(x: f64, y: f64, th: f64, v: f64, w: f64, tau: f64) -> [f64; 2] {
-    if w == 0.0 {
+    if w.abs() < 1e-12 {
         return [x + v * tau * th.cos(), y + v * tau * th.sin()];
     }
     let r = v / w;
@@ -132,7 +132,7 @@ fn arc(x: f64, y: f64, th: f64, v: f64, w: f64, tau: f64) -> [f64; 2] {
 }
 
 #[test]
-fn cornered_collisions_match_a_recount_over_every_command_against_the_raw_tracks() {
+fn cornered_collisions_match_a_recount_over_the_command_grid_against_the_raw_tracks() {
     // ACP-MPC with constant velocity on HOTEL from 100: two collisions after the warm-up,
     // one of which no command could have avoided
     let spec = SceneSpec::of(Scene::Hotel);
@@ -165,10 +165,11 @@ fn cornered_collisions_match_a_recount_over_every_command_against_the_raw_tracks
         } else {
             report.log[i - 1].pose
         };
-        // every command of the 9 x 9 grid of [-0.8, 0.8] m/s x [-0.7, 0.7] rad/s
-        let all_hit = (0..9).all(|a| {
-            (0..9).all(|b| {
-                let (v, w) = (-0.8 + 0.2 * a as f64, -0.7 + 0.175 * b as f64);
+        // every command of the 41 x 41 grid of [-0.8, 0.8] m/s x [-0.7, 0.7] rad/s
+        let all_hit = (0..41).all(|a| {
+            (0..41).all(|b| {
+                let at = |i: i32| 2.0 * f64::from(i) / 40.0 - 1.0;
+                let (v, w) = (0.8 * at(a), 0.7 * at(b));
                 hits(arc(before.x, before.y, before.heading, v, w, 0.4))
             })
         });

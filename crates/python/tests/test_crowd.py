@@ -43,6 +43,10 @@ def test_errors(tmp_path):
         cpnav.crowd("mars")
     with pytest.raises(cpnav.InputError, match="start_index"):
         cpnav.crowd("eth", start_index=100_000)
+    with pytest.raises(cpnav.InputError, match="start_index"):
+        cpnav.crowd("eth", start_index=-1)
+    with pytest.raises(cpnav.InputError, match="start index"):
+        cpnav.crowd("eth", start_index=2**62)
     with pytest.raises(cpnav.InputError):
         cpnav.crowd("eth", miscoverage=1.5)
     elsewhere = tmp_path / "elsewhere.csv"
