@@ -80,104 +80,46 @@ fn the_same_seed_gives_the_same_bytes() {
 #[test]
 fn bad_input_exits_2_with_one_line() {
     let trajectron = dataset("trajectron/biwi_eth.csv");
-    let cases: Vec<Vec<String>> = [
-        vec!["--scene", "mars", "--planner", "rrt", "--predictor", "cv"],
-        vec!["--scene", "eth", "--planner", "astar", "--predictor", "cv"],
-        vec![
+    let trajectron = trajectron.to_str().unwrap();
+    // ETH with constant velocity, and what each case adds
+    let eth = |planner: &str, extra: &[&str]| -> Vec<String> {
+        ["--scene", "eth", "--planner", planner, "--predictor", "cv"]
+            .iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let plain = |args: &[&str]| -> Vec<String> { args.iter().map(|s| s.to_string()).collect() };
+    let cases: Vec<Vec<String>> = vec![
+        plain(&["--scene", "mars", "--planner", "rrt", "--predictor", "cv"]),
+        eth("astar", &[]),
+        plain(&[
             "--scene",
             "eth",
             "--planner",
             "rrt",
             "--predictor",
             "kalman",
-        ],
-        vec!["--scene", "eth", "--planner", "rrt"],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "cv",
-            "--predictions",
-            trajectron.to_str().unwrap(),
-        ],
-        vec![
+        ]),
+        plain(&["--scene", "eth", "--planner", "rrt"]),
+        eth("rrt", &["--predictions", trajectron]),
+        plain(&[
             "--scene",
             "eth",
             "--planner",
             "rrt",
             "--predictions",
             "no-such-file.csv",
-        ],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "cv",
-            "--miscoverage",
-            "1.5",
-        ],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "cv",
-            "--start-index",
-            "100000",
-        ],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "cv",
-            "--max-steps",
-            "0",
-        ],
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "cp-sipp",
-            "--predictor",
-            "cv",
-            "--cell",
-            "-1",
-        ],
+        ]),
+        eth("rrt", &["--miscoverage", "1.5"]),
+        eth("rrt", &["--start-index", "100000"]),
+        eth("rrt", &["--max-steps", "0"]),
+        eth("cp-sipp", &["--cell", "-1"]),
         // an index whose frame id does not fit in 64 bits
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "acp-mpc",
-            "--predictor",
-            "cv",
-            "--start-index",
-            "4611686018427387904",
-        ],
+        eth("acp-mpc", &["--start-index", "4611686018427387904"]),
         // the 15-step warm-up is too short a calibration for split at 0.05 (it needs 19)
-        vec![
-            "--scene",
-            "eth",
-            "--planner",
-            "acp-mpc",
-            "--predictor",
-            "cv",
-            "--method",
-            "split",
-            "--miscoverage",
-            "0.05",
-        ],
-    ]
-    .iter()
-    .map(|c| c.iter().map(|s| s.to_string()).collect())
-    .collect();
+        eth("acp-mpc", &["--method", "split", "--miscoverage", "0.05"]),
+    ];
     for case in cases {
         let out = cpnav().arg("crowd").args(&case).assert().code(2);
         let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
