@@ -40,6 +40,9 @@ pub enum PredictorArg {
     Lstm,
     /// The Trajectron++ predictions (ETH only).
     Trajectron,
+    /// The true future positions: a bound on what any predictor can give (not in the default
+    /// set).
+    Oracle,
 }
 
 impl PredictorArg {
@@ -48,6 +51,7 @@ impl PredictorArg {
             PredictorArg::Cv => "cv",
             PredictorArg::Lstm => "lstm",
             PredictorArg::Trajectron => "trajectron",
+            PredictorArg::Oracle => "oracle",
         }
     }
 }
@@ -58,7 +62,8 @@ pub struct Args {
     /// Scenes (default: all five).
     #[arg(long, value_delimiter = ',')]
     scene: Vec<String>,
-    /// Predictors (default: cv and lstm on every scene, trajectron on ETH).
+    /// Predictors (default: cv and lstm on every scene, trajectron on ETH; `oracle`, the true
+    /// future positions, only when named).
     #[arg(long, value_enum, value_delimiter = ',')]
     predictor: Vec<PredictorArg>,
     /// Target miscoverage.
@@ -243,6 +248,22 @@ pub fn run(args: Args) -> Result<()> {
             Crowd::load(SceneSpec::of(s)).map_err(|e| anyhow!("{s}: {e}"))?,
         ));
     }
+    // the oracle of each scene, built once
+    let oracles: Vec<(Scene, ExternalPredictions)> = if predictors.contains(&PredictorArg::Oracle) {
+        crowds
+            .iter()
+            .map(|(s, c)| {
+                let o = ExternalPredictions::oracle(
+                    c.tracks(),
+                    cpnav_crowd::protocol::HORIZON,
+                    cpnav_crowd::protocol::FRAMES_PER_STEP,
+                );
+                (*s, o)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let mut jobs = Vec::new();
     for &p in &predictors {
         for &scene in &scenes {
@@ -320,6 +341,13 @@ pub fn run(args: Args) -> Result<()> {
                         trajectron
                             .as_ref()
                             .ok_or_else(|| anyhow!("trajectron not loaded"))?,
+                    ),
+                    PredictorArg::Oracle => PredictionSource::External(
+                        &oracles
+                            .iter()
+                            .find(|(s, _)| *s == j.scene)
+                            .ok_or_else(|| anyhow!("oracle not built"))?
+                            .1,
                     ),
                 };
                 let t0 = Instant::now();

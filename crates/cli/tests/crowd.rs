@@ -69,6 +69,38 @@ fn the_json_has_the_contract_keys_in_range_for_every_planner() {
 }
 
 #[test]
+fn the_oracle_predicts_the_truth_no_issued_region_misses() {
+    let out = cpnav()
+        .args([
+            "crowd",
+            "--scene",
+            "hotel",
+            "--planner",
+            "acp-mpc",
+            "--predictor",
+            "oracle",
+            "--start-index",
+            "200",
+            "--json",
+            "--no-log",
+        ])
+        .assert()
+        .success();
+    let j: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(j["predictor"], "oracle");
+    assert!(j["forecasts"]["external"].as_u64().unwrap() > 0);
+    assert_eq!(j["forecasts"]["constant_velocity"], 0);
+    let misses: Vec<u64> = j["miscoverage"]["issued"]["misses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_u64().unwrap())
+        .collect();
+    assert_eq!(misses, vec![0; 12]);
+    assert_eq!(j["reached"], true);
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bytes() {
     for planner in ["acp-rrt", "rrt"] {
         let a = short_run(planner, "7");

@@ -75,6 +75,32 @@ impl Forecaster {
             Forecaster::External(e) => PredictionSource::External(e),
         }
     }
+
+    /// The oracle of `crowd`'s scene: every pedestrian forecast by its true future positions
+    /// over the protocol's horizon ([`ExternalPredictions::oracle`]). A bound on what any
+    /// predictor can give, not a predictor (`cpnav crowd --predictor oracle`).
+    ///
+    /// ```
+    /// use cpnav_crowd::{Crowd, Forecaster, SceneSpec};
+    /// use cpnav_predict::Scene;
+    /// let crowd = Crowd::load(SceneSpec::of(Scene::Hotel))?;
+    /// let oracle = Forecaster::oracle(&crowd);
+    /// let f = crowd.forecast(oracle.source(), 2000, 12)?;
+    /// // each forecast is the truth one step later, where the pedestrian is still recorded
+    /// for x in &f {
+    ///     if let Some(&(_, q)) = crowd.pedestrians(2010).iter().find(|(id, _)| *id == x.ped) {
+    ///         assert_eq!(x.path[0], q);
+    ///     }
+    /// }
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn oracle(crowd: &Crowd) -> Self {
+        Forecaster::External(ExternalPredictions::oracle(
+            crowd.tracks(),
+            crate::protocol::HORIZON,
+            crate::protocol::FRAMES_PER_STEP,
+        ))
+    }
 }
 
 impl std::fmt::Debug for Forecaster {
@@ -292,7 +318,12 @@ impl Crowd {
                 }
             }
         }
-        Ok(out.into_iter().flatten().collect())
+        // every present pedestrian has a forecast (one a predictor left out stands)
+        Ok(out
+            .into_iter()
+            .zip(present)
+            .map(|(f, &(ped, p))| f.unwrap_or_else(|| standing(ped, p)))
+            .collect())
     }
 }
 

@@ -188,3 +188,31 @@ fn cornered_collisions_match_a_recount_over_the_command_grid_against_the_raw_tra
     // the run has both kinds, so the recount can tell them apart
     assert!(cornered >= 1 && avoidable >= 1, "{cornered} {avoidable}");
 }
+
+#[test]
+fn the_oracle_forecasts_the_truth_so_every_score_is_zero() {
+    let spec = SceneSpec::of(Scene::Eth);
+    let crowd = Crowd::load(spec).expect("ETH");
+    let oracle = cpnav_crowd::Forecaster::oracle(&crowd);
+    let settings = CrowdSettings::new(
+        CrowdPlanner::AcpMpc,
+        Miscoverage::new(0.1).expect("a"),
+        "oracle",
+    );
+    let report = run_crowd(&crowd, 200, oracle.source(), &settings).expect("run");
+    let scores: Vec<f64> = report
+        .log
+        .iter()
+        .flat_map(|s| s.scores.iter().flatten().copied())
+        .collect();
+    assert!(scores.len() > 100, "{}", scores.len());
+    assert!(scores.iter().all(|&s| s == 0.0));
+    let f = &report.forecasts;
+    assert!(f.external > 0);
+    assert_eq!(
+        (f.model, f.short_history, f.constant_velocity, f.standing),
+        (0, 0, 0, 0)
+    );
+    assert_eq!(report.miscoverage.issued.misses, vec![0; 12]);
+    assert!(report.reached);
+}

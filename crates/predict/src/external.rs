@@ -111,6 +111,44 @@ impl ExternalPredictions {
         Ok(out)
     }
 
+    /// The oracle: every pedestrian of `tracks` at every frame "predicted" by its true
+    /// positions at `frame + step h`, `h = 1..=horizon`; a pedestrian who is not recorded at
+    /// a later frame (it left, or the tracks end) is held at its last recorded position. Not a
+    /// predictor: a bound on what any predictor can give (its scores are 0 wherever the truth
+    /// exists).
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_predict::{ExternalPredictions, Tracks};
+    /// let t = Tracks::from_reader("0 1 0.0 0.0\n10 1 1.0 0.0\n20 1 3.0 0.0\n".as_bytes(), "t")?;
+    /// let oracle = ExternalPredictions::oracle(&t, 3, 10);
+    /// // the truth at frames 10 and 20, then held (the track ends)
+    /// assert_eq!(oracle.get(0, 1, 3), Some(vec![[1.0, 0.0], [3.0, 0.0], [3.0, 0.0]]));
+    /// assert_eq!(oracle.len(), 9); // 3 frames x 3 horizons
+    /// # Ok::<(), cpnav_predict::PredictError>(())
+    /// ```
+    pub fn oracle(tracks: &crate::Tracks, horizon: usize, step: i64) -> Self {
+        let mut out = ExternalPredictions::default();
+        for row in tracks.rows() {
+            let mut last = row.position;
+            let path: Vec<Option<Point2>> = (1..=horizon)
+                .map(|h| {
+                    let at = i64::try_from(h)
+                        .ok()
+                        .and_then(|h| h.checked_mul(step))
+                        .and_then(|d| row.frame.checked_add(d));
+                    if let Some(p) = at.and_then(|f| tracks.position(row.ped, f)) {
+                        last = p;
+                    }
+                    Some(last)
+                })
+                .collect();
+            out.rows += path.len();
+            out.paths.insert((row.frame, row.ped), path);
+        }
+        out
+    }
+
     /// The predicted positions of `ped` made at `frame` for horizons `1..=horizon`, if all exist.
     pub fn get(&self, frame: i64, ped: i64, horizon: usize) -> Option<Vec<Point2>> {
         let path = self.paths.get(&(frame, ped))?;

@@ -34,7 +34,8 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///     scene: ``"eth"``, ``"hotel"``, ``"univ"``, ``"zara1"`` or ``"zara2"``.
 ///     planner: ``"acp-rrt"``, ``"rrt"`` (the baseline), ``"cp-sipp"`` or ``"acp-mpc"``.
 ///     predictor: ``"cv"``, ``"linear"``, ``"lstm"`` (the shipped model trained without the
-///         scene) or ``"lstm:MODEL"``; or None with ``predictions``.
+///         scene), ``"lstm:MODEL"``, or ``"oracle"`` (the true future positions: a bound, not
+///         a predictor); or None with ``predictions``.
 ///     predictions: a predictions CSV ``frame,ped,horizon,x,y`` instead of a predictor (e.g.
 ///         ``datasets/trajectron/biwi_eth.csv``).
 ///     start_index: the sample index the run starts at (the protocol's are 100, 200, 300).
@@ -104,6 +105,7 @@ pub fn crowd<'py>(
             let label = format!("predictions:{}", file.display());
             (Forecaster::External(ext), label)
         }
+        (None, Some("oracle")) => (Forecaster::oracle(&crowd), "oracle".to_string()),
         (None, Some(name)) => {
             let model = predictor_name(name)?
                 .build_for_scene(scene)

@@ -36,6 +36,14 @@ def test_trajectron_predictions(datasets):
     assert out["forecasts"]["external"] > 0 and out["reached"]
 
 
+def test_the_oracle_forecasts_the_truth():
+    out = cpnav.crowd("hotel", "acp-mpc", predictor="oracle", start_index=200, log=False)
+    assert out["predictor"] == "oracle"
+    assert out["forecasts"]["constant_velocity"] == 0
+    assert out["miscoverage"]["issued"]["misses"] == [0] * 12
+    assert out["reached"]
+
+
 def test_errors(tmp_path):
     with pytest.raises(cpnav.InputError, match="planner"):
         cpnav.crowd("eth", "prm")

@@ -82,8 +82,9 @@ pub struct Args {
     /// The planner.
     #[arg(long, value_enum)]
     planner: PlannerName,
-    /// Predictor: `cv`, `linear`, `lstm` (the shipped model trained without the scene) or
-    /// `lstm:MODEL` (a safetensors file).
+    /// Predictor: `cv`, `linear`, `lstm` (the shipped model trained without the scene),
+    /// `lstm:MODEL` (a safetensors file), or `oracle` (the pedestrians' true future positions:
+    /// a bound on what any predictor can give, not a predictor).
     #[arg(long)]
     predictor: Option<String>,
     /// Predictions CSV `frame,ped,horizon,x,y` (e.g. the Trajectron++ predictions on ETH)
@@ -194,6 +195,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let tracks = spec.tracks_path();
     let crowd = Crowd::load(spec).map_err(|e| crowd_error(e, None, &tracks))?;
     let (forecaster, label) = match (&args.predictor, &args.predictions) {
+        (Some(name), _) if name == "oracle" => (Forecaster::oracle(&crowd), name.clone()),
         (Some(name), _) => {
             let parsed = predictor_name(name)?;
             let model = parsed
