@@ -131,7 +131,7 @@ pub struct CrowdReport {
     pub motion_collision_ratio: f64,
     /// The smallest clearance at a step's end over the run (m; `null` if nobody was near).
     pub min_clearance: f64,
-    /// Length of the executed path (m).
+    /// Length of the executed path (m): the unicycle's arcs, the holonomic robot's segments.
     pub path_length: f64,
     /// Planning steps by guarantee.
     pub guarantees: GuaranteeCounts,

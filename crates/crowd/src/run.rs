@@ -292,7 +292,11 @@ pub fn run_crowd(
                 .into_iter()
                 .all(|x| clearance(x, after) < 0.0);
         let along = motion_clearance(robot_at, now, after).min(end_clearance);
-        path_length += (next.x - start.x).hypot(next.y - start.y);
+        // the length of the motion: the unicycle's arc, the holonomic robot's segment
+        path_length += match settings.robot {
+            RobotModel::Unicycle => command.linear.abs() * STEP_SECONDS,
+            RobotModel::Holonomic => (next.x - start.x).hypot(next.y - start.y),
+        };
         pose = next;
         log.push(CrowdStep {
             step: t as usize + 1,

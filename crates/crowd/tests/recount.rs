@@ -67,6 +67,13 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
             }
         }
         assert_eq!(report.collision_steps, collisions, "{planner:?}");
+        // the unicycle's path is its arcs: |v| dt per step
+        let arcs: f64 = report
+            .log
+            .iter()
+            .map(|s| s.command.linear.abs() * 0.4)
+            .sum();
+        assert!((report.path_length - arcs).abs() < 1e-9, "{planner:?}");
         assert!((report.collision_ratio - collisions as f64 / report.steps as f64).abs() < 1e-12);
         assert_eq!(report.reached, first_at_goal.is_some(), "{planner:?}");
         let exit = first_at_goal.unwrap_or(spec.max_steps);
