@@ -149,6 +149,8 @@ fn bad_input_exits_2_with_one_line() {
         eth("cp-sipp", &["--cell", "-1"]),
         // an index whose frame id does not fit in 64 bits
         eth("acp-mpc", &["--start-index", "4611686018427387904"]),
+        // CP-SIPP's confidence table would need 10^6 rows
+        eth("cp-sipp", &["--miscoverage", "0.000001"]),
         // the 15-step warm-up is too short a calibration for split at 0.05 (it needs 19)
         eth("acp-mpc", &["--method", "split", "--miscoverage", "0.05"]),
     ];

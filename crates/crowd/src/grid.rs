@@ -251,9 +251,14 @@ pub struct SippPlan {
     pub expanded: u64,
 }
 
-/// The smallest `n` with `n / (n + 1) >= confidence` (at most 10^6).
+/// The most calibration rows CP-SIPP's confidence table is built from: a miscoverage of at
+/// least `1 / (MAX_ROWS + 1)`, about 1e-5 (each search builds the table, so its time grows
+/// with the rows: 4 s for a 100-step ETH run at 1e-5, 61 s at 1e-6 with 10^6 rows).
+const MAX_ROWS: usize = 100_000;
+
+/// The smallest `n` with `n / (n + 1) >= confidence` (at most [`MAX_ROWS`]).
 fn rows_for(confidence: f64) -> Option<usize> {
-    (1..=1_000_000)
+    (1..=MAX_ROWS)
         .find(|&n| min_count(confidence, n, ConfidenceForm::FiniteSample).is_some_and(|k| k <= n))
 }
 
@@ -348,10 +353,20 @@ pub fn plan_sipp_step(
             "every forecast needs a position per horizon",
         ));
     }
-    let rows = (confidence > 0.0 && confidence < 1.0)
-        .then(|| rows_for(confidence))
-        .flatten()
-        .ok_or_else(|| CrowdError::bad("confidence", confidence, "must be in (0, 1)"))?;
+    if !(confidence > 0.0 && confidence < 1.0) {
+        return Err(CrowdError::bad(
+            "confidence",
+            confidence,
+            "must be in (0, 1)",
+        ));
+    }
+    let rows = rows_for(confidence).ok_or_else(|| {
+        CrowdError::bad(
+            "miscoverage",
+            format!("{:.3e}", 1.0 - confidence),
+            "CP-SIPP's finite-sample confidence table needs a miscoverage of at least 1e-5",
+        )
+    })?;
     let s = grid.nearest(start);
     let g = grid.nearest(goal);
     let snap = {
