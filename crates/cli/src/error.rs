@@ -82,6 +82,7 @@ pub fn flag(parameter: &str) -> Option<&'static str> {
         "lr" => "--pid-lr",
         "k_i" => "--pid-ki",
         "c_sat" => "--pid-csat",
+        "window" => "--acp-window",
         "gate.horizon" => "--gate-horizon",
         "gate.window" => "--gate-window",
         "gate.level" => "--gate-level",

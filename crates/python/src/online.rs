@@ -55,7 +55,10 @@ impl PyMethod {
             Method::Gate { gate, .. } => gate.horizon.max(1),
             _ => 1,
         };
-        let a = Miscoverage::from_ratio(1, 10).map_err(errors::conformal)?;
+        // the parameters' own checks; the target's (an ACP window too small for a finite
+        // quantile at it) come when the method meets its target, so check at a = 1/2, the
+        // target every window of >= 1 score serves
+        let a = Miscoverage::from_ratio(1, 2).map_err(errors::conformal)?;
         OnlineConformal::new(method, &[a], horizons, 1).map_err(errors::conformal)?;
         Ok(PyMethod(method))
     }

@@ -156,6 +156,11 @@ def test_bad_parameters_raise_at_construction():
         cpnav.Method.gate(window=1)
     with pytest.raises(cpnav.InputError, match="horizons"):
         cpnav.OnlineConformal(cpnav.Method.split(), 0.1, 0)
+    # a window of 5 scores has a finite quantile at 0.5, never at 0.1 (it needs 9)
+    small = cpnav.Method.acp(base="window", window=5)
+    cpnav.OnlineConformal(small, 0.5, 1)
+    with pytest.raises(cpnav.InputError, match="window = 5"):
+        cpnav.OnlineConformal(small, 0.1, 1)
 
 
 def test_external_base_is_the_callers():

@@ -124,7 +124,7 @@ impl Args {
                 base: match self.acp_base {
                     BaseName::Calibrated => AcpBase::Calibrated,
                     BaseName::Running => AcpBase::Running,
-                    BaseName::Window => AcpBase::Window(self.acp_window.max(1)),
+                    BaseName::Window => AcpBase::Window(self.acp_window),
                 },
             };
             if !(s.lambda_min <= s.lambda0 && s.lambda0 <= s.lambda_max) {

@@ -188,6 +188,16 @@ impl AcpRegion {
                 "must lie in [lambda_min, lambda_max]",
             ));
         }
+        if let AcpBase::Window(n) = s.base
+            && n < target.min_samples()
+        {
+            // a window this small never holds enough scores for a finite quantile
+            return Err(bad(
+                "window",
+                n as f64,
+                "holds too few scores for a finite quantile at the target (at least ceil(1/a) - 1)",
+            ));
+        }
         Ok(AcpRegion {
             target,
             settings,
