@@ -104,7 +104,7 @@ fn text_commands(dir: &Path) -> Vec<Vec<String>> {
             "--method",
             "split",
             "--warmup",
-            "5",
+            "10",
         ],
         vec!["predict-eval", "--tracks", &s(&tracks), "--predictor", "cv"],
         vec!["--help"],
@@ -541,7 +541,7 @@ fn a_predictor_producing_non_finite_positions_names_the_tracks_and_the_model() {
             "--method",
             "split",
             "--warmup",
-            "5",
+            "10",
         ],
     ] {
         bad_input(
