@@ -250,17 +250,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     // the oracle of each scene, built once
     let oracles: Vec<(Scene, ExternalPredictions)> = if predictors.contains(&PredictorArg::Oracle) {
-        crowds
-            .iter()
-            .map(|(s, c)| {
-                let o = ExternalPredictions::oracle(
-                    c.tracks(),
-                    cpnav_crowd::protocol::HORIZON,
-                    cpnav_crowd::protocol::FRAMES_PER_STEP,
-                );
-                (*s, o)
-            })
-            .collect()
+        crowds.iter().map(|(s, c)| (*s, c.oracle())).collect()
     } else {
         Vec::new()
     };

@@ -95,11 +95,7 @@ impl Forecaster {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn oracle(crowd: &Crowd) -> Self {
-        Forecaster::External(ExternalPredictions::oracle(
-            crowd.tracks(),
-            crate::protocol::HORIZON,
-            crate::protocol::FRAMES_PER_STEP,
-        ))
+        Forecaster::External(crowd.oracle())
     }
 }
 
@@ -217,6 +213,12 @@ impl Crowd {
     /// [`AREA_MARGIN`].
     pub fn bounds(&self) -> &Bounds {
         &self.bounds
+    }
+
+    /// The scene's oracle predictions: every pedestrian's true positions over the protocol's
+    /// horizon ([`ExternalPredictions::oracle`]; [`Forecaster::oracle`] owns them).
+    pub fn oracle(&self) -> ExternalPredictions {
+        ExternalPredictions::oracle(&self.tracks, crate::protocol::HORIZON, FRAMES_PER_STEP)
     }
 
     /// The last frame id with a pedestrian.

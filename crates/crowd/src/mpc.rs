@@ -261,7 +261,10 @@ fn sequences(pose: Pose, model: RobotModel, horizon: usize, first_steps: usize) 
 /// }
 /// # Ok::<(), cpnav_sampling::SamplingError>(())
 /// ```
-#[allow(clippy::too_many_arguments)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one step's inputs: pose, robot, goal, forecasts, radii, area, policy, settings"
+)]
 pub fn plan_mpc_step(
     pose: Pose,
     model: RobotModel,
@@ -421,6 +424,26 @@ mod tests {
         Bounds::new([-20.0, -20.0], [20.0, 20.0]).expect("area")
     }
 
+    /// One unicycle step in the test area with the default settings.
+    fn unicycle(
+        pose: Pose,
+        goal: Point2,
+        forecasts: &[Forecast],
+        radii: &[f64],
+        fallback: &[Fallback],
+    ) -> MpcPlan {
+        plan_mpc_step(
+            pose,
+            RobotModel::Unicycle,
+            goal,
+            forecasts,
+            radii,
+            &area(),
+            fallback,
+            &MpcSettings::default(),
+        )
+    }
+
     const ORIGIN: Pose = Pose {
         x: 0.0,
         y: 0.0,
@@ -452,16 +475,7 @@ mod tests {
 
     #[test]
     fn a_clear_way_drives_straight_at_the_goal_at_full_speed() {
-        let p = plan_mpc_step(
-            ORIGIN,
-            RobotModel::Unicycle,
-            [8.0, 0.0],
-            &[],
-            &[0.5; 12],
-            &area(),
-            &[],
-            &MpcSettings::default(),
-        );
+        let p = unicycle(ORIGIN, [8.0, 0.0], &[], &[0.5; 12], &[]);
         assert_eq!(p.guarantee, Guarantee::Full);
         assert_eq!(p.certified, 12);
         assert_eq!(
@@ -479,15 +493,12 @@ mod tests {
         let ped = standing(1, [1.0, 0.0]);
         let radii = [2.0; 12];
         let run = |fallback: &[Fallback]| {
-            plan_mpc_step(
+            unicycle(
                 ORIGIN,
-                RobotModel::Unicycle,
                 [5.0, 0.0],
                 std::slice::from_ref(&ped),
                 &radii,
-                &area(),
                 fallback,
-                &MpcSettings::default(),
             )
         };
         // half the radius: 1.107 + 1.0 from the pedestrian is out of a step's reach
@@ -509,16 +520,7 @@ mod tests {
 
     #[test]
     fn no_horizon_stands_still_and_a_short_forecast_holds_its_last_point() {
-        let p = plan_mpc_step(
-            ORIGIN,
-            RobotModel::Unicycle,
-            [8.0, 0.0],
-            &[],
-            &[],
-            &area(),
-            &[],
-            &MpcSettings::default(),
-        );
+        let p = unicycle(ORIGIN, [8.0, 0.0], &[], &[], &[]);
         assert_eq!(p.guarantee, Guarantee::Stuck);
         assert_eq!(p.command, Command::default());
         assert_eq!(p.positions, vec![[0.0, 0.0]]);
@@ -530,16 +532,7 @@ mod tests {
             path: vec![[2.0, 0.0]],
             kind: ForecastKind::Model,
         };
-        let p = plan_mpc_step(
-            ORIGIN,
-            RobotModel::Unicycle,
-            [8.0, 0.0],
-            &[ped],
-            &[0.3; 12],
-            &area(),
-            &[],
-            &MpcSettings::default(),
-        );
+        let p = unicycle(ORIGIN, [8.0, 0.0], &[ped], &[0.3; 12], &[]);
         assert_eq!(p.guarantee, Guarantee::Full);
         for x in &p.positions[1..=p.certified] {
             assert!((x[0] - 2.0).hypot(x[1]) >= COLLISION_DISTANCE + 0.3 - 1e-9);
@@ -556,15 +549,12 @@ mod tests {
             y: 0.0,
             heading: 0.0,
         };
-        let p = plan_mpc_step(
+        let p = unicycle(
             outside,
-            RobotModel::Unicycle,
             [8.0, 0.0],
             &[standing(1, [25.0, 0.0])],
             &[0.3; 12],
-            &area(),
             &[Fallback::Escape],
-            &MpcSettings::default(),
         );
         assert_eq!(p.guarantee, Guarantee::Escape);
         assert_eq!(p.command, Command::default());
@@ -590,16 +580,7 @@ mod tests {
             y: 0.0,
             heading: 0.7,
         };
-        let p = plan_mpc_step(
-            pose,
-            RobotModel::Unicycle,
-            [5.0, 5.0],
-            &peds,
-            &radii,
-            &area(),
-            &[Fallback::Escape],
-            &MpcSettings::default(),
-        );
+        let p = unicycle(pose, [5.0, 5.0], &peds, &radii, &[Fallback::Escape]);
         assert_eq!(p.guarantee, Guarantee::Escape);
         let value = |poses: &[Point2]| {
             poses

@@ -168,19 +168,21 @@ pub fn run_crowd(
 ) -> Result<CrowdReport> {
     let spec = *crowd.spec();
     // the first frame, in checked arithmetic (a huge index must not wrap into the data)
-    let first = i64::try_from(start_index)
+    let first = match i64::try_from(start_index)
         .ok()
         .and_then(|k| k.checked_add(spec.frame_offset))
-        .and_then(|k| k.checked_mul(FRAMES_PER_STEP));
-    if first.is_none_or(|f| f > crowd.last_frame()) {
-        return Err(CrowdError::StartPastData {
-            file: spec.tracks_path(),
-            start_index,
-            frame: first.unwrap_or(i64::MAX),
-            last: crowd.last_frame(),
-        });
-    }
-    let first = spec.frame_at(start_index, 0);
+        .and_then(|k| k.checked_mul(FRAMES_PER_STEP))
+    {
+        Some(f) if f <= crowd.last_frame() => f,
+        past => {
+            return Err(CrowdError::StartPastData {
+                file: spec.tracks_path(),
+                start_index,
+                frame: past.unwrap_or(i64::MAX),
+                last: crowd.last_frame(),
+            });
+        }
+    };
     let cap = settings.max_steps.unwrap_or(spec.max_steps);
     if cap == 0 {
         return Err(CrowdError::bad("max-steps", 0, "must be >= 1"));

@@ -63,7 +63,7 @@ fn crowd_error(e: CrowdError) -> PyErr {
     start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
     log = true
 ))]
-#[allow(clippy::too_many_arguments)]
+#[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
     py: Python<'py>,
     scene: &str,
