@@ -101,6 +101,66 @@ fn the_oracle_predicts_the_truth_no_issued_region_misses() {
 }
 
 #[test]
+fn the_egocentric_score_is_reported_with_its_window_and_tallied_per_horizon() {
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let out = cpnav()
+            .args([
+                "crowd",
+                "--scene",
+                "hotel",
+                "--planner",
+                "acp-mpc",
+                "--predictor",
+                "cv",
+                "--start-index",
+                "200",
+                "--max-steps",
+                "40",
+                "--json",
+            ])
+            .args(extra)
+            .assert()
+            .success();
+        serde_json::from_slice(&out.get_output().stdout).unwrap()
+    };
+    let max = run(&[]);
+    assert_eq!(max["score"], "max");
+    assert!(max.get("score_window").is_none());
+    let ego = run(&["--score", "egocentric", "--score-window", "30"]);
+    assert_eq!(ego["score"], "egocentric");
+    assert_eq!(ego["score_window"], 30);
+    let m = &ego["miscoverage"];
+    let scored: Vec<u64> = m["issued"]["scored"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap())
+        .collect();
+    assert_eq!(scored.len(), 12);
+    // one region per planning step and horizon, at the chosen plan's position
+    let planning = ego["planning_steps"].as_u64().unwrap();
+    assert!(scored.iter().all(|&n| n <= planning), "{scored:?}");
+    assert!(scored[0] > 0);
+    let realized = m["realized"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&realized));
+    // the log's radii are the ones issued at the plan's positions, finite, and the used ones
+    // never exceed them
+    for s in ego["log"].as_array().unwrap().iter().skip(15) {
+        for (r, u) in s["radii"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(s["used"].as_array().unwrap())
+        {
+            let (r, u) = (r.as_f64().unwrap(), u.as_f64().unwrap());
+            assert!(r.is_finite() && u <= r + 1e-12, "{r} {u}");
+        }
+    }
+    // a different score plans differently
+    assert_ne!(max["log"], ego["log"]);
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bytes() {
     for planner in ["acp-rrt", "rrt"] {
         let a = short_run(planner, "7");
@@ -153,6 +213,12 @@ fn bad_input_exits_2_with_one_line() {
         eth("cp-sipp", &["--miscoverage", "0.000001"]),
         // the 15-step warm-up is too short a calibration for split at 0.05 (it needs 19)
         eth("acp-mpc", &["--method", "split", "--miscoverage", "0.05"]),
+        // the egocentric score: a radius per position, so ACP-MPC with ACP only
+        eth("acp-rrt", &["--score", "egocentric"]),
+        eth("acp-mpc", &["--score", "egocentric", "--method", "gate"]),
+        eth("acp-mpc", &["--score", "egocentric", "--score-window", "0"]),
+        eth("acp-mpc", &["--score-window", "20"]),
+        eth("acp-mpc", &["--score", "ego"]),
     ];
     for case in cases {
         let out = cpnav().arg("crowd").args(&case).assert().code(2);

@@ -57,17 +57,50 @@ use std::collections::VecDeque;
 /// assert_eq!(crowd_score(&predicted, &[(3, [9.0, 9.0])], 1), None);
 /// ```
 pub fn crowd_score(predicted: &[Forecast], present: &[(i64, Point2)], h: usize) -> Option<f64> {
-    let mut best: Option<f64> = None;
-    for f in predicted {
-        let Some(p) = f.path.get(h.wrapping_sub(1)) else {
-            continue;
-        };
-        if let Some((_, q)) = present.iter().find(|(id, _)| *id == f.ped) {
-            let e = (p[0] - q[0]).hypot(p[1] - q[1]);
-            best = Some(best.map_or(e, |b| b.max(e)));
-        }
+    matched(predicted, present, h)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .reduce(f64::max)
+}
+
+/// The forecast position at horizon `h` and the true one now of every pedestrian predicted and
+/// present now, in the forecasts' order.
+pub(crate) fn matched<'a>(
+    predicted: &'a [Forecast],
+    present: &'a [(i64, Point2)],
+    h: usize,
+) -> impl Iterator<Item = (Point2, Point2)> + 'a {
+    predicted.iter().filter_map(move |f| {
+        let p = f.path.get(h.wrapping_sub(1))?;
+        let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
+        Some((*p, *q))
+    })
+}
+
+/// The remembered predictions that target `now`, with their horizon `h = now - made_at` in
+/// `1..=horizon`.
+pub(crate) fn due<T>(
+    pending: &VecDeque<T>,
+    made_at: impl Fn(&T) -> i64,
+    now: i64,
+    horizon: usize,
+) -> impl Iterator<Item = (&T, usize)> {
+    pending.iter().filter_map(move |p| {
+        let k = usize::try_from(now - made_at(p)).ok()?;
+        (1..=horizon).contains(&k).then_some((p, k))
+    })
+}
+
+/// Forgets the predictions whose every horizon's truth has come by `now`.
+pub(crate) fn retire<T>(
+    pending: &mut VecDeque<T>,
+    made_at: impl Fn(&T) -> i64,
+    now: i64,
+    horizon: usize,
+) {
+    let h = horizon as i64;
+    while pending.front().is_some_and(|p| made_at(p) + h <= now) {
+        pending.pop_front();
     }
-    best
 }
 
 /// One delivered score: the prediction's time, the horizon, the score.
@@ -106,7 +139,7 @@ pub struct RegionTally {
 }
 
 impl RegionTally {
-    fn of(scored: Vec<usize>, misses: Vec<usize>) -> Self {
+    pub(crate) fn of(scored: Vec<usize>, misses: Vec<usize>) -> Self {
         let (n, m): (usize, usize) = (scored.iter().sum(), misses.iter().sum());
         RegionTally {
             scored,
@@ -217,12 +250,7 @@ impl CrowdConformal {
     pub fn observe(&mut self, now: i64, present: &[(i64, Point2)]) -> Result<Vec<Scored>> {
         self.layer.advance(now)?;
         let mut out = Vec::new();
-        for p in &self.pending {
-            let k = now - p.made_at;
-            if k < 1 || k as usize > self.horizon {
-                continue;
-            }
-            let h = k as usize;
+        for (p, h) in due(&self.pending, |p| p.made_at, now, self.horizon) {
             let Some(score) = crowd_score(&p.forecasts, present, h) else {
                 continue;
             };
@@ -242,10 +270,7 @@ impl CrowdConformal {
             let at = known.partition_point(|&x| x <= s.score);
             known.insert(at, s.score);
         }
-        let h = self.horizon as i64;
-        while self.pending.front().is_some_and(|p| p.made_at + h <= now) {
-            self.pending.pop_front();
-        }
+        retire(&mut self.pending, |p| p.made_at, now, self.horizon);
         Ok(out)
     }
 

@@ -60,6 +60,7 @@
 
 mod conformal;
 mod crowd;
+mod egocentric;
 mod error;
 mod grid;
 mod mpc;
@@ -72,14 +73,19 @@ pub mod summary;
 
 pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crowd_score};
 pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind, Forecaster};
+pub use egocentric::{
+    Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal, MAX_EGOCENTRIC_WINDOW, egocentric_score,
+};
 pub use error::{CrowdError, Result};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
-pub use mpc::{MpcPlan, MpcSettings, REACH_GRID, one_step_reach, plan_mpc_step};
+pub use mpc::{
+    MpcPlan, MpcSettings, REACH_GRID, one_step_reach, plan_mpc_step, plan_mpc_step_with,
+};
 pub use planner::{CrowdPlan, CrowdPlanner, ESCAPE_HEADINGS, PlannerOptions, escape_step};
 pub use protocol::{Pose, SCENES, SceneSpec};
 pub use report::{CrowdReport, CrowdStep, is_degraded, is_feasible, realized_until};
 pub use robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle, wrap_angle};
 pub use run::{
-    CrowdSettings, DEFAULT_ACP_STEP, MOTION_SAMPLES, acp_settings, default_method, gate_method,
-    run_crowd,
+    CrowdScore, CrowdSettings, DEFAULT_ACP_STEP, MOTION_SAMPLES, acp_settings, default_method,
+    gate_method, run_crowd,
 };

@@ -48,6 +48,7 @@ use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_S
 use crate::robot::{Command, RobotModel, integrate_unicycle};
 use cpnav_conformal::Point2;
 use cpnav_sampling::{Bounds, Fallback, Guarantee};
+use std::cell::Cell;
 
 /// The cost's aim inside the goal: distances below this count as 0 (m).
 const GOAL_AIM: f64 = 0.5;
@@ -87,6 +88,9 @@ pub struct MpcPlan {
     pub guarantee: Guarantee,
     /// The radii the choice kept, `[h - 1]` (0 on an escape or stuck step).
     pub used: Vec<f64>,
+    /// The radii issued at the chosen sequence's positions, `[h - 1]` (the issued radii
+    /// themselves unless a radius depends on the position, as the egocentric score's).
+    pub issued: Vec<f64>,
     /// The chosen sequence's certified horizon under those radii.
     pub certified: usize,
     /// Sequences scored.
@@ -268,7 +272,39 @@ pub fn plan_mpc_step(
     fallback: &[Fallback],
     settings: &MpcSettings,
 ) -> MpcPlan {
-    let h = issued.len();
+    plan_mpc_step_with(
+        pose,
+        model,
+        goal,
+        forecasts,
+        issued.len(),
+        &|h: usize, _: Point2| issued[h - 1],
+        area,
+        fallback,
+        settings,
+    )
+}
+
+/// [`plan_mpc_step`] over `horizon` steps with a radius that may depend on the position:
+/// `radius(h, x)` is the conformal radius of horizon `h` at position `x` (e.g.
+/// [`EgocentricConformal::radius`](crate::EgocentricConformal::radius)). It is asked only for
+/// the positions the choice needs, once each.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one step's inputs: pose, robot, goal, forecasts, horizon, radius, area, policy, settings"
+)]
+pub fn plan_mpc_step_with(
+    pose: Pose,
+    model: RobotModel,
+    goal: Point2,
+    forecasts: &[Forecast],
+    horizon: usize,
+    radius: &impl Fn(usize, Point2) -> f64,
+    area: &Bounds,
+    fallback: &[Fallback],
+    settings: &MpcSettings,
+) -> MpcPlan {
+    let h = horizon;
     let seqs = sequences(pose, model, h, settings.first_steps);
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
     // the collision distance (-inf outside the area)
@@ -298,6 +334,18 @@ pub fn plan_mpc_step(
         }
     }
     let row = |k: usize| &clearance[k * h..(k + 1) * h];
+    // the issued radius at sequence k's position j + 1, asked once (NaN: not yet)
+    let memo: Vec<Cell<f64>> = vec![Cell::new(f64::NAN); seqs.len() * h];
+    let issued_at = |k: usize, j: usize| -> f64 {
+        let cell = &memo[k * h + j];
+        if cell.get().is_nan() {
+            cell.set(radius(j + 1, seqs[k].poses[j].position()));
+        }
+        cell.get()
+    };
+    // a fallback's scale of a radius (0: the raw forecasts, also for an infinite radius)
+    let scaled = |r: f64, scale: f64| if scale == 0.0 { 0.0 } else { r * scale };
+    let issued_along = |k: usize| (0..h).map(|j| issued_at(k, j)).collect::<Vec<f64>>();
     let out = |k: usize, guarantee, used: Vec<f64>, certified| {
         let s: &Sequence = &seqs[k];
         let mut positions = Vec::with_capacity(h + 1);
@@ -308,20 +356,22 @@ pub fn plan_mpc_step(
             positions,
             guarantee,
             used,
+            issued: issued_along(k),
             certified,
             candidates: seqs.len(),
         }
     };
-    let choose = |radii: &[f64]| -> Option<(usize, usize)> {
-        let certified: Vec<usize> = (0..seqs.len())
-            .map(|k| {
-                row(k)
-                    .iter()
-                    .zip(radii)
-                    .take_while(|(c, r)| **c >= **r)
-                    .count()
-            })
-            .collect();
+    // the certified horizon of sequence k at a scale of the radii (a negative clearance
+    // fails whatever the radius, which is never negative, so it is not asked for)
+    let certified_at = |k: usize, scale: f64| {
+        row(k)
+            .iter()
+            .enumerate()
+            .take_while(|&(j, &c)| c >= 0.0 && c >= scaled(issued_at(k, j), scale))
+            .count()
+    };
+    let choose = |scale: f64| -> Option<(usize, usize)> {
+        let certified: Vec<usize> = (0..seqs.len()).map(|k| certified_at(k, scale)).collect();
         let best = certified.iter().copied().max().unwrap_or(0);
         if best == 0 {
             return None;
@@ -353,22 +403,26 @@ pub fn plan_mpc_step(
     let stand = |guarantee| {
         let mut plan = out(still, guarantee, vec![0.0; h], 0);
         plan.positions = vec![pose.position(); h + 1];
+        plan.issued = (1..=h).map(|j| radius(j, pose.position())).collect();
         plan
     };
     if h == 0 {
         return stand(Guarantee::Stuck);
     }
-    if let Some((k, c)) = choose(issued) {
-        return out(k, Guarantee::Full, issued.to_vec(), c);
+    if let Some((k, c)) = choose(1.0) {
+        return out(k, Guarantee::Full, issued_along(k), c);
     }
     for rung in fallback {
         match *rung {
             // standing still is a candidate of every choice
             Fallback::Wait => {}
             Fallback::Shrink { scale } => {
-                let radii = cpnav_sampling::scaled_radii(issued, scale);
-                if let Some((k, c)) = choose(&radii) {
-                    return out(k, Guarantee::Degraded { scale }, radii, c);
+                if let Some((k, c)) = choose(scale) {
+                    let used = issued_along(k)
+                        .into_iter()
+                        .map(|r| scaled(r, scale))
+                        .collect();
+                    return out(k, Guarantee::Degraded { scale }, used, c);
                 }
             }
             Fallback::Escape => {
@@ -378,9 +432,12 @@ pub fn plan_mpc_step(
                 let violation = |k: usize| {
                     row(k)
                         .iter()
-                        .zip(issued)
+                        .enumerate()
                         .take(2)
-                        .map(|(c, r)| if r.is_finite() { c - r } else { *c })
+                        .map(|(j, c)| {
+                            let r = issued_at(k, j);
+                            if r.is_finite() { c - r } else { *c }
+                        })
                         .fold(f64::INFINITY, f64::min)
                 };
                 let mut pick = (violation(still), still);
@@ -644,5 +701,59 @@ mod tests {
             assert!(small.contains(*x));
         }
         assert!(p.certified >= 6);
+    }
+
+    #[test]
+    fn a_radius_per_position_is_kept_where_the_plan_goes_and_reported_there() {
+        // a pedestrian standing 3 m ahead; the radius is 3 m left of the x axis, 0.1 m right
+        // of it, so the way past on the right is the one that certifies far
+        let peds = [standing(1, [3.0, 0.0])];
+        let radius = |_: usize, x: Point2| if x[1] > 0.0 { 3.0 } else { 0.1 };
+        let p = plan_mpc_step_with(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [6.0, 0.0],
+            &peds,
+            12,
+            &radius,
+            &area(),
+            &cpnav_sampling::DEFAULT_FALLBACK,
+            &MpcSettings::default(),
+        );
+        assert_eq!(p.guarantee, Guarantee::Full);
+        assert!(p.certified >= 6, "{}", p.certified);
+        for h in 1..=12 {
+            let x = p.positions[h];
+            assert_eq!(p.issued[h - 1], radius(h, x), "h {h}");
+            assert_eq!(p.used[h - 1], p.issued[h - 1]);
+        }
+        for h in 1..=p.certified {
+            let x = p.positions[h];
+            let margin = COLLISION_DISTANCE + radius(h, x);
+            assert!((x[0] - 3.0).hypot(x[1]) >= margin - 1e-9, "h {h}");
+        }
+        // it passes on the right
+        assert!(p.positions[1..=p.certified].iter().all(|x| x[1] <= 0.0));
+        // a radius that does not depend on the position plans as plan_mpc_step does
+        let uniform = [0.3; 12];
+        let a = unicycle(
+            ORIGIN,
+            [6.0, 0.0],
+            &peds,
+            &uniform,
+            &cpnav_sampling::DEFAULT_FALLBACK,
+        );
+        let b = plan_mpc_step_with(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [6.0, 0.0],
+            &peds,
+            12,
+            &|_: usize, _: Point2| 0.3,
+            &area(),
+            &cpnav_sampling::DEFAULT_FALLBACK,
+            &MpcSettings::default(),
+        );
+        assert_eq!(a, b);
     }
 }

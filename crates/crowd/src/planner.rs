@@ -26,7 +26,7 @@
 use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
 use crate::grid::{SceneGrid, SippPolicy, plan_sipp_step};
-use crate::mpc::{MpcSettings, plan_mpc_step};
+use crate::mpc::{MpcSettings, plan_mpc_step_with};
 use crate::protocol::{
     GOAL_TOLERANCE, HORIZON, MAX_SPEED, PEDESTRIAN_RADIUS, Pose, ROBOT_RADIUS, STEP_SECONDS,
 };
@@ -250,24 +250,10 @@ impl StepPlanner {
                 });
             }
             CrowdPlanner::AcpMpc => {
-                let m = plan_mpc_step(
-                    pose,
-                    self.model,
-                    self.goal.center,
-                    forecasts,
-                    issued,
-                    &self.area,
-                    &self.fallback,
-                    &self.mpc,
-                );
-                return Ok(CrowdPlan {
-                    positions: m.positions,
-                    guarantee: m.guarantee,
-                    used: m.used,
-                    certified: Some(m.certified),
-                    effort: m.candidates as u64,
-                    command: (self.model == RobotModel::Unicycle).then_some(m.command),
-                });
+                let radius = |j: usize, _: Point2| issued[j - 1];
+                return self
+                    .plan_per_position(pose, forecasts, h, &radius)
+                    .map(|(plan, _)| plan);
             }
             CrowdPlanner::AcpRrt => PlannerKind::AcpRrt,
             CrowdPlanner::Rrt => PlannerKind::Rrt,
@@ -355,6 +341,48 @@ impl StepPlanner {
             effort: out.plan.nodes.len() as u64,
             command: None,
         })
+    }
+}
+
+impl StepPlanner {
+    /// Plans one ACP-MPC step with a radius per position (the egocentric score's); returns the
+    /// plan and the radii issued at its positions.
+    pub(crate) fn plan_per_position(
+        &self,
+        pose: Pose,
+        forecasts: &[Forecast],
+        horizon: usize,
+        radius: &impl Fn(usize, Point2) -> f64,
+    ) -> Result<(CrowdPlan, Vec<f64>)> {
+        if self.kind != CrowdPlanner::AcpMpc {
+            return Err(CrowdError::bad(
+                "planner",
+                self.kind.name(),
+                "plans with one radius per horizon (a radius per position needs acp-mpc)",
+            ));
+        }
+        let m = plan_mpc_step_with(
+            pose,
+            self.model,
+            self.goal.center,
+            forecasts,
+            horizon,
+            radius,
+            &self.area,
+            &self.fallback,
+            &self.mpc,
+        );
+        Ok((
+            CrowdPlan {
+                positions: m.positions,
+                guarantee: m.guarantee,
+                used: m.used,
+                certified: Some(m.certified),
+                effort: m.candidates as u64,
+                command: (self.model == RobotModel::Unicycle).then_some(m.command),
+            },
+            m.issued,
+        ))
     }
 }
 

@@ -22,6 +22,7 @@ use crate::conformal::MiscoverageReport;
 use crate::crowd::{Forecast, ForecastCounts};
 use crate::protocol::Pose;
 use crate::robot::Command;
+use crate::run::CrowdScore;
 use cpnav_conformal::Point2;
 use cpnav_conformal::online::Method;
 use cpnav_sampling::{Guarantee, GuaranteeCounts};
@@ -108,6 +109,11 @@ pub struct CrowdReport {
     pub predictor: String,
     /// The online conformal method and its parameters.
     pub method: Method,
+    /// The nonconformity score (`max`, or ECP-MPC's `egocentric`).
+    pub score: CrowdScore,
+    /// The egocentric score's window `W` (absent for `max`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub score_window: Option<usize>,
     /// The seed.
     pub seed: u64,
     /// The step cap.

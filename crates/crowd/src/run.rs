@@ -13,8 +13,9 @@
 //! then score the issued regions whose truth comes after the end, from the tracks
 //! ```
 
-use crate::conformal::{CrowdConformal, Scored};
+use crate::conformal::{CrowdConformal, MiscoverageReport, Scored};
 use crate::crowd::{Crowd, ForecastCounts};
+use crate::egocentric::{Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal};
 use crate::error::{CrowdError, Result};
 use crate::mpc::one_step_reach;
 use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
@@ -52,6 +53,36 @@ pub struct CrowdSettings {
     /// Unicycle: the plan position the robot heads for, in steps ahead (it drives as far as
     /// the plan's first step).
     pub lookahead: usize,
+    /// The nonconformity score of the regions.
+    pub score: CrowdScore,
+    /// [`CrowdScore::Egocentric`]: the window `W` of predictions its quantile is taken over.
+    pub score_window: usize,
+}
+
+/// The nonconformity score of a run's conformal regions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CrowdScore {
+    /// `R_t(h)`, the largest error over the pedestrians ([`CrowdConformal`]): one radius per
+    /// horizon, the paper's score. Every planner.
+    #[default]
+    Max,
+    /// ECP-MPC's egocentric score ([`EgocentricConformal`]): one radius per position and
+    /// horizon. ACP-MPC with the method `acp` only.
+    Egocentric,
+}
+
+impl CrowdScore {
+    /// Both, in the command line's order.
+    pub const ALL: [CrowdScore; 2] = [CrowdScore::Max, CrowdScore::Egocentric];
+
+    /// `max` or `egocentric`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CrowdScore::Max => "max",
+            CrowdScore::Egocentric => "egocentric",
+        }
+    }
 }
 
 /// ACP's default step for the crowd (measured in `docs/crowd.md`).
@@ -108,6 +139,70 @@ impl CrowdSettings {
             record_predictions: false,
             predictor_label: predictor_label.to_string(),
             lookahead: 1,
+            score: CrowdScore::Max,
+            score_window: DEFAULT_EGOCENTRIC_WINDOW,
+        }
+    }
+}
+
+/// A run's conformal state, by score (one per run: the size difference does not matter).
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one value per run, matched every step"
+)]
+enum Regions {
+    Max(CrowdConformal),
+    Egocentric(EgocentricConformal),
+}
+
+impl Regions {
+    fn new(settings: &CrowdSettings) -> Result<Self> {
+        let a = settings.miscoverage;
+        match settings.score {
+            CrowdScore::Max => Ok(Regions::Max(CrowdConformal::new(
+                settings.method,
+                a,
+                HORIZON,
+            )?)),
+            CrowdScore::Egocentric => {
+                if settings.planner != CrowdPlanner::AcpMpc {
+                    return Err(CrowdError::bad(
+                        "score",
+                        "egocentric",
+                        format!(
+                            "needs the planner acp-mpc, the only one with a radius per position (not {})",
+                            settings.planner.name()
+                        ),
+                    ));
+                }
+                let Method::Acp(acp) = settings.method else {
+                    return Err(CrowdError::bad(
+                        "score",
+                        "egocentric",
+                        format!("needs the method acp (not {})", settings.method.name()),
+                    ));
+                };
+                Ok(Regions::Egocentric(EgocentricConformal::new(
+                    acp,
+                    a,
+                    HORIZON,
+                    settings.score_window,
+                )?))
+            }
+        }
+    }
+
+    fn observe(&mut self, now: i64, present: &[(i64, Point2)]) -> Result<Vec<Scored>> {
+        match self {
+            Regions::Max(c) => c.observe(now, present),
+            Regions::Egocentric(e) => e.observe(now, present),
+        }
+    }
+
+    fn report(&self) -> MiscoverageReport {
+        match self {
+            Regions::Max(c) => c.report(),
+            Regions::Egocentric(e) => e.report(),
         }
     }
 }
@@ -184,7 +279,7 @@ pub fn run_crowd(
     // the warm-up's predictions are the calibration: split, PID, the gate and ACP on the
     // calibrated base need enough of them for a finite radius
     settings.method.check_warmup(WARMUP_STEPS, a)?;
-    let mut conformal = CrowdConformal::new(settings.method, a, HORIZON)?;
+    let mut conformal = Regions::new(settings)?;
     let planner = StepPlanner::new(
         settings.planner,
         settings.robot,
@@ -224,17 +319,33 @@ pub fn run_crowd(
         let forecasts = crowd.forecast(source, frame(t), HORIZON)?;
         counts.add(&forecasts);
         let planning = t as usize >= WARMUP_STEPS;
-        let (plan, issued) = if planning {
-            let issued = conformal.issue(t)?;
-            (
-                Some(planner.plan(pose, &forecasts, &issued, &mut rng)?),
-                issued,
-            )
-        } else {
-            (None, Vec::new())
+        let (plan, issued) = match (&mut conformal, planning) {
+            (_, false) => (None, Vec::new()),
+            (Regions::Max(c), true) => {
+                let issued = c.issue(t)?;
+                let plan = planner.plan(pose, &forecasts, &issued, &mut rng)?;
+                (Some(plan), issued)
+            }
+            (Regions::Egocentric(e), true) => {
+                let radius = |h: usize, x: Point2| e.radius(h, x);
+                let (plan, issued) =
+                    planner.plan_per_position(pose, &forecasts, HORIZON, &radius)?;
+                (Some(plan), issued)
+            }
         };
         let recorded = settings.record_predictions.then(|| forecasts.clone());
-        conformal.remember(t, forecasts, plan.as_ref().map(|p| p.used.clone()));
+        match &mut conformal {
+            Regions::Max(c) => c.remember(t, forecasts, plan.as_ref().map(|p| p.used.clone())),
+            Regions::Egocentric(e) => e.remember(
+                t,
+                forecasts,
+                plan.as_ref().map(|p| Chosen {
+                    positions: p.positions[1..].to_vec(),
+                    issued: issued.clone(),
+                    used: p.used.clone(),
+                }),
+            ),
+        }
         // execute one step
         let start = pose;
         let (next, command) = match &plan {
@@ -370,6 +481,8 @@ pub fn run_crowd(
         robot: settings.robot.name(),
         predictor: settings.predictor_label.clone(),
         method: settings.method,
+        score: settings.score,
+        score_window: (settings.score == CrowdScore::Egocentric).then_some(settings.score_window),
         seed: settings.seed,
         max_steps: cap,
         warmup_steps: steps.min(WARMUP_STEPS),
@@ -397,7 +510,10 @@ pub fn run_crowd(
         }),
         mean_certified_horizon: sipp
             .then(|| certified.iter().sum::<usize>() as f64 / planning.len() as f64),
-        gate_switched_at: conformal.gate_state().and_then(|g| g.switched_at),
+        gate_switched_at: match &conformal {
+            Regions::Max(c) => c.gate_state().and_then(|g| g.switched_at),
+            Regions::Egocentric(_) => None,
+        },
         forecasts: counts,
         frames: [first, frame(steps as i64)],
         final_pose: pose,

@@ -4,24 +4,18 @@
 //! miscoverage from the log's scores and radii.
 
 use cpnav_conformal::Miscoverage;
-use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, realized_until, run_crowd};
+use cpnav_crowd::{
+    Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, realized_until, run_crowd,
+};
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use std::collections::BTreeMap;
 
 /// `frame -> [(x, y)]` straight from the whitespace-separated `frame ped x y` file.
 fn raw_tracks(spec: &SceneSpec) -> BTreeMap<i64, Vec<[f64; 2]>> {
-    let text = std::fs::read_to_string(spec.tracks_path()).expect("tracks");
-    let mut out: BTreeMap<i64, Vec<[f64; 2]>> = BTreeMap::new();
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let v: Vec<f64> = line
-            .split_whitespace()
-            .map(|x| x.parse().expect("number"))
-            .collect();
-        out.entry(v[0].round() as i64)
-            .or_default()
-            .push([v[2], v[3]]);
-    }
-    out
+    raw_tracks_with_ids(spec)
+        .into_iter()
+        .map(|(f, peds)| (f, peds.into_iter().map(|(_, p)| p).collect()))
+        .collect()
 }
 
 #[test]
@@ -222,4 +216,96 @@ fn the_oracle_forecasts_the_truth_so_every_score_is_zero() {
     );
     assert_eq!(report.miscoverage.issued.misses, vec![0; 12]);
     assert!(report.reached);
+}
+
+/// `frame -> [(ped, (x, y))]` straight from the whitespace-separated `frame ped x y` file.
+fn raw_tracks_with_ids(spec: &SceneSpec) -> BTreeMap<i64, Vec<(i64, [f64; 2])>> {
+    let text = std::fs::read_to_string(spec.tracks_path()).expect("tracks");
+    let mut out: BTreeMap<i64, Vec<(i64, [f64; 2])>> = BTreeMap::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().expect("number"))
+            .collect();
+        out.entry(v[0].round() as i64)
+            .or_default()
+            .push((v[1].round() as i64, [v[2], v[3]]));
+    }
+    out
+}
+
+#[test]
+fn egocentric_scores_misses_and_margins_match_a_recount_from_the_raw_tracks() {
+    // ECP-MPC's score inside ACP-MPC on HOTEL from 100 with constant velocity: each logged
+    // score is recomputed from the raw tracks at the plan's position, the tallies from them
+    let spec = SceneSpec::of(Scene::Hotel);
+    let crowd = Crowd::load(spec).expect("HOTEL");
+    let raw = raw_tracks_with_ids(spec);
+    let mut settings = CrowdSettings::new(
+        CrowdPlanner::AcpMpc,
+        Miscoverage::new(0.1).expect("a"),
+        "cv",
+    );
+    settings.score = CrowdScore::Egocentric;
+    settings.record_predictions = true;
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let report = run_crowd(&crowd, 100, source, &settings).expect("run");
+    assert_eq!(report.score, CrowdScore::Egocentric);
+    assert_eq!(report.score_window, Some(50));
+    let d = |x: [f64; 2], s: &[[f64; 2]]| {
+        s.iter()
+            .map(|p| (x[0] - p[0]).hypot(x[1] - p[1]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (mut scored, mut issued_misses, mut used_misses) = (vec![0; 12], vec![0; 12], vec![0; 12]);
+    let mut margins = 0;
+    for s in report.log.iter().filter(|s| s.guarantee.is_some()) {
+        let forecasts = s.predictions.as_ref().expect("recorded");
+        for h in 1..=12 {
+            // the truth at t + h: frame 10 (100 + t + h) on HOTEL
+            let frame = 10 * (100 + s.t + h as i64);
+            let present = raw.get(&frame).cloned().unwrap_or_default();
+            let (mut p, mut y) = (Vec::new(), Vec::new());
+            for f in forecasts {
+                if let Some((_, q)) = present.iter().find(|(id, _)| *id == f.ped) {
+                    p.push(f.path[h - 1]);
+                    y.push(*q);
+                }
+            }
+            let x = s.plan[h];
+            let expected = (!p.is_empty()).then(|| (d(x, &p) - d(x, &y)).max(0.0));
+            match (expected, s.scores[h - 1]) {
+                (None, None) => {}
+                (Some(e), Some(got)) => {
+                    assert!((e - got).abs() < 1e-9, "step {} h {h}: {e} {got}", s.step);
+                    scored[h - 1] += 1;
+                    issued_misses[h - 1] += usize::from(got > s.radii[h - 1]);
+                    used_misses[h - 1] += usize::from(got > s.used[h - 1]);
+                }
+                other => panic!("step {} h {h}: {other:?}", s.step),
+            }
+            // the radius at the plan's position is what it kept (or less, degraded)
+            assert!(s.used[h - 1] <= s.radii[h - 1]);
+        }
+        if s.feasible == Some(true) {
+            for h in 1..=s.certified_horizon.expect("certified") {
+                let q: Vec<[f64; 2]> = forecasts.iter().map(|f| f.path[h - 1]).collect();
+                let margin = 0.4 + std::f64::consts::FRAC_1_SQRT_2 + s.used[h - 1];
+                assert!(d(s.plan[h], &q) >= margin - 1e-9, "step {} h {h}", s.step);
+                margins += 1;
+            }
+        }
+    }
+    let m = &report.miscoverage;
+    assert_eq!(m.issued.scored, scored);
+    assert_eq!(m.issued.misses, issued_misses);
+    assert_eq!(m.used.misses, used_misses);
+    assert_eq!(realized_until(&report.log, usize::MAX), m.realized);
+    // the run has regions, misses and certified margins to count
+    assert!(scored.iter().sum::<usize>() > 100, "{scored:?}");
+    assert!(issued_misses.iter().sum::<usize>() > 0);
+    assert!(margins >= 30, "{margins}");
 }

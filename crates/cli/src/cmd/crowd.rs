@@ -7,8 +7,8 @@ use super::{outln, parse_miscoverage, print_json};
 use crate::error::{CliError, predictor_error};
 use cpnav_conformal::online::{Method, PidSettings};
 use cpnav_crowd::{
-    Crowd, CrowdError, CrowdPlanner, CrowdSettings, DEFAULT_ACP_STEP, Forecaster, RobotModel,
-    SceneSpec, acp_settings, gate_method, run_crowd,
+    Crowd, CrowdError, CrowdPlanner, CrowdScore, CrowdSettings, DEFAULT_ACP_STEP, Forecaster,
+    MAX_EGOCENTRIC_WINDOW, RobotModel, SceneSpec, acp_settings, gate_method, run_crowd,
 };
 use cpnav_predict::{ExternalPredictions, Scene};
 use std::path::PathBuf;
@@ -72,6 +72,16 @@ pub enum MethodName {
     Pid,
 }
 
+/// The nonconformity scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScoreName {
+    /// The largest prediction error over the pedestrians: one radius per horizon (the paper's).
+    Max,
+    /// ECP-MPC's egocentric score: how much closer the pedestrians came than predicted, one
+    /// radius per position (acp-mpc with the method acp only).
+    Egocentric,
+}
+
 /// Arguments of `cpnav crowd`.
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("source").required(true).args(["predictor", "predictions"])))]
@@ -114,6 +124,12 @@ pub struct Args {
     /// The online conformal method.
     #[arg(long, value_enum, default_value_t = MethodName::Acp)]
     method: MethodName,
+    /// The nonconformity score of the regions (docs/crowd.md).
+    #[arg(long, value_enum, default_value_t = ScoreName::Max)]
+    score: ScoreName,
+    /// `--score egocentric`: the latest N predictions whose truth is known make its quantile.
+    #[arg(long, value_name = "N")]
+    score_window: Option<usize>,
     /// Step size: ACP's kappa (also after the gate's switch), ACI's gamma.
     #[arg(long, default_value_t = DEFAULT_ACP_STEP)]
     step_size: f64,
@@ -245,6 +261,36 @@ pub fn run(args: Args) -> Result<(), CliError> {
             )));
         }
         settings.options.cell = cell;
+    }
+    settings.score = match args.score {
+        ScoreName::Max => CrowdScore::Max,
+        ScoreName::Egocentric => CrowdScore::Egocentric,
+    };
+    match (args.score, args.score_window) {
+        (ScoreName::Max, Some(w)) => {
+            return Err(CliError::input(format!(
+                "--score-window {w}: needs --score egocentric"
+            )));
+        }
+        (ScoreName::Egocentric, Some(w)) if !(1..=MAX_EGOCENTRIC_WINDOW).contains(&w) => {
+            return Err(CliError::input(format!(
+                "--score-window {w}: must be in 1..={MAX_EGOCENTRIC_WINDOW}"
+            )));
+        }
+        (ScoreName::Egocentric, Some(w)) => settings.score_window = w,
+        (_, None) => {}
+    }
+    if args.score == ScoreName::Egocentric {
+        if args.planner != PlannerName::AcpMpc {
+            return Err(CliError::input(
+                "--score egocentric: needs --planner acp-mpc (the only planner with a radius per position)",
+            ));
+        }
+        if args.method != MethodName::Acp {
+            return Err(CliError::input(
+                "--score egocentric: needs --method acp (its lambda scales the egocentric quantile)",
+            ));
+        }
     }
     settings.max_steps = args.max_steps;
     // the log draws the forecasts: kept for it, left out of the JSON as without --mcap
