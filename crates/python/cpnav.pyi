@@ -366,6 +366,8 @@ def crowd(
     holonomic: bool = False,
     max_steps: Optional[int] = None,
     log: bool = True,
+    score: Literal["max", "egocentric"] = "max",
+    score_window: Optional[int] = None,
 ) -> dict[str, Any]:
     """One run of the crowd-navigation protocol on ETH/UCY, as ``cpnav crowd --json``."""
 

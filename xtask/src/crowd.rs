@@ -13,7 +13,9 @@
 //! CP-SIPP and ACP-MPC give the same run for every seed unless `--gate` draws permutations),
 //! and the table's means are then over seeds and starts. `--planner` picks planners;
 //! `--starts` replaces every scene's starts (held-out starts: the protocol's 13 runs are few,
-//! so a variant is checked on others too; the tables say which starts they used).
+//! so a variant is checked on others too; the tables say which starts they used). `--score
+//! max,egocentric` adds ACP-MPC with ECP-MPC's egocentric score, labelled `acp-mpc
+//! (egocentric)` (the other planners have one radius per horizon: they run with `max` only).
 
 use crate::results::Results;
 use anyhow::{Context, Result, anyhow, bail};
@@ -23,7 +25,8 @@ use cpnav_crowd::protocol::{
 };
 use cpnav_crowd::summary::{RunSummary, TableRow, table};
 use cpnav_crowd::{
-    Crowd, CrowdPlanner, CrowdReport, CrowdSettings, RobotModel, SceneSpec, gate_method, run_crowd,
+    Crowd, CrowdPlanner, CrowdReport, CrowdScore, CrowdSettings, RobotModel, SceneSpec,
+    gate_method, run_crowd,
 };
 use cpnav_predict::{ExternalPredictions, PredictionSource, Predictor, Scene};
 use cpnav_viz::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
@@ -80,6 +83,9 @@ pub struct Args {
     /// Planners (default: all four): `acp-rrt`, `rrt`, `cp-sipp`, `acp-mpc`.
     #[arg(long, value_delimiter = ',', value_parser = planner_of)]
     planner: Vec<CrowdPlanner>,
+    /// Nonconformity scores (default `max`): `max`, `egocentric` (ECP-MPC's, ACP-MPC only).
+    #[arg(long, value_delimiter = ',', value_parser = score_of)]
+    score: Vec<CrowdScore>,
     /// Start sample indices for every scene instead of the protocol's (100, 200, 300; UNIV:
     /// 100): held-out starts, to see how much a result owes to the protocol's few runs. The
     /// tables then say so.
@@ -119,19 +125,37 @@ fn planner_of(s: &str) -> Result<CrowdPlanner, String> {
         .ok_or_else(|| format!("unknown planner `{s}` (acp-rrt, rrt, cp-sipp, acp-mpc)"))
 }
 
+fn score_of(s: &str) -> Result<CrowdScore, String> {
+    CrowdScore::ALL
+        .into_iter()
+        .find(|c| c.name() == s)
+        .ok_or_else(|| format!("unknown score `{s}` (max, egocentric)"))
+}
+
+/// The planner's label in the tables and file names: `acp-mpc (egocentric)` with the
+/// egocentric score.
+fn planner_label(planner: CrowdPlanner, score: CrowdScore) -> String {
+    match score {
+        CrowdScore::Max => planner.name().to_string(),
+        CrowdScore::Egocentric => format!("{} ({})", planner.name(), score.name()),
+    }
+}
+
 /// The first value that repeats an earlier one.
 fn repeated<T: Ord + Clone>(values: impl IntoIterator<Item = T>) -> Option<T> {
     let mut seen = std::collections::BTreeSet::new();
     values.into_iter().find(|v| !seen.insert(v.clone()))
 }
 
-/// Every run of the benchmark: predictor x scene x planner x start x seed (the Trajectron++
-/// predictions on ETH only; `args.starts`, when given, replaces every scene's starts).
+/// Every run of the benchmark: predictor x scene x planner x score x start x seed (the
+/// Trajectron++ predictions on ETH only, the egocentric score with ACP-MPC only;
+/// `args.starts`, when given, replaces every scene's starts).
 fn jobs(
     args: &Args,
     scenes: &[Scene],
     predictors: &[PredictorArg],
     planners: &[CrowdPlanner],
+    scores: &[CrowdScore],
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
     for &p in predictors {
@@ -145,15 +169,21 @@ fn jobs(
                 &args.starts[..]
             };
             for &planner in planners {
-                for &start in starts {
-                    for seed in args.seed..args.seed.saturating_add(args.seeds) {
-                        jobs.push(Job {
-                            predictor: p,
-                            scene,
-                            planner,
-                            start,
-                            seed,
-                        });
+                for &score in scores {
+                    if score == CrowdScore::Egocentric && planner != CrowdPlanner::AcpMpc {
+                        continue;
+                    }
+                    for &start in starts {
+                        for seed in args.seed..args.seed.saturating_add(args.seeds) {
+                            jobs.push(Job {
+                                predictor: p,
+                                scene,
+                                planner,
+                                score,
+                                start,
+                                seed,
+                            });
+                        }
                     }
                 }
             }
@@ -167,6 +197,7 @@ struct Job {
     predictor: PredictorArg,
     scene: Scene,
     planner: CrowdPlanner,
+    score: CrowdScore,
     start: usize,
     seed: u64,
 }
@@ -195,9 +226,13 @@ fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
         let label = s.guarantee.map_or("warm-up", |g| g.label());
         frames.push(CrowdFrame {
             caption: format!(
-                "{} {} {} start {}: t = {} ({label}){}",
+                "{} {}{} {} start {}: t = {} ({label}){}",
                 report.scene.to_uppercase(),
                 report.planner,
+                match report.score {
+                    CrowdScore::Max => "",
+                    CrowdScore::Egocentric => " (egocentric)",
+                },
                 report.predictor,
                 report.start_index,
                 s.t,
@@ -326,7 +361,27 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(d) = repeated(planners.iter().map(|p| p.name())) {
         bail!("--planner: {d} is given twice");
     }
-    let jobs = jobs(&args, &scenes, &predictors, &planners);
+    let scores: Vec<CrowdScore> = if args.score.is_empty() {
+        vec![CrowdScore::Max]
+    } else {
+        args.score.clone()
+    };
+    if let Some(d) = repeated(scores.iter().map(|c| c.name())) {
+        bail!("--score: {d} is given twice");
+    }
+    if scores.contains(&CrowdScore::Egocentric) {
+        if !planners.contains(&CrowdPlanner::AcpMpc) {
+            bail!(
+                "--score egocentric: needs acp-mpc among the planners (the only one with a radius per position)"
+            );
+        }
+        if args.gate {
+            bail!(
+                "--score egocentric: needs ACP, not --gate (its lambda scales the egocentric quantile)"
+            );
+        }
+    }
+    let jobs = jobs(&args, &scenes, &predictors, &planners, &scores);
     if jobs.is_empty() {
         bail!("nothing to run (the Trajectron++ predictions exist for ETH only)");
     }
@@ -342,6 +397,7 @@ pub fn run(args: Args) -> Result<()> {
     let settings_of = |j: &Job| {
         let mut s = CrowdSettings::new(j.planner, miscoverage, j.predictor.name());
         s.robot = robot;
+        s.score = j.score;
         s.seed = j.seed;
         if args.gate {
             s.method = gate_method(cpnav_crowd::DEFAULT_ACP_STEP, j.seed);
@@ -393,14 +449,18 @@ pub fn run(args: Args) -> Result<()> {
                     ),
                 };
                 let t0 = Instant::now();
+                let label = planner_label(j.planner, j.score);
                 let report = run_crowd(crowd, j.start, source, &settings_of(j))
-                    .map_err(|e| anyhow!("{} {} {}: {e}", j.scene, j.planner.name(), j.start))?;
+                    .map_err(|e| anyhow!("{} {label} {}: {e}", j.scene, j.start))?;
                 let wall = t0.elapsed().as_secs_f64();
                 let mut name = format!(
                     "{}-{}-{}-{}",
                     j.predictor.name(),
                     j.scene.name(),
-                    j.planner.name(),
+                    match j.score {
+                        CrowdScore::Max => j.planner.name().to_string(),
+                        CrowdScore::Egocentric => format!("{}-{}", j.planner.name(), j.score.name()),
+                    },
                     j.start
                 );
                 let first_seed = j.seed == args.seed;
@@ -419,7 +479,9 @@ pub fn run(args: Args) -> Result<()> {
                 ));
                 bar.set_message(name);
                 bar.inc(1);
-                Ok(RunSummary::of(&report, j.predictor.name(), wall))
+                let mut summary = RunSummary::of(&report, j.predictor.name(), wall);
+                summary.planner = label;
+                Ok(summary)
             })
             .collect()
     });
@@ -477,6 +539,8 @@ pub fn run(args: Args) -> Result<()> {
         "seeds": args.seeds,
         "starts": if args.starts.is_empty() { json!("protocol") } else { json!(args.starts) },
         "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "scores": scores.iter().map(|c| c.name()).collect::<Vec<_>>(),
+        "score_window": cpnav_crowd::DEFAULT_EGOCENTRIC_WINDOW,
     });
     let units = json!({
         "collision_ratio": "steps in collision / steps",
@@ -525,6 +589,7 @@ mod tests {
             &scenes,
             &[PredictorArg::Cv],
             &[CrowdPlanner::AcpMpc],
+            &[CrowdScore::Max],
         );
         let starts: Vec<(Scene, usize)> = protocol.iter().map(|j| (j.scene, j.start)).collect();
         assert_eq!(
@@ -541,6 +606,7 @@ mod tests {
             &scenes,
             &[PredictorArg::Cv, PredictorArg::Trajectron],
             &[CrowdPlanner::AcpMpc, CrowdPlanner::Rrt],
+            &[CrowdScore::Max],
         );
         // cv: 2 scenes x 2 planners x 2 starts x 2 seeds; trajectron: ETH only
         assert_eq!(held.len(), 16 + 8);
@@ -563,5 +629,35 @@ mod tests {
             panic!("an unknown planner parses");
         };
         assert!(e.to_string().contains("unknown planner `astar`"), "{e}");
+    }
+
+    #[test]
+    fn the_egocentric_score_runs_acp_mpc_only_labelled() {
+        let a = args(&["--score", "max,egocentric"]);
+        assert_eq!(a.score, vec![CrowdScore::Max, CrowdScore::Egocentric]);
+        let j = jobs(
+            &a,
+            &[Scene::Hotel],
+            &[PredictorArg::Cv],
+            &[CrowdPlanner::AcpMpc, CrowdPlanner::Rrt],
+            &a.score,
+        );
+        // hotel's 3 starts: acp-mpc with both scores, rrt with max only
+        assert_eq!(j.len(), 9);
+        let ego: Vec<&Job> = j
+            .iter()
+            .filter(|j| j.score == CrowdScore::Egocentric)
+            .collect();
+        assert_eq!(ego.len(), 3);
+        assert!(ego.iter().all(|j| j.planner == CrowdPlanner::AcpMpc));
+        assert_eq!(
+            planner_label(CrowdPlanner::AcpMpc, CrowdScore::Egocentric),
+            "acp-mpc (egocentric)"
+        );
+        assert_eq!(planner_label(CrowdPlanner::Rrt, CrowdScore::Max), "rrt");
+        let Err(e) = Cli::try_parse_from(["crowd", "--score", "ego"]) else {
+            panic!("an unknown score parses");
+        };
+        assert!(e.to_string().contains("unknown score `ego`"), "{e}");
     }
 }

@@ -28,7 +28,9 @@
 //!    ```
 //!    with delayed feedback; by default the paper's calibration-free ACP ([`default_method`]);
 //!    the gated pipeline (split until the exchangeability gate rejects, then ACP) is
-//!    [`gate_method`].
+//!    [`gate_method`]. With [`CrowdScore::Egocentric`], ECP-MPC's score instead
+//!    ([`EgocentricConformal`]): how much closer the pedestrians came to a position than
+//!    predicted, so every position ACP-MPC considers has its own radius.
 //! 3. **Plan** ([`CrowdPlanner`]): ACP-RRT checks every motion against the forecasts inflated
 //!    by `1/sqrt 2 + r_t(h)`; the baseline RRT plans on the raw forecasts and checks the margin
 //!    afterwards; CP-SIPP searches the rasterised scene ([`SceneGrid`], [`plan_sipp_step`]) at

@@ -44,7 +44,8 @@ pub struct CrowdStep {
     pub guarantee: Option<Guarantee>,
     /// Whether the plan kept the full conformal margin (`None` in the warm-up).
     pub feasible: Option<bool>,
-    /// Radii issued at `t`, `[h - 1]` (empty in the warm-up); `null` is infinite.
+    /// Radii issued at `t`, `[h - 1]` (empty in the warm-up); `null` is infinite. With the
+    /// egocentric score, the radii issued at the plan's positions.
     pub radii: Vec<f64>,
     /// Radii planned with (issued times the fallback scale; 0 for the baseline and escape).
     pub used: Vec<f64>,

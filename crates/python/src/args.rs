@@ -85,6 +85,7 @@ unsigned_arguments! {
     warmup: value usize;
     window: value usize;
     window_base: value usize;
+    score_window: optional usize;
     horizon: value usize;
     horizons: value usize;
     observe: value usize;

@@ -7,7 +7,8 @@ use crate::errors;
 use crate::predict::{predictor_name, scene as scene_of};
 use cpnav_conformal::Miscoverage;
 use cpnav_crowd::{
-    Crowd, CrowdError, CrowdPlanner, CrowdSettings, Forecaster, RobotModel, SceneSpec, run_crowd,
+    Crowd, CrowdError, CrowdPlanner, CrowdScore, CrowdSettings, Forecaster, RobotModel, SceneSpec,
+    run_crowd,
 };
 use cpnav_predict::{ExternalPredictions, Tracks};
 use pyo3::prelude::*;
@@ -44,6 +45,10 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///     holonomic: the labelled holonomic variant instead of the unicycle.
 ///     max_steps: a step cap below the scene's.
 ///     log: keep the per-step log (``False`` is ``--no-log``).
+///     score: ``"max"`` (the largest error over the pedestrians, one radius per horizon) or
+///         ``"egocentric"`` (ECP-MPC's score, one radius per position; ``"acp-mpc"`` only).
+///     score_window: the egocentric score's window of predictions (``--score-window``;
+///         default 50).
 ///
 /// Returns:
 ///     The dict of ``cpnav crowd --json``: ``reached``, ``exit_time``, ``collision_ratio``,
@@ -61,7 +66,7 @@ fn crowd_error(e: CrowdError) -> PyErr {
 #[pyo3(signature = (
     scene, planner = "acp-rrt", *, predictor = Some("cv"), predictions = None,
     start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
-    log = true
+    log = true, score = "max", score_window = None
 ))]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
@@ -76,11 +81,18 @@ pub fn crowd<'py>(
     holonomic: bool,
     #[pyo3(from_py_with = crate::args::max_steps)] max_steps: Option<usize>,
     log: bool,
+    score: &str,
+    #[pyo3(from_py_with = crate::args::score_window)] score_window: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scene = scene_of(scene)?;
     let Some(kind) = CrowdPlanner::ALL.into_iter().find(|p| p.name() == planner) else {
         return Err(errors::input(format!(
             "planner {planner:?}: expected acp-rrt, rrt, cp-sipp or acp-mpc"
+        )));
+    };
+    let Some(score) = CrowdScore::ALL.into_iter().find(|c| c.name() == score) else {
+        return Err(errors::input(format!(
+            "score {score:?}: expected max or egocentric"
         )));
     };
     let a = Miscoverage::new(miscoverage).map_err(errors::conformal)?;
@@ -115,6 +127,16 @@ pub fn crowd<'py>(
     let mut settings = CrowdSettings::new(kind, a, &label);
     settings.seed = seed;
     settings.max_steps = max_steps;
+    settings.score = score;
+    match (score, score_window) {
+        (CrowdScore::Max, Some(w)) => {
+            return Err(errors::input(format!(
+                "score_window {w}: needs score=\"egocentric\""
+            )));
+        }
+        (_, Some(w)) => settings.score_window = w,
+        (_, None) => {}
+    }
     if holonomic {
         settings.robot = RobotModel::Holonomic;
     }

@@ -65,3 +65,30 @@ def test_errors(tmp_path):
         cpnav.crowd("eth", predictor="lstm:nowhere.safetensors")
     with pytest.raises(cpnav.InputError, match="needed"):
         cpnav.crowd("eth", predictor=None)
+
+
+def test_the_egocentric_score_is_the_cli_json(cli):
+    args = ["--planner", "acp-mpc", "--predictor", "cv", "--start-index", 200]
+    extra = ["--score", "egocentric", "--score-window", 30, "--max-steps", 40]
+    want = cli.json("crowd", "--scene", "hotel", *args, *extra)
+    got = cpnav.crowd(
+        "hotel", "acp-mpc", predictor="cv", start_index=200, max_steps=40,
+        score="egocentric", score_window=30,
+    )
+    assert got == want
+    assert got["score"] == "egocentric" and got["score_window"] == 30
+    plain = cpnav.crowd("hotel", "acp-mpc", predictor="cv", start_index=200, max_steps=40)
+    assert plain["score"] == "max" and "score_window" not in plain
+
+
+def test_egocentric_errors():
+    with pytest.raises(cpnav.InputError, match="acp-mpc"):
+        cpnav.crowd("eth", "acp-rrt", score="egocentric")
+    with pytest.raises(cpnav.InputError, match="score"):
+        cpnav.crowd("eth", "acp-mpc", score="ego")
+    with pytest.raises(cpnav.InputError, match="score_window"):
+        cpnav.crowd("eth", "acp-mpc", score_window=20)
+    with pytest.raises(cpnav.InputError, match="score-window"):
+        cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=0)
+    with pytest.raises(cpnav.InputError, match="score_window -1"):
+        cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=-1)
