@@ -1,10 +1,11 @@
 //! Benchmarks of a crowd run's hot paths on real data: 30 steps (the 15-step warm-up and 15
 //! planning steps) of ETH from sample 200 with constant velocity, per planner. A whole
 //! benchmark run (`cargo xtask crowd`) is about 13 runs of up to 100 steps per planner and
-//! predictor, so these numbers times ~40 give its planning cost without the GIFs.
+//! predictor, so these numbers times ~40 give its planning cost without the GIFs. The last
+//! case is ACP-MPC with ECP-MPC's egocentric score (a radius per position).
 
 use cpnav_conformal::Miscoverage;
-use cpnav_crowd::{Crowd, CrowdPlanner, CrowdSettings, SceneSpec, run_crowd};
+use cpnav_crowd::{Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, run_crowd};
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -14,26 +15,31 @@ fn runs(c: &mut Criterion) {
     let a = Miscoverage::new(0.1).expect("a");
     let mut group = c.benchmark_group("eth-200-30-steps");
     group.sample_size(10);
-    for planner in CrowdPlanner::ALL {
+    let cases = CrowdPlanner::ALL
+        .into_iter()
+        .map(|p| (p, CrowdScore::Max))
+        .chain([(CrowdPlanner::AcpMpc, CrowdScore::Egocentric)]);
+    for (planner, score) in cases {
         let mut settings = CrowdSettings::new(planner, a, "cv");
         settings.max_steps = Some(30);
-        group.bench_with_input(
-            BenchmarkId::from_parameter(planner.name()),
-            &settings,
-            |b, s| {
-                b.iter(|| {
-                    let source = PredictionSource::Model {
-                        predictor: &ConstantVelocity,
-                        observe: 8,
-                    };
-                    black_box(
-                        run_crowd(&crowd, 200, source, s)
-                            .expect("run")
-                            .collision_steps,
-                    )
-                });
-            },
-        );
+        settings.score = score;
+        let name = match score {
+            CrowdScore::Max => planner.name().to_string(),
+            CrowdScore::Egocentric => format!("{}-{}", planner.name(), score.name()),
+        };
+        group.bench_with_input(BenchmarkId::from_parameter(name), &settings, |b, s| {
+            b.iter(|| {
+                let source = PredictionSource::Model {
+                    predictor: &ConstantVelocity,
+                    observe: 8,
+                };
+                black_box(
+                    run_crowd(&crowd, 200, source, s)
+                        .expect("run")
+                        .collision_steps,
+                )
+            });
+        });
     }
     group.finish();
 }
