@@ -248,8 +248,30 @@ impl EgocentricConformal {
 
     /// Remembers the forecasts made at `now`, with what the step chose (`None` in the warm-up,
     /// whose outcomes only fill the windows).
-    pub fn remember(&mut self, now: i64, forecasts: Vec<Forecast>, chosen: Option<Chosen>) {
+    ///
+    /// # Errors
+    /// A [`Chosen`] without a position, an issued and a used radius for every horizon.
+    pub fn remember(
+        &mut self,
+        now: i64,
+        forecasts: Vec<Forecast>,
+        chosen: Option<Chosen>,
+    ) -> Result<()> {
         if let Some(c) = &chosen {
+            let short = [c.positions.len(), c.issued.len(), c.used.len()]
+                .into_iter()
+                .min()
+                .unwrap_or(0);
+            if short < self.horizon {
+                return Err(CrowdError::bad(
+                    "chosen",
+                    short,
+                    format!(
+                        "needs a position, an issued and a used radius for each of the {} horizons",
+                        self.horizon
+                    ),
+                ));
+            }
             for (k, &r) in c.issued.iter().enumerate().take(self.horizon) {
                 if r.is_finite() {
                     self.radius_sum[k] += r;
@@ -264,6 +286,7 @@ impl EgocentricConformal {
             forecasts,
             chosen,
         });
+        Ok(())
     }
 
     /// The miscoverage tallies so far, of the regions at the chosen positions.
@@ -326,10 +349,12 @@ mod tests {
         // a pedestrian predicted at (10, 0), truly at (10 - e, 0) a step later: at the origin
         // the score is e, at (20, 0) it is 0 (it came no closer there)
         c.observe(0, &[(1, [10.0, 0.0])]).expect("observe");
-        c.remember(0, vec![forecast(1, vec![[10.0, 0.0]])], None);
+        c.remember(0, vec![forecast(1, vec![[10.0, 0.0]])], None)
+            .expect("remember");
         for (t, e) in [(1, 2.0), (2, 3.0), (3, 4.0), (4, 5.0)] {
             c.observe(t, &[(1, [10.0 - e, 0.0])]).expect("observe");
-            c.remember(t, vec![forecast(1, vec![[10.0, 0.0]])], None);
+            c.remember(t, vec![forecast(1, vec![[10.0, 0.0]])], None)
+                .expect("remember");
         }
         // the window keeps the latest three outcomes of h = 1 (scores 3, 4, 5 at the origin);
         // rank ceil(4 * 0.5) = 2 of 3: 4, times lambda = 1
@@ -353,7 +378,8 @@ mod tests {
                 issued: vec![0.5, 0.5],
                 used: vec![0.25, 0.5],
             }),
-        );
+        )
+        .expect("remember");
         // t = 1: h = 1 truth at (3.6, 0): 0.4 closer, within 0.5 issued, beyond 0.25 used
         let s = c.observe(1, &[(1, [3.6, 0.0])]).expect("observe");
         assert_eq!(s.len(), 1);
@@ -371,6 +397,19 @@ mod tests {
         assert_eq!(r.mean_radius, vec![Some(0.5), Some(0.5)]);
         // the pedestrian left: nothing more is scored
         assert!(c.observe(3, &[]).expect("observe").is_empty());
+    }
+
+    #[test]
+    fn a_choice_without_every_horizon_is_refused() {
+        let a = Miscoverage::new(0.1).expect("a");
+        let mut c = EgocentricConformal::new(acp_settings(0.3), a, 2, 50).expect("state");
+        let short = Chosen {
+            positions: vec![[0.0, 0.0]],
+            issued: vec![0.5, 0.5],
+            used: vec![0.5, 0.5],
+        };
+        let e = c.remember(0, Vec::new(), Some(short)).expect_err("short");
+        assert!(e.to_string().contains("2 horizons"), "{e}");
     }
 
     #[test]

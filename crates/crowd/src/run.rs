@@ -344,7 +344,7 @@ pub fn run_crowd(
                     issued: issued.clone(),
                     used: p.used.clone(),
                 }),
-            ),
+            )?,
         }
         // execute one step
         let start = pose;
