@@ -319,9 +319,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let m = &report.miscoverage;
     outln!(
-        "{} {} from sample {}: reached = {}, exit time = {} steps, collision ratio = {:.3} (along the motion {:.3}), infeasible ratio = {:.3}",
+        "{} {}{} from sample {}: reached = {}, exit time = {} steps, collision ratio = {:.3} (along the motion {:.3}), infeasible ratio = {:.3}",
         report.scene,
         report.planner,
+        // the egocentric score reports its window; the max score has none
+        report.score_window.map_or(String::new(), |w| format!(
+            " (egocentric score, window {w})"
+        )),
         report.start_index,
         report.reached,
         report.exit_time,
