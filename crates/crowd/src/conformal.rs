@@ -169,6 +169,26 @@ pub struct MiscoverageReport {
     pub mean_radius: Vec<Option<f64>>,
 }
 
+impl MiscoverageReport {
+    /// The report of these tallies: `realized` is the used regions'.
+    pub(crate) fn of(
+        target: Miscoverage,
+        issued: RegionTally,
+        used: RegionTally,
+        infinite: Vec<usize>,
+        mean_radius: Vec<Option<f64>>,
+    ) -> Self {
+        MiscoverageReport {
+            target: target.value(),
+            realized: used.realized,
+            issued,
+            used,
+            infinite,
+            mean_radius,
+        }
+    }
+}
+
 /// The conformal state of one run (see the module docs).
 #[derive(Debug)]
 pub struct CrowdConformal {
@@ -317,14 +337,13 @@ impl CrowdConformal {
             t.iter().map(|x| x.misses).collect(),
         );
         let used = RegionTally::of(self.used_scored.clone(), self.used_misses.clone());
-        MiscoverageReport {
-            target: self.target.value(),
-            realized: used.realized,
+        MiscoverageReport::of(
+            self.target,
             issued,
             used,
-            infinite: t.iter().map(|x| x.infinite).collect(),
-            mean_radius: t.iter().map(|x| x.mean_radius()).collect(),
-        }
+            t.iter().map(|x| x.infinite).collect(),
+            t.iter().map(|x| x.mean_radius()).collect(),
+        )
     }
 }
 

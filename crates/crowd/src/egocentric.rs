@@ -293,19 +293,19 @@ impl EgocentricConformal {
     pub fn report(&self) -> MiscoverageReport {
         let issued = RegionTally::of(self.issued_scored.clone(), self.issued_misses.clone());
         let used = RegionTally::of(self.used_scored.clone(), self.used_misses.clone());
-        MiscoverageReport {
-            target: self.target.value(),
-            realized: used.realized,
+        let mean_radius = self
+            .radius_sum
+            .iter()
+            .zip(&self.radius_count)
+            .map(|(s, &n)| (n > 0).then(|| s / n as f64))
+            .collect();
+        MiscoverageReport::of(
+            self.target,
             issued,
             used,
-            infinite: self.infinite.clone(),
-            mean_radius: self
-                .radius_sum
-                .iter()
-                .zip(&self.radius_count)
-                .map(|(s, &n)| (n > 0).then(|| s / n as f64))
-                .collect(),
-        }
+            self.infinite.clone(),
+            mean_radius,
+        )
     }
 }
 
