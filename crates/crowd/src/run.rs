@@ -12,6 +12,10 @@
 //!     step k = t + 1: collisions against the true pedestrians at f_{t+1}; stop within 0.6 m
 //! then score the issued regions whose truth comes after the end, from the tracks
 //! ```
+//!
+//! With [`CrowdScore::Egocentric`] the regions are [`EgocentricConformal`]'s: ACP-MPC asks
+//! for `r_t(h; x)` at the positions it considers, and the scores fed back are those at the
+//! chosen plan's positions.
 
 use crate::conformal::{CrowdConformal, MiscoverageReport, Scored};
 use crate::crowd::{Crowd, ForecastCounts};
