@@ -116,6 +116,10 @@ const PUBLISHED: &str =
 |---|---|---|---|---|
 | ACI-MPC (0.2) | 0.09-0.28 | 79-91 | 0.36-0.50 | 0.207-0.216 |
 | ECP-MPC (0.1) | 0.04-0.10 | 42-65 | 0.08-0.24 | 0.095-0.120 |
+
+Their evaluation counts collisions after the warm-up only: compare them with the `after
+warm-up` column. Their miscoverage is the mean over every candidate path, not the executed
+plan's regions (docs/crowd.md, \"How the published figures count\").
 ";
 
 fn planner_of(s: &str) -> Result<CrowdPlanner, String> {

@@ -98,6 +98,9 @@ pub struct CrowdReport {
     pub exit_time: usize,
     /// Steps in collision / steps.
     pub collision_ratio: f64,
+    /// Steps in collision after the warm-up / steps after the warm-up (0 with none): how
+    /// ECP-MPC's published evaluation counts collisions, up to one step (`docs/crowd.md`).
+    pub collision_ratio_after_warmup: f64,
     /// Infeasible planning steps / planning steps (0 with none).
     pub infeasible_ratio: f64,
     /// Target and realised miscoverage of the conformal regions.

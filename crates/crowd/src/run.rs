@@ -459,6 +459,10 @@ pub fn run_crowd(
         .count();
     let collisions = log.iter().filter(|s| s.collision).count();
     let motion = log.iter().filter(|s| s.motion_collision).count();
+    let warmup_collisions = log
+        .iter()
+        .filter(|s| s.collision && s.guarantee.is_none())
+        .count();
     let ratio = |x: usize, n: usize| if n == 0 { 0.0 } else { x as f64 / n as f64 };
     let sipp = matches!(
         settings.planner,
@@ -476,6 +480,10 @@ pub fn run_crowd(
         reached,
         exit_time: steps,
         collision_ratio: ratio(collisions, steps),
+        collision_ratio_after_warmup: ratio(
+            collisions - warmup_collisions,
+            steps.saturating_sub(WARMUP_STEPS.min(steps)),
+        ),
         infeasible_ratio: ratio(infeasible, planning.len()),
         miscoverage: conformal.report(),
         degraded_steps: planning
@@ -493,10 +501,7 @@ pub fn run_crowd(
         planning_steps: planning.len(),
         infeasible_steps: infeasible,
         collision_steps: collisions,
-        warmup_collision_steps: log
-            .iter()
-            .filter(|s| s.collision && s.guarantee.is_none())
-            .count(),
+        warmup_collision_steps: warmup_collisions,
         cornered_collision_steps: log.iter().filter(|s| s.cornered).count(),
         motion_collision_steps: motion,
         motion_collision_ratio: ratio(motion, steps),

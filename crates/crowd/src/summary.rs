@@ -46,7 +46,6 @@ pub struct RunSummary {
 impl RunSummary {
     /// The summary of a report under a predictor label.
     pub fn of(report: &CrowdReport, predictor: &str, wall_seconds: f64) -> Self {
-        let after = report.steps.saturating_sub(report.warmup_steps);
         let after_collisions = report.collision_steps - report.warmup_collision_steps;
         RunSummary {
             predictor: predictor.to_string(),
@@ -57,11 +56,7 @@ impl RunSummary {
             reached: report.reached,
             exit_time: report.exit_time,
             collision_ratio: report.collision_ratio,
-            collision_ratio_after_warmup: if after == 0 {
-                0.0
-            } else {
-                after_collisions as f64 / after as f64
-            },
+            collision_ratio_after_warmup: report.collision_ratio_after_warmup,
             motion_collision_ratio: report.motion_collision_ratio,
             infeasible_ratio: report.infeasible_ratio,
             miscoverage: report.miscoverage.realized,

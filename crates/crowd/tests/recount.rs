@@ -61,6 +61,25 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
             }
         }
         assert_eq!(report.collision_steps, collisions, "{planner:?}");
+        // as ECP-MPC's evaluation counts them: the steps after the warm-up only
+        let after: usize = report
+            .log
+            .iter()
+            .skip(15)
+            .filter(|s| {
+                raw.get(&s.frame).is_some_and(|peds| {
+                    peds.iter().any(|p| {
+                        (s.pose.x - p[0]).hypot(s.pose.y - p[1])
+                            < 0.4 + std::f64::consts::FRAC_1_SQRT_2
+                    })
+                })
+            })
+            .count();
+        let expected = after as f64 / (report.steps - 15) as f64;
+        assert!(
+            (report.collision_ratio_after_warmup - expected).abs() < 1e-12,
+            "{planner:?}"
+        );
         // the unicycle's path is its arcs: |v| dt per step
         let arcs: f64 = report
             .log
