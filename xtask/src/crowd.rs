@@ -123,25 +123,20 @@ plan's regions (docs/crowd.md, \"How the published figures count\").
 ";
 
 fn planner_of(s: &str) -> Result<CrowdPlanner, String> {
-    CrowdPlanner::ALL
-        .into_iter()
-        .find(|p| p.name() == s)
+    CrowdPlanner::from_name(s)
         .ok_or_else(|| format!("unknown planner `{s}` (acp-rrt, rrt, cp-sipp, acp-mpc)"))
 }
 
 fn score_of(s: &str) -> Result<CrowdScore, String> {
-    CrowdScore::ALL
-        .into_iter()
-        .find(|c| c.name() == s)
-        .ok_or_else(|| format!("unknown score `{s}` (max, egocentric)"))
+    CrowdScore::from_name(s).ok_or_else(|| format!("unknown score `{s}` (max, egocentric)"))
 }
 
 /// The planner's label in the tables and file names: `acp-mpc (egocentric)` with the
 /// egocentric score.
-fn planner_label(planner: CrowdPlanner, score: CrowdScore) -> String {
+fn planner_label(planner: &str, score: CrowdScore) -> String {
     match score {
-        CrowdScore::Max => planner.name().to_string(),
-        CrowdScore::Egocentric => format!("{} ({})", planner.name(), score.name()),
+        CrowdScore::Max => planner.to_string(),
+        CrowdScore::Egocentric => format!("{planner} ({})", score.name()),
     }
 }
 
@@ -230,13 +225,9 @@ fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
         let label = s.guarantee.map_or("warm-up", |g| g.label());
         frames.push(CrowdFrame {
             caption: format!(
-                "{} {}{} {} start {}: t = {} ({label}){}",
+                "{} {} {} start {}: t = {} ({label}){}",
                 report.scene.to_uppercase(),
-                report.planner,
-                match report.score {
-                    CrowdScore::Max => "",
-                    CrowdScore::Egocentric => " (egocentric)",
-                },
+                planner_label(report.planner, report.score),
                 report.predictor,
                 report.start_index,
                 s.t,
@@ -453,7 +444,7 @@ pub fn run(args: Args) -> Result<()> {
                     ),
                 };
                 let t0 = Instant::now();
-                let label = planner_label(j.planner, j.score);
+                let label = planner_label(j.planner.name(), j.score);
                 let report = run_crowd(crowd, j.start, source, &settings_of(j))
                     .map_err(|e| anyhow!("{} {label} {}: {e}", j.scene, j.start))?;
                 let wall = t0.elapsed().as_secs_f64();
@@ -461,10 +452,7 @@ pub fn run(args: Args) -> Result<()> {
                     "{}-{}-{}-{}",
                     j.predictor.name(),
                     j.scene.name(),
-                    match j.score {
-                        CrowdScore::Max => j.planner.name().to_string(),
-                        CrowdScore::Egocentric => format!("{}-{}", j.planner.name(), j.score.name()),
-                    },
+                    j.score.tag(j.planner),
                     j.start
                 );
                 let first_seed = j.seed == args.seed;
@@ -655,10 +643,13 @@ mod tests {
         assert_eq!(ego.len(), 3);
         assert!(ego.iter().all(|j| j.planner == CrowdPlanner::AcpMpc));
         assert_eq!(
-            planner_label(CrowdPlanner::AcpMpc, CrowdScore::Egocentric),
+            planner_label(CrowdPlanner::AcpMpc.name(), CrowdScore::Egocentric),
             "acp-mpc (egocentric)"
         );
-        assert_eq!(planner_label(CrowdPlanner::Rrt, CrowdScore::Max), "rrt");
+        assert_eq!(
+            planner_label(CrowdPlanner::Rrt.name(), CrowdScore::Max),
+            "rrt"
+        );
         let Err(e) = Cli::try_parse_from(["crowd", "--score", "ego"]) else {
             panic!("an unknown score parses");
         };

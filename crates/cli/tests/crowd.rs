@@ -68,8 +68,8 @@ fn the_json_has_the_contract_keys_in_range_for_every_planner() {
     }
 }
 
-#[test]
-fn the_oracle_predicts_the_truth_no_issued_region_misses() {
+/// `cpnav crowd --scene hotel --planner acp-mpc --start-index 200 --json ARGS`, parsed.
+fn hotel_acp_mpc_from_200(args: &[&str]) -> serde_json::Value {
     let out = cpnav()
         .args([
             "crowd",
@@ -77,16 +77,19 @@ fn the_oracle_predicts_the_truth_no_issued_region_misses() {
             "hotel",
             "--planner",
             "acp-mpc",
-            "--predictor",
-            "oracle",
             "--start-index",
             "200",
             "--json",
-            "--no-log",
         ])
+        .args(args)
         .assert()
         .success();
-    let j: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    serde_json::from_slice(&out.get_output().stdout).unwrap()
+}
+
+#[test]
+fn the_oracle_predicts_the_truth_no_issued_region_misses() {
+    let j = hotel_acp_mpc_from_200(&["--predictor", "oracle", "--no-log"]);
     assert_eq!(j["predictor"], "oracle");
     assert!(j["forecasts"]["external"].as_u64().unwrap() > 0);
     assert_eq!(j["forecasts"]["constant_velocity"], 0);
@@ -103,25 +106,11 @@ fn the_oracle_predicts_the_truth_no_issued_region_misses() {
 #[test]
 fn the_egocentric_score_is_reported_with_its_window_and_tallied_per_horizon() {
     let run = |extra: &[&str]| -> serde_json::Value {
-        let out = cpnav()
-            .args([
-                "crowd",
-                "--scene",
-                "hotel",
-                "--planner",
-                "acp-mpc",
-                "--predictor",
-                "cv",
-                "--start-index",
-                "200",
-                "--max-steps",
-                "40",
-                "--json",
-            ])
-            .args(extra)
-            .assert()
-            .success();
-        serde_json::from_slice(&out.get_output().stdout).unwrap()
+        let args: Vec<&str> = ["--predictor", "cv", "--max-steps", "40"]
+            .into_iter()
+            .chain(extra.iter().copied())
+            .collect();
+        hotel_acp_mpc_from_200(&args)
     };
     let max = run(&[]);
     assert_eq!(max["score"], "max");

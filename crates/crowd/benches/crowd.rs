@@ -23,23 +23,23 @@ fn runs(c: &mut Criterion) {
         let mut settings = CrowdSettings::new(planner, a, "cv");
         settings.max_steps = Some(30);
         settings.score = score;
-        let name = match score {
-            CrowdScore::Max => planner.name().to_string(),
-            CrowdScore::Egocentric => format!("{}-{}", planner.name(), score.name()),
-        };
-        group.bench_with_input(BenchmarkId::from_parameter(name), &settings, |b, s| {
-            b.iter(|| {
-                let source = PredictionSource::Model {
-                    predictor: &ConstantVelocity,
-                    observe: 8,
-                };
-                black_box(
-                    run_crowd(&crowd, 200, source, s)
-                        .expect("run")
-                        .collision_steps,
-                )
-            });
-        });
+        group.bench_with_input(
+            BenchmarkId::from_parameter(score.tag(planner)),
+            &settings,
+            |b, s| {
+                b.iter(|| {
+                    let source = PredictionSource::Model {
+                        predictor: &ConstantVelocity,
+                        observe: 8,
+                    };
+                    black_box(
+                        run_crowd(&crowd, 200, source, s)
+                            .expect("run")
+                            .collision_steps,
+                    )
+                });
+            },
+        );
     }
     group.finish();
 }

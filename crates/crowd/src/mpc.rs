@@ -47,7 +47,7 @@ use crate::crowd::Forecast;
 use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
 use crate::robot::{Command, RobotModel, integrate_unicycle};
 use cpnav_conformal::Point2;
-use cpnav_sampling::{Bounds, Fallback, Guarantee};
+use cpnav_sampling::{Bounds, Fallback, Guarantee, scaled_radius};
 use std::cell::Cell;
 
 /// The cost's aim inside the goal: distances below this count as 0 (m).
@@ -343,20 +343,19 @@ pub fn plan_mpc_step_with(
         }
         cell.get()
     };
-    // a fallback's scale of a radius (0: the raw forecasts, also for an infinite radius)
-    let scaled = |r: f64, scale: f64| if scale == 0.0 { 0.0 } else { r * scale };
-    let issued_along = |k: usize| (0..h).map(|j| issued_at(k, j)).collect::<Vec<f64>>();
-    let out = |k: usize, guarantee, used: Vec<f64>, certified| {
+    // the chosen sequence k, its radii kept at `scale` of the issued ones (0: none kept)
+    let out = |k: usize, guarantee, scale: f64, certified| {
         let s: &Sequence = &seqs[k];
         let mut positions = Vec::with_capacity(h + 1);
         positions.push(pose.position());
         positions.extend(s.poses.iter().map(Pose::position));
+        let issued: Vec<f64> = (0..h).map(|j| issued_at(k, j)).collect();
         MpcPlan {
             command: s.first,
             positions,
             guarantee,
-            used,
-            issued: issued_along(k),
+            used: issued.iter().map(|&r| scaled_radius(r, scale)).collect(),
+            issued,
             certified,
             candidates: seqs.len(),
         }
@@ -367,7 +366,7 @@ pub fn plan_mpc_step_with(
         row(k)
             .iter()
             .enumerate()
-            .take_while(|&(j, &c)| c >= 0.0 && c >= scaled(issued_at(k, j), scale))
+            .take_while(|&(j, &c)| c >= 0.0 && c >= scaled_radius(issued_at(k, j), scale))
             .count()
     };
     let choose = |scale: f64| -> Option<(usize, usize)> {
@@ -401,7 +400,7 @@ pub fn plan_mpc_step_with(
         .position(|s| s.first.linear == 0.0 && s.first.angular == 0.0)
         .unwrap_or(0);
     let stand = |guarantee| {
-        let mut plan = out(still, guarantee, vec![0.0; h], 0);
+        let mut plan = out(still, guarantee, 0.0, 0);
         plan.positions = vec![pose.position(); h + 1];
         plan.issued = (1..=h).map(|j| radius(j, pose.position())).collect();
         plan
@@ -410,7 +409,7 @@ pub fn plan_mpc_step_with(
         return stand(Guarantee::Stuck);
     }
     if let Some((k, c)) = choose(1.0) {
-        return out(k, Guarantee::Full, issued_along(k), c);
+        return out(k, Guarantee::Full, 1.0, c);
     }
     for rung in fallback {
         match *rung {
@@ -418,11 +417,7 @@ pub fn plan_mpc_step_with(
             Fallback::Wait => {}
             Fallback::Shrink { scale } => {
                 if let Some((k, c)) = choose(scale) {
-                    let used = issued_along(k)
-                        .into_iter()
-                        .map(|r| scaled(r, scale))
-                        .collect();
-                    return out(k, Guarantee::Degraded { scale }, used, c);
+                    return out(k, Guarantee::Degraded { scale }, scale, c);
                 }
             }
             Fallback::Escape => {
@@ -447,7 +442,7 @@ pub fn plan_mpc_step_with(
                         pick = (c, k);
                     }
                 }
-                return out(pick.1, Guarantee::Escape, vec![0.0; h], 0);
+                return out(pick.1, Guarantee::Escape, 0.0, 0);
             }
         }
     }

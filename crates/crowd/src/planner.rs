@@ -64,6 +64,11 @@ impl CrowdPlanner {
         }
     }
 
+    /// The planner the command line names `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// All four, in the order of the tables.
     pub const ALL: [CrowdPlanner; 4] = [
         CrowdPlanner::AcpRrt,
@@ -342,9 +347,7 @@ impl StepPlanner {
             command: None,
         })
     }
-}
 
-impl StepPlanner {
     /// Plans one ACP-MPC step with a radius per position (the egocentric score's); returns the
     /// plan and the radii issued at its positions.
     pub(crate) fn plan_per_position(

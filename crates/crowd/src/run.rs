@@ -18,17 +18,20 @@
 //! chosen plan's positions.
 
 use crate::conformal::{CrowdConformal, MiscoverageReport, Scored};
-use crate::crowd::{Crowd, ForecastCounts};
+use crate::crowd::{Crowd, Forecast, ForecastCounts};
 use crate::egocentric::{Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal};
 use crate::error::{CrowdError, Result};
 use crate::mpc::one_step_reach;
 use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
-use crate::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, STEP_SECONDS, WARMUP_STEPS};
+use crate::protocol::{
+    COLLISION_DISTANCE, GOAL_TOLERANCE, HORIZON, Pose, STEP_SECONDS, WARMUP_STEPS,
+};
 use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_feasible};
 use crate::robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle};
 use cpnav_conformal::online::{AcpBase, AcpSettings, GateSettings, Method};
 use cpnav_conformal::{Miscoverage, Point2};
 use cpnav_predict::PredictionSource;
+use rand::rngs::ChaCha8Rng;
 
 /// Samples of the executed motion checked for collisions between two frames.
 pub const MOTION_SAMPLES: usize = 20;
@@ -80,11 +83,31 @@ impl CrowdScore {
     /// Both, in the command line's order.
     pub const ALL: [CrowdScore; 2] = [CrowdScore::Max, CrowdScore::Egocentric];
 
+    /// The score the command line names `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+
     /// `max` or `egocentric`.
     pub fn name(self) -> &'static str {
         match self {
             CrowdScore::Max => "max",
             CrowdScore::Egocentric => "egocentric",
+        }
+    }
+
+    /// `planner`'s name for files and benchmarks: the name itself with the max score,
+    /// `acp-mpc-egocentric` with the egocentric score.
+    ///
+    /// ```
+    /// use cpnav_crowd::{CrowdPlanner, CrowdScore};
+    /// assert_eq!(CrowdScore::Max.tag(CrowdPlanner::Rrt), "rrt");
+    /// assert_eq!(CrowdScore::Egocentric.tag(CrowdPlanner::AcpMpc), "acp-mpc-egocentric");
+    /// ```
+    pub fn tag(self, planner: CrowdPlanner) -> String {
+        match self {
+            CrowdScore::Max => planner.name().to_string(),
+            CrowdScore::Egocentric => format!("{}-{}", planner.name(), self.name()),
         }
     }
 }
@@ -203,10 +226,65 @@ impl Regions {
         }
     }
 
+    /// Issues the radii of step `t` and plans with them: the plan, and the radii issued for it
+    /// (per horizon; the egocentric score's at the plan's positions).
+    fn plan(
+        &mut self,
+        t: i64,
+        planner: &StepPlanner,
+        pose: Pose,
+        forecasts: &[Forecast],
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(CrowdPlan, Vec<f64>)> {
+        match self {
+            Regions::Max(c) => {
+                let issued = c.issue(t)?;
+                let plan = planner.plan(pose, forecasts, &issued, rng)?;
+                Ok((plan, issued))
+            }
+            Regions::Egocentric(e) => {
+                let radius = |h: usize, x: Point2| e.radius(h, x);
+                planner.plan_per_position(pose, forecasts, HORIZON, &radius)
+            }
+        }
+    }
+
+    /// Remembers the forecasts of step `t` with what was planned (`None` in the warm-up).
+    fn remember(
+        &mut self,
+        t: i64,
+        forecasts: Vec<Forecast>,
+        planned: Option<(&CrowdPlan, &[f64])>,
+    ) -> Result<()> {
+        match self {
+            Regions::Max(c) => {
+                c.remember(t, forecasts, planned.map(|(p, _)| p.used.clone()));
+                Ok(())
+            }
+            Regions::Egocentric(e) => e.remember(
+                t,
+                forecasts,
+                planned.map(|(p, issued)| Chosen {
+                    positions: p.positions[1..].to_vec(),
+                    issued: issued.to_vec(),
+                    used: p.used.clone(),
+                }),
+            ),
+        }
+    }
+
     fn report(&self) -> MiscoverageReport {
         match self {
             Regions::Max(c) => c.report(),
             Regions::Egocentric(e) => e.report(),
+        }
+    }
+
+    /// The step at whose observation the gate rejected (method `gate`, max score only).
+    fn gate_switched_at(&self) -> Option<i64> {
+        match self {
+            Regions::Max(c) => c.gate_state().and_then(|g| g.switched_at),
+            Regions::Egocentric(_) => None,
         }
     }
 }
@@ -323,33 +401,14 @@ pub fn run_crowd(
         let forecasts = crowd.forecast(source, frame(t), HORIZON)?;
         counts.add(&forecasts);
         let planning = t as usize >= WARMUP_STEPS;
-        let (plan, issued) = match (&mut conformal, planning) {
-            (_, false) => (None, Vec::new()),
-            (Regions::Max(c), true) => {
-                let issued = c.issue(t)?;
-                let plan = planner.plan(pose, &forecasts, &issued, &mut rng)?;
-                (Some(plan), issued)
-            }
-            (Regions::Egocentric(e), true) => {
-                let radius = |h: usize, x: Point2| e.radius(h, x);
-                let (plan, issued) =
-                    planner.plan_per_position(pose, &forecasts, HORIZON, &radius)?;
-                (Some(plan), issued)
-            }
+        let (plan, issued) = if planning {
+            let (plan, issued) = conformal.plan(t, &planner, pose, &forecasts, &mut rng)?;
+            (Some(plan), issued)
+        } else {
+            (None, Vec::new())
         };
         let recorded = settings.record_predictions.then(|| forecasts.clone());
-        match &mut conformal {
-            Regions::Max(c) => c.remember(t, forecasts, plan.as_ref().map(|p| p.used.clone())),
-            Regions::Egocentric(e) => e.remember(
-                t,
-                forecasts,
-                plan.as_ref().map(|p| Chosen {
-                    positions: p.positions[1..].to_vec(),
-                    issued: issued.clone(),
-                    used: p.used.clone(),
-                }),
-            )?,
-        }
+        conformal.remember(t, forecasts, plan.as_ref().map(|p| (p, &issued[..])))?;
         // execute one step
         let start = pose;
         let (next, command) = match &plan {
@@ -459,6 +518,7 @@ pub fn run_crowd(
         .count();
     let collisions = log.iter().filter(|s| s.collision).count();
     let motion = log.iter().filter(|s| s.motion_collision).count();
+    let warmup = steps.min(WARMUP_STEPS);
     let warmup_collisions = log
         .iter()
         .filter(|s| s.collision && s.guarantee.is_none())
@@ -480,10 +540,7 @@ pub fn run_crowd(
         reached,
         exit_time: steps,
         collision_ratio: ratio(collisions, steps),
-        collision_ratio_after_warmup: ratio(
-            collisions - warmup_collisions,
-            steps.saturating_sub(WARMUP_STEPS.min(steps)),
-        ),
+        collision_ratio_after_warmup: ratio(collisions - warmup_collisions, steps - warmup),
         infeasible_ratio: ratio(infeasible, planning.len()),
         miscoverage: conformal.report(),
         degraded_steps: planning
@@ -497,7 +554,7 @@ pub fn run_crowd(
         score_window: (settings.score == CrowdScore::Egocentric).then_some(settings.score_window),
         seed: settings.seed,
         max_steps: cap,
-        warmup_steps: steps.min(WARMUP_STEPS),
+        warmup_steps: warmup,
         planning_steps: planning.len(),
         infeasible_steps: infeasible,
         collision_steps: collisions,
@@ -519,10 +576,7 @@ pub fn run_crowd(
         }),
         mean_certified_horizon: sipp
             .then(|| certified.iter().sum::<usize>() as f64 / planning.len() as f64),
-        gate_switched_at: match &conformal {
-            Regions::Max(c) => c.gate_state().and_then(|g| g.switched_at),
-            Regions::Egocentric(_) => None,
-        },
+        gate_switched_at: conformal.gate_switched_at(),
         forecasts: counts,
         frames: [first, frame(steps as i64)],
         final_pose: pose,

@@ -85,12 +85,12 @@ pub fn crowd<'py>(
     #[pyo3(from_py_with = crate::args::score_window)] score_window: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scene = scene_of(scene)?;
-    let Some(kind) = CrowdPlanner::ALL.into_iter().find(|p| p.name() == planner) else {
+    let Some(kind) = CrowdPlanner::from_name(planner) else {
         return Err(errors::input(format!(
             "planner {planner:?}: expected acp-rrt, rrt, cp-sipp or acp-mpc"
         )));
     };
-    let Some(score) = CrowdScore::ALL.into_iter().find(|c| c.name() == score) else {
+    let Some(score) = CrowdScore::from_name(score) else {
         return Err(errors::input(format!(
             "score {score:?}: expected max or egocentric"
         )));

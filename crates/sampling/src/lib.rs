@@ -90,7 +90,7 @@ pub use closed_loop::scenario::{
 };
 pub use closed_loop::{
     PlannedStep, RunOptions, StepSetting, plan_step, run_closed_loop, run_conformal_stream,
-    scaled_radii, simulate_obstacles,
+    scaled_radii, scaled_radius, simulate_obstacles,
 };
 pub use conformal::{
     AcpConfig, BaseKind, ConformalLayer, CpMode, HorizonMiscoverage, MiscoverageReport,

@@ -24,7 +24,7 @@ pub mod report;
 pub mod scenario;
 mod step;
 
-pub use step::{PlannedStep, StepSetting, plan_step, scaled_radii};
+pub use step::{PlannedStep, StepSetting, plan_step, scaled_radii, scaled_radius};
 
 use crate::conformal::ConformalLayer;
 use crate::error::{Result, SamplingError};

@@ -68,10 +68,17 @@ fn budget(planner: &PlannerSettings) -> Box<dyn Termination> {
 /// assert_eq!(cpnav_sampling::scaled_radii(&[1.0, f64::INFINITY], 0.5), vec![0.5, f64::INFINITY]);
 /// ```
 pub fn scaled_radii(radii: &[f64], scale: f64) -> Vec<f64> {
-    radii
-        .iter()
-        .map(|&r| if scale == 0.0 { 0.0 } else { r * scale })
-        .collect()
+    radii.iter().map(|&r| scaled_radius(r, scale)).collect()
+}
+
+/// One radius scaled as [`scaled_radii`] scales them.
+///
+/// ```
+/// assert_eq!(cpnav_sampling::scaled_radius(f64::INFINITY, 0.0), 0.0);
+/// assert_eq!(cpnav_sampling::scaled_radius(2.0, 0.25), 0.5);
+/// ```
+pub fn scaled_radius(radius: f64, scale: f64) -> f64 {
+    if scale == 0.0 { 0.0 } else { radius * scale }
 }
 
 /// A plan that stands still at the start for one step.
