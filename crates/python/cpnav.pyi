@@ -356,7 +356,7 @@ _SceneName = Literal["eth", "hotel", "univ", "zara1", "zara2"]
 
 def crowd(
     scene: _SceneName,
-    planner: Literal["acp-rrt", "rrt", "cp-sipp", "acp-mpc"] = "acp-rrt",
+    planner: Literal["acp-rrt", "rrt", "cp-sipp", "acp-mpc", "ecp-mpc"] = "acp-rrt",
     *,
     predictor: Optional[str] = "cv",
     predictions: Optional[_PathLike] = None,
@@ -366,7 +366,7 @@ def crowd(
     holonomic: bool = False,
     max_steps: Optional[int] = None,
     log: bool = True,
-    score: Literal["max", "egocentric"] = "max",
+    score: Optional[Literal["max", "egocentric"]] = None,
     score_window: Optional[int] = None,
 ) -> dict[str, Any]:
     """One run of the crowd-navigation protocol on ETH/UCY, as ``cpnav crowd --json``."""

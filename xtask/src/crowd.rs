@@ -80,7 +80,9 @@ pub struct Args {
     /// The gated pipeline (split until the gate rejects, then ACP) instead of ACP.
     #[arg(long)]
     gate: bool,
-    /// Planners (default: all four): `acp-rrt`, `rrt`, `cp-sipp`, `acp-mpc`.
+    /// Planners (default: all four): `acp-rrt`, `rrt`, `cp-sipp`, `acp-mpc`; and `ecp-mpc`,
+    /// ECP-MPC as its public evaluation runs it (a reference, with its own egocentric score),
+    /// only when named.
     #[arg(long, value_delimiter = ',', value_parser = planner_of)]
     planner: Vec<CrowdPlanner>,
     /// Nonconformity scores (default `max`): `max`, `egocentric` (ECP-MPC's, ACP-MPC only).
@@ -119,12 +121,14 @@ const PUBLISHED: &str =
 
 Their evaluation counts collisions after the warm-up only: compare them with the `after
 warm-up` column. Their miscoverage is the mean over every candidate path, not the executed
-plan's regions (docs/crowd.md, \"How the published figures count\").
+plan's regions (docs/crowd.md, \"How the published figures count\"). The `ecp-mpc` rows,
+when run, are ECP-MPC rebuilt in this harness on the same runs (its `candidate_miscoverage`
+in the JSON is the published count).
 ";
 
 fn planner_of(s: &str) -> Result<CrowdPlanner, String> {
     CrowdPlanner::from_name(s)
-        .ok_or_else(|| format!("unknown planner `{s}` (acp-rrt, rrt, cp-sipp, acp-mpc)"))
+        .ok_or_else(|| format!("unknown planner `{s}` (acp-rrt, rrt, cp-sipp, acp-mpc, ecp-mpc)"))
 }
 
 fn score_of(s: &str) -> Result<CrowdScore, String> {
@@ -135,8 +139,10 @@ fn score_of(s: &str) -> Result<CrowdScore, String> {
 /// egocentric score.
 fn planner_label(planner: &str, score: CrowdScore) -> String {
     match score {
-        CrowdScore::Max => planner.to_string(),
-        CrowdScore::Egocentric => format!("{planner} ({})", score.name()),
+        CrowdScore::Egocentric if planner != CrowdPlanner::EcpMpc.name() => {
+            format!("{planner} ({})", score.name())
+        }
+        _ => planner.to_string(),
     }
 }
 
@@ -168,8 +174,18 @@ fn jobs(
                 &args.starts[..]
             };
             for &planner in planners {
+                // ECP-MPC has one score, its own
+                let own = [CrowdScore::Egocentric];
+                let scores = if planner == CrowdPlanner::EcpMpc {
+                    &own[..]
+                } else {
+                    scores
+                };
                 for &score in scores {
-                    if score == CrowdScore::Egocentric && planner != CrowdPlanner::AcpMpc {
+                    if score == CrowdScore::Egocentric
+                        && planner != CrowdPlanner::AcpMpc
+                        && planner != CrowdPlanner::EcpMpc
+                    {
                         continue;
                     }
                     for &start in starts {
@@ -364,6 +380,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(d) = repeated(scores.iter().map(|c| c.name())) {
         bail!("--score: {d} is given twice");
     }
+    if args.gate && planners.contains(&CrowdPlanner::EcpMpc) {
+        bail!("--gate: ecp-mpc runs its own ACI per candidate (leave it out, or drop --gate)");
+    }
     if scores.contains(&CrowdScore::Egocentric) {
         if !planners.contains(&CrowdPlanner::AcpMpc) {
             bail!(
@@ -533,6 +552,9 @@ pub fn run(args: Args) -> Result<()> {
         "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
         "scores": scores.iter().map(|c| c.name()).collect::<Vec<_>>(),
         "score_window": cpnav_crowd::DEFAULT_EGOCENTRIC_WINDOW,
+        "ecp": planners
+            .contains(&CrowdPlanner::EcpMpc)
+            .then(cpnav_crowd::EcpSettings::default),
     });
     let units = json!({
         "collision_ratio": "steps in collision / steps",

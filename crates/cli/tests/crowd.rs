@@ -35,7 +35,7 @@ fn short_run(planner: &str, seed: &str) -> Vec<u8> {
 
 #[test]
 fn the_json_has_the_contract_keys_in_range_for_every_planner() {
-    for planner in ["acp-rrt", "rrt", "cp-sipp", "acp-mpc"] {
+    for planner in ["acp-rrt", "rrt", "cp-sipp", "acp-mpc", "ecp-mpc"] {
         let text = String::from_utf8(short_run(planner, "3")).unwrap();
         assert_eq!(text.trim().lines().count(), 1, "{text}");
         let j: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -70,15 +70,20 @@ fn the_json_has_the_contract_keys_in_range_for_every_planner() {
 
 /// `cpnav crowd --scene hotel --planner acp-mpc --start-index 200 --json ARGS`, parsed.
 fn hotel_acp_mpc_from_200(args: &[&str]) -> serde_json::Value {
+    hotel_run("acp-mpc", "200", args)
+}
+
+/// `cpnav crowd --scene hotel --planner PLANNER --start-index START --json ARGS`, parsed.
+fn hotel_run(planner: &str, start: &str, args: &[&str]) -> serde_json::Value {
     let out = cpnav()
         .args([
             "crowd",
             "--scene",
             "hotel",
             "--planner",
-            "acp-mpc",
+            planner,
             "--start-index",
-            "200",
+            start,
             "--json",
         ])
         .args(args)
@@ -101,6 +106,45 @@ fn the_oracle_predicts_the_truth_no_issued_region_misses() {
         .collect();
     assert_eq!(misses, vec![0; 12]);
     assert_eq!(j["reached"], true);
+}
+
+/// `cpnav crowd --scene hotel --planner ecp-mpc --predictor cv --start-index 100 --no-log ARGS`.
+fn hotel_ecp_mpc(args: &[&str]) -> serde_json::Value {
+    hotel_run(
+        "ecp-mpc",
+        "100",
+        &[&["--predictor", "cv", "--no-log"], args].concat(),
+    )
+}
+
+#[test]
+fn ecp_mpc_reports_its_settings_and_the_published_count_of_its_miscoverage() {
+    let j = hotel_ecp_mpc(&[]);
+    assert_eq!(j["planner"], "ecp-mpc");
+    assert_eq!(j["score"], "egocentric");
+    assert_eq!(j["score_window"], 15);
+    assert_eq!(j["ecp"]["step"], 0.02);
+    assert_eq!(j["ecp"]["window"], 15);
+    assert_eq!(j["ecp"]["segment"], 4);
+    // this run (HOTEL from 100, constant velocity): it arrives, stands still on some steps
+    // with no safe candidate, and each stand-still step is an infeasible one
+    assert_eq!(j["reached"], true);
+    let stuck = j["guarantees"]["stuck"].as_u64().unwrap();
+    assert!(stuck >= 1);
+    assert_eq!(j["infeasible_steps"].as_u64().unwrap(), stuck);
+    assert_eq!(
+        j["guarantees"]["full"].as_u64().unwrap() + stuck,
+        j["planning_steps"].as_u64().unwrap()
+    );
+    let c = j["candidate_miscoverage"].as_f64().unwrap();
+    assert!(c > 0.0 && c < 0.3, "{c}");
+    // the window is ECP-MPC's own unless given
+    let j = hotel_ecp_mpc(&["--max-steps", "20", "--score-window", "30"]);
+    assert_eq!(j["score_window"], 30);
+    assert_eq!(j["ecp"]["window"], 30);
+    // the other planners report neither
+    let acp = hotel_acp_mpc_from_200(&["--predictor", "cv", "--max-steps", "20", "--no-log"]);
+    assert!(acp.get("ecp").is_none() && acp.get("candidate_miscoverage").is_none());
 }
 
 #[test]
@@ -208,6 +252,11 @@ fn bad_input_exits_2_with_one_line() {
         eth("acp-mpc", &["--score", "egocentric", "--score-window", "0"]),
         eth("acp-mpc", &["--score-window", "20"]),
         eth("acp-mpc", &["--score", "ego"]),
+        // ECP-MPC: its own egocentric regions, the unicycle, its own ACI
+        eth("ecp-mpc", &["--score", "max"]),
+        eth("ecp-mpc", &["--holonomic"]),
+        eth("ecp-mpc", &["--method", "gate"]),
+        eth("ecp-mpc", &["--score-window", "0"]),
     ];
     for case in cases {
         let out = cpnav().arg("crowd").args(&case).assert().code(2);

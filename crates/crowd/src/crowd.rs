@@ -121,6 +121,32 @@ pub struct Forecast {
     pub kind: ForecastKind,
 }
 
+impl Forecast {
+    /// `forecasts`' positions at the steps `1..=h`, `[j]` for step `j + 1` (a forecast shorter
+    /// than the horizon holds its last point).
+    pub(crate) fn per_step(forecasts: &[Forecast], h: usize) -> Vec<Vec<Point2>> {
+        (0..h)
+            .map(|j| {
+                forecasts
+                    .iter()
+                    .filter_map(|f| f.path.get(j).or(f.path.last()).copied())
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A model forecast of `ped` along `path`, observed at its first point (for tests).
+    #[cfg(test)]
+    pub(crate) fn of(ped: i64, path: Vec<Point2>) -> Forecast {
+        Forecast {
+            ped,
+            observed: path[0],
+            path,
+            kind: ForecastKind::Model,
+        }
+    }
+}
+
 /// How many forecasts of each kind a run made.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct ForecastCounts {

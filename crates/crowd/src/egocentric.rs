@@ -51,7 +51,7 @@ pub const DEFAULT_EGOCENTRIC_WINDOW: usize = 50;
 pub const MAX_EGOCENTRIC_WINDOW: usize = 10_000;
 
 /// `d(x, S)`: the distance from `x` to the nearest point of `points` (`+inf` when empty).
-fn distance(x: Point2, points: &[Point2]) -> f64 {
+pub(crate) fn distance(x: Point2, points: &[Point2]) -> f64 {
     points
         .iter()
         .map(|p| (x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2))
@@ -312,16 +312,10 @@ impl EgocentricConformal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::ForecastKind;
     use crate::run::acp_settings;
 
     fn forecast(ped: i64, path: Vec<Point2>) -> Forecast {
-        Forecast {
-            ped,
-            observed: path[0],
-            path,
-            kind: ForecastKind::Model,
-        }
+        Forecast::of(ped, path)
     }
 
     proptest::proptest! {

@@ -37,7 +37,9 @@
 //!    confidence `1 - a` exactly equal to the online regions; ACP-MPC (an extension,
 //!    [`plan_mpc_step`]) scores sampled command sequences of the unicycle itself against the
 //!    same inflated forecasts. When no plan keeps the full margin, the degraded-operation
-//!    policy of `cpnav-sampling` applies, labelled.
+//!    policy of `cpnav-sampling` applies, labelled. The reference [`CrowdPlanner::EcpMpc`]
+//!    ([`EcpMpc`]) is ECP-MPC as its public evaluation runs it, with its own regions (ACI per
+//!    candidate on the egocentric score), for the comparison on the same runs.
 //! 4. **Execute** ([`Tracker`], [`integrate_unicycle`]): one step towards the plan (ACP-MPC:
 //!    its own first command), exactly integrated; collisions against the true pedestrians.
 //!
@@ -62,6 +64,7 @@
 
 mod conformal;
 mod crowd;
+mod ecp;
 mod egocentric;
 mod error;
 mod grid;
@@ -75,6 +78,10 @@ pub mod summary;
 
 pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crowd_score};
 pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind, Forecaster};
+pub use ecp::{
+    ECP_INFINITE_PER_STEP, ECP_PRIOR_PER_STEP, ECP_SEGMENT, ECP_STEP, ECP_WINDOW, EcpMpc,
+    EcpSettings,
+};
 pub use egocentric::{
     Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal, MAX_EGOCENTRIC_WINDOW, egocentric_score,
 };

@@ -309,15 +309,7 @@ pub fn plan_mpc_step_with(
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
     // the collision distance (-inf outside the area)
     // the forecasts per step, contiguous
-    // (a forecast shorter than the horizon holds its last point)
-    let at: Vec<Vec<Point2>> = (0..h)
-        .map(|j| {
-            forecasts
-                .iter()
-                .filter_map(|f| f.path.get(j).or(f.path.last()).copied())
-                .collect()
-        })
-        .collect();
+    let at = Forecast::per_step(forecasts, h);
     let mut clearance = Vec::with_capacity(seqs.len() * h);
     for s in &seqs {
         for (x, peds) in s.poses.iter().zip(&at) {

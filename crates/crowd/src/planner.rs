@@ -51,6 +51,9 @@ pub enum CrowdPlanner {
     /// ACP-MPC: sampled command sequences of the robot itself against the conformally
     /// inflated forecasts (`crate::mpc`).
     AcpMpc,
+    /// ECP-MPC as its public evaluation runs it (`crate::ecp`): a reference controller, with
+    /// its own egocentric regions (ACI per candidate), not one of the paper's planners.
+    EcpMpc,
 }
 
 impl CrowdPlanner {
@@ -61,15 +64,20 @@ impl CrowdPlanner {
             CrowdPlanner::Rrt => "rrt",
             CrowdPlanner::CpSipp => "cp-sipp",
             CrowdPlanner::AcpMpc => "acp-mpc",
+            CrowdPlanner::EcpMpc => "ecp-mpc",
         }
     }
 
     /// The planner the command line names `name`, if any.
     pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == name)
+        Self::ALL
+            .into_iter()
+            .chain([CrowdPlanner::EcpMpc])
+            .find(|p| p.name() == name)
     }
 
-    /// All four, in the order of the tables.
+    /// cpnav's four, in the order of the tables (the reference [`CrowdPlanner::EcpMpc`] is
+    /// not among them).
     pub const ALL: [CrowdPlanner; 4] = [
         CrowdPlanner::AcpRrt,
         CrowdPlanner::Rrt,
@@ -262,6 +270,13 @@ impl StepPlanner {
             }
             CrowdPlanner::AcpRrt => PlannerKind::AcpRrt,
             CrowdPlanner::Rrt => PlannerKind::Rrt,
+            CrowdPlanner::EcpMpc => {
+                return Err(CrowdError::bad(
+                    "planner",
+                    "ecp-mpc",
+                    "plans with its own regions (crate::EcpMpc), not with issued radii",
+                ));
+            }
         };
         let predicted: Vec<PredictedObstacle> = forecasts
             .iter()
@@ -346,6 +361,11 @@ impl StepPlanner {
             effort: out.plan.nodes.len() as u64,
             command: None,
         })
+    }
+
+    /// The goal's centre.
+    pub(crate) fn goal(&self) -> Point2 {
+        self.goal.center
     }
 
     /// Plans one ACP-MPC step with a radius per position (the egocentric score's); returns the

@@ -20,6 +20,7 @@
 
 use crate::conformal::MiscoverageReport;
 use crate::crowd::{Forecast, ForecastCounts};
+use crate::ecp::EcpSettings;
 use crate::protocol::Pose;
 use crate::robot::Command;
 use crate::run::CrowdScore;
@@ -111,8 +112,16 @@ pub struct CrowdReport {
     pub robot: &'static str,
     /// The predictions' source (`cv`, `lstm`, `predictions:FILE`, ...).
     pub predictor: String,
-    /// The online conformal method and its parameters.
+    /// The online conformal method and its parameters (not used by `ecp-mpc`, whose regions
+    /// are `ecp`'s).
     pub method: Method,
+    /// `ecp-mpc`: its ACI step, window and segment length (absent for the other planners).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ecp: Option<EcpSettings>,
+    /// `ecp-mpc`: the mean miss over every candidate and horizon scored, the count of
+    /// ECP-MPC's published miscoverage (absent for the other planners).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidate_miscoverage: Option<f64>,
     /// The nonconformity score (`max`, or ECP-MPC's `egocentric`).
     pub score: CrowdScore,
     /// The egocentric score's window `W` (absent for `max`).

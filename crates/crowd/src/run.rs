@@ -19,6 +19,7 @@
 
 use crate::conformal::{CrowdConformal, MiscoverageReport, Scored};
 use crate::crowd::{Crowd, Forecast, ForecastCounts};
+use crate::ecp::{ECP_WINDOW, EcpMpc, EcpSettings};
 use crate::egocentric::{Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal};
 use crate::error::{CrowdError, Result};
 use crate::mpc::one_step_reach;
@@ -96,18 +97,22 @@ impl CrowdScore {
         }
     }
 
-    /// `planner`'s name for files and benchmarks: the name itself with the max score,
-    /// `acp-mpc-egocentric` with the egocentric score.
+    /// `planner`'s name for files and benchmarks: the name itself with the max score (and for
+    /// `ecp-mpc`, whose score is its own), `acp-mpc-egocentric` with the egocentric score.
     ///
     /// ```
     /// use cpnav_crowd::{CrowdPlanner, CrowdScore};
     /// assert_eq!(CrowdScore::Max.tag(CrowdPlanner::Rrt), "rrt");
     /// assert_eq!(CrowdScore::Egocentric.tag(CrowdPlanner::AcpMpc), "acp-mpc-egocentric");
+    /// assert_eq!(CrowdScore::Egocentric.tag(CrowdPlanner::EcpMpc), "ecp-mpc");
     /// ```
     pub fn tag(self, planner: CrowdPlanner) -> String {
         match self {
-            CrowdScore::Max => planner.name().to_string(),
-            CrowdScore::Egocentric => format!("{}-{}", planner.name(), self.name()),
+            // ECP-MPC has one score, its own
+            CrowdScore::Egocentric if planner != CrowdPlanner::EcpMpc => {
+                format!("{}-{}", planner.name(), self.name())
+            }
+            _ => planner.name().to_string(),
         }
     }
 }
@@ -153,8 +158,21 @@ pub fn gate_method(acp_step: f64, seed: u64) -> Method {
 }
 
 impl CrowdSettings {
-    /// The defaults: the unicycle, [`default_method`], [`PlannerOptions::default`], seed 0.
+    /// The defaults: the unicycle, [`default_method`], [`PlannerOptions::default`], seed 0, the
+    /// max score ([`CrowdPlanner::EcpMpc`]: its own egocentric score over [`ECP_WINDOW`]
+    /// predictions).
+    ///
+    /// ```
+    /// use cpnav_conformal::Miscoverage;
+    /// use cpnav_crowd::{CrowdPlanner, CrowdScore, CrowdSettings, ECP_WINDOW};
+    /// let a = Miscoverage::new(0.1)?;
+    /// assert_eq!(CrowdSettings::new(CrowdPlanner::AcpMpc, a, "cv").score, CrowdScore::Max);
+    /// let ecp = CrowdSettings::new(CrowdPlanner::EcpMpc, a, "cv");
+    /// assert_eq!((ecp.score, ecp.score_window), (CrowdScore::Egocentric, ECP_WINDOW));
+    /// # Ok::<(), cpnav_conformal::ConformalError>(())
+    /// ```
     pub fn new(planner: CrowdPlanner, miscoverage: Miscoverage, predictor_label: &str) -> Self {
+        let ecp = planner == CrowdPlanner::EcpMpc;
         CrowdSettings {
             planner,
             robot: RobotModel::Unicycle,
@@ -166,8 +184,16 @@ impl CrowdSettings {
             record_predictions: false,
             predictor_label: predictor_label.to_string(),
             lookahead: 1,
-            score: CrowdScore::Max,
-            score_window: DEFAULT_EGOCENTRIC_WINDOW,
+            score: if ecp {
+                CrowdScore::Egocentric
+            } else {
+                CrowdScore::Max
+            },
+            score_window: if ecp {
+                ECP_WINDOW
+            } else {
+                DEFAULT_EGOCENTRIC_WINDOW
+            },
         }
     }
 }
@@ -180,11 +206,15 @@ impl CrowdSettings {
 enum Regions {
     Max(CrowdConformal),
     Egocentric(EgocentricConformal),
+    Ecp(EcpMpc),
 }
 
 impl Regions {
     fn new(settings: &CrowdSettings) -> Result<Self> {
         let a = settings.miscoverage;
+        if settings.planner == CrowdPlanner::EcpMpc {
+            return Self::new_ecp(settings);
+        }
         match settings.score {
             CrowdScore::Max => Ok(Regions::Max(CrowdConformal::new(
                 settings.method,
@@ -219,10 +249,52 @@ impl Regions {
         }
     }
 
+    /// ECP-MPC's own regions: the egocentric score, ACI per candidate, the unicycle.
+    fn new_ecp(settings: &CrowdSettings) -> Result<Self> {
+        let refuse = |option: &str, value: &str, why: &str| {
+            Err(CrowdError::bad(
+                option,
+                value,
+                format!("{why} (planner ecp-mpc)"),
+            ))
+        };
+        if settings.score != CrowdScore::Egocentric {
+            return refuse(
+                "score",
+                settings.score.name(),
+                "ECP-MPC scores egocentrically: needs the score egocentric",
+            );
+        }
+        if settings.robot != RobotModel::Unicycle {
+            return refuse(
+                "robot",
+                settings.robot.name(),
+                "ECP-MPC drives the unicycle",
+            );
+        }
+        if !matches!(settings.method, Method::Acp(_)) {
+            return refuse(
+                "method",
+                settings.method.name(),
+                "ECP-MPC runs its own ACI per candidate: needs the default method acp",
+            );
+        }
+        let ecp = EcpSettings {
+            window: settings.score_window,
+            ..EcpSettings::default()
+        };
+        Ok(Regions::Ecp(EcpMpc::new(
+            ecp,
+            settings.miscoverage,
+            HORIZON,
+        )?))
+    }
+
     fn observe(&mut self, now: i64, present: &[(i64, Point2)]) -> Result<Vec<Scored>> {
         match self {
             Regions::Max(c) => c.observe(now, present),
             Regions::Egocentric(e) => e.observe(now, present),
+            Regions::Ecp(e) => e.observe(now, present),
         }
     }
 
@@ -246,6 +318,7 @@ impl Regions {
                 let radius = |h: usize, x: Point2| e.radius(h, x);
                 planner.plan_per_position(pose, forecasts, HORIZON, &radius)
             }
+            Regions::Ecp(e) => Ok(e.plan(pose, planner.goal(), forecasts)),
         }
     }
 
@@ -270,6 +343,10 @@ impl Regions {
                     used: p.used.clone(),
                 }),
             ),
+            Regions::Ecp(e) => {
+                e.remember(t, forecasts, planned.is_some());
+                Ok(())
+            }
         }
     }
 
@@ -277,6 +354,15 @@ impl Regions {
         match self {
             Regions::Max(c) => c.report(),
             Regions::Egocentric(e) => e.report(),
+            Regions::Ecp(e) => e.report(),
+        }
+    }
+
+    /// `ecp-mpc`'s settings and candidate miscoverage.
+    fn ecp(&self) -> (Option<EcpSettings>, Option<f64>) {
+        match self {
+            Regions::Ecp(e) => (Some(e.settings()), e.candidate_miscoverage()),
+            _ => (None, None),
         }
     }
 
@@ -284,7 +370,7 @@ impl Regions {
     fn gate_switched_at(&self) -> Option<i64> {
         match self {
             Regions::Max(c) => c.gate_state().and_then(|g| g.switched_at),
-            Regions::Egocentric(_) => None,
+            Regions::Egocentric(_) | Regions::Ecp(_) => None,
         }
     }
 }
@@ -512,6 +598,7 @@ pub fn run_crowd(
         deliver(&mut log, scored);
     }
     let planning: Vec<&CrowdStep> = log.iter().filter(|s| s.guarantee.is_some()).collect();
+    let (ecp, candidate_miscoverage) = conformal.ecp();
     let infeasible = planning
         .iter()
         .filter(|s| s.feasible == Some(false))
@@ -526,7 +613,7 @@ pub fn run_crowd(
     let ratio = |x: usize, n: usize| if n == 0 { 0.0 } else { x as f64 / n as f64 };
     let sipp = matches!(
         settings.planner,
-        CrowdPlanner::CpSipp | CrowdPlanner::AcpMpc
+        CrowdPlanner::CpSipp | CrowdPlanner::AcpMpc | CrowdPlanner::EcpMpc
     ) && !planning.is_empty();
     let certified: Vec<usize> = planning
         .iter()
@@ -550,6 +637,8 @@ pub fn run_crowd(
         robot: settings.robot.name(),
         predictor: settings.predictor_label.clone(),
         method: settings.method,
+        ecp,
+        candidate_miscoverage,
         score: settings.score,
         score_window: (settings.score == CrowdScore::Egocentric).then_some(settings.score_window),
         seed: settings.seed,

@@ -257,14 +257,44 @@ fn raw_tracks_with_ids(spec: &SceneSpec) -> BTreeMap<i64, Vec<(i64, [f64; 2])>> 
 fn egocentric_scores_misses_and_margins_match_a_recount_from_the_raw_tracks() {
     // ECP-MPC's score inside ACP-MPC on HOTEL from 100 with constant velocity: each logged
     // score is recomputed from the raw tracks at the plan's position, the tallies from them
+    let report = egocentric_recount(CrowdPlanner::AcpMpc);
+    assert_eq!(report.score_window, Some(50));
+    assert_eq!((report.ecp, report.candidate_miscoverage), (None, None));
+}
+
+#[test]
+fn ecp_mpc_scores_margins_and_stand_stills_match_a_recount_from_the_raw_tracks() {
+    // ECP-MPC itself on the same run: the same recount of its executed sequences' regions, and
+    // its own rules: every safe step keeps the margin over all 12 steps, and with no safe
+    // candidate the robot stands still, labelled stuck
+    let report = egocentric_recount(CrowdPlanner::EcpMpc);
+    assert_eq!(report.score_window, Some(15));
+    assert_eq!(report.ecp, Some(cpnav_crowd::EcpSettings::default()));
+    let c = report.candidate_miscoverage.expect("candidates scored");
+    assert!(c > 0.0 && c < 0.5, "{c}");
+    let mut stuck = 0;
+    for s in report.log.iter().filter(|s| s.guarantee.is_some()) {
+        if s.feasible == Some(true) {
+            assert_eq!(s.certified_horizon, Some(12), "step {}", s.step);
+            assert_eq!(s.used, s.radii);
+        } else {
+            assert_eq!(s.guarantee, Some(cpnav_sampling::Guarantee::Stuck));
+            assert_eq!((s.command.linear, s.command.angular), (0.0, 0.0));
+            assert_eq!(s.used, vec![0.0; 12]);
+            stuck += 1;
+        }
+    }
+    assert_eq!(stuck, report.infeasible_steps);
+    assert!(stuck >= 1, "the run has stand-still steps to check");
+}
+
+/// Runs `planner` with the egocentric score on HOTEL from 100 (constant velocity) and recounts
+/// every logged score, tally and certified margin from the raw tracks.
+fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
     let spec = SceneSpec::of(Scene::Hotel);
     let crowd = Crowd::load(spec).expect("HOTEL");
     let raw = raw_tracks_with_ids(spec);
-    let mut settings = CrowdSettings::new(
-        CrowdPlanner::AcpMpc,
-        Miscoverage::new(0.1).expect("a"),
-        "cv",
-    );
+    let mut settings = CrowdSettings::new(planner, Miscoverage::new(0.1).expect("a"), "cv");
     settings.score = CrowdScore::Egocentric;
     settings.record_predictions = true;
     let source = PredictionSource::Model {
@@ -273,7 +303,6 @@ fn egocentric_scores_misses_and_margins_match_a_recount_from_the_raw_tracks() {
     };
     let report = run_crowd(&crowd, 100, source, &settings).expect("run");
     assert_eq!(report.score, CrowdScore::Egocentric);
-    assert_eq!(report.score_window, Some(50));
     let d = |x: [f64; 2], s: &[[f64; 2]]| {
         s.iter()
             .map(|p| (x[0] - p[0]).hypot(x[1] - p[1]))
@@ -327,4 +356,5 @@ fn egocentric_scores_misses_and_margins_match_a_recount_from_the_raw_tracks() {
     assert!(scored.iter().sum::<usize>() > 100, "{scored:?}");
     assert!(issued_misses.iter().sum::<usize>() > 0);
     assert!(margins >= 30, "{margins}");
+    report
 }

@@ -33,7 +33,9 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///
 /// Args:
 ///     scene: ``"eth"``, ``"hotel"``, ``"univ"``, ``"zara1"`` or ``"zara2"``.
-///     planner: ``"acp-rrt"``, ``"rrt"`` (the baseline), ``"cp-sipp"`` or ``"acp-mpc"``.
+///     planner: ``"acp-rrt"``, ``"rrt"`` (the baseline), ``"cp-sipp"``, ``"acp-mpc"``, or
+///         ``"ecp-mpc"`` (ECP-MPC as its public evaluation runs it: a reference controller
+///         with its own egocentric score and ACI per candidate).
 ///     predictor: ``"cv"``, ``"linear"``, ``"lstm"`` (the shipped model trained without the
 ///         scene), ``"lstm:MODEL"``, or ``"oracle"`` (the true future positions: a bound, not
 ///         a predictor); or None with ``predictions``.
@@ -46,9 +48,10 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///     max_steps: a step cap below the scene's.
 ///     log: keep the per-step log (``False`` is ``--no-log``).
 ///     score: ``"max"`` (the largest error over the pedestrians, one radius per horizon) or
-///         ``"egocentric"`` (ECP-MPC's score, one radius per position; ``"acp-mpc"`` only).
+///         ``"egocentric"`` (ECP-MPC's score, one radius per position; ``"acp-mpc"`` and
+///         ``"ecp-mpc"``); None: ``"egocentric"`` for ``"ecp-mpc"``, else ``"max"``.
 ///     score_window: the egocentric score's window of predictions (``--score-window``;
-///         default 50).
+///         default 50, 15 for ``"ecp-mpc"``).
 ///
 /// Returns:
 ///     The dict of ``cpnav crowd --json``: ``reached``, ``exit_time``, ``collision_ratio``,
@@ -66,7 +69,7 @@ fn crowd_error(e: CrowdError) -> PyErr {
 #[pyo3(signature = (
     scene, planner = "acp-rrt", *, predictor = Some("cv"), predictions = None,
     start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
-    log = true, score = "max", score_window = None
+    log = true, score = None, score_window = None
 ))]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
@@ -81,19 +84,32 @@ pub fn crowd<'py>(
     holonomic: bool,
     #[pyo3(from_py_with = crate::args::max_steps)] max_steps: Option<usize>,
     log: bool,
-    score: &str,
+    score: Option<&str>,
     #[pyo3(from_py_with = crate::args::score_window)] score_window: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scene = scene_of(scene)?;
     let Some(kind) = CrowdPlanner::from_name(planner) else {
         return Err(errors::input(format!(
-            "planner {planner:?}: expected acp-rrt, rrt, cp-sipp or acp-mpc"
+            "planner {planner:?}: expected acp-rrt, rrt, cp-sipp, acp-mpc or ecp-mpc"
         )));
     };
-    let Some(score) = CrowdScore::from_name(score) else {
-        return Err(errors::input(format!(
-            "score {score:?}: expected max or egocentric"
-        )));
+    let ecp = kind == CrowdPlanner::EcpMpc;
+    let score = match score {
+        None if ecp => CrowdScore::Egocentric,
+        None => CrowdScore::Max,
+        Some(name) => match CrowdScore::from_name(name) {
+            Some(CrowdScore::Max) if ecp => {
+                return Err(errors::input(
+                    "score \"max\": planner \"ecp-mpc\" scores egocentrically (its own regions)",
+                ));
+            }
+            Some(s) => s,
+            None => {
+                return Err(errors::input(format!(
+                    "score {name:?}: expected max or egocentric"
+                )));
+            }
+        },
     };
     let a = Miscoverage::new(miscoverage).map_err(errors::conformal)?;
     if max_steps == Some(0) {

@@ -92,3 +92,17 @@ def test_egocentric_errors():
         cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=0)
     with pytest.raises(cpnav.InputError, match="score_window -1"):
         cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=-1)
+
+
+def test_ecp_mpc_is_the_cli_json_with_its_own_score(cli):
+    args = ["--planner", "ecp-mpc", "--predictor", "cv", "--start-index", 100, "--max-steps", 40]
+    want = cli.json("crowd", "--scene", "hotel", *args)
+    got = cpnav.crowd("hotel", "ecp-mpc", predictor="cv", start_index=100, max_steps=40)
+    assert got == want
+    assert got["score"] == "egocentric" and got["score_window"] == 15
+    assert got["ecp"] == {"step": 0.02, "window": 15, "segment": 4}
+    assert 0.0 <= got["candidate_miscoverage"] <= 1.0
+    with pytest.raises(cpnav.InputError, match="ecp-mpc"):
+        cpnav.crowd("hotel", "ecp-mpc", score="max")
+    with pytest.raises(cpnav.InputError, match="unicycle"):
+        cpnav.crowd("hotel", "ecp-mpc", holonomic=True)

@@ -55,6 +55,8 @@ pub enum PlannerName {
     CpSipp,
     /// ACP-MPC: the robot's own command sequences checked against the conformally inflated forecasts.
     AcpMpc,
+    /// ECP-MPC as its public evaluation runs it (egocentric score, ACI per candidate): a reference controller.
+    EcpMpc,
 }
 
 /// The online conformal methods.
@@ -124,10 +126,12 @@ pub struct Args {
     /// The online conformal method.
     #[arg(long, value_enum, default_value_t = MethodName::Acp)]
     method: MethodName,
-    /// The nonconformity score of the regions (docs/crowd.md).
-    #[arg(long, value_enum, default_value_t = ScoreName::Max)]
-    score: ScoreName,
-    /// `--score egocentric`: the latest N predictions whose truth is known make its quantile.
+    /// The nonconformity score of the regions (docs/crowd.md) [default: max; egocentric, the
+    /// only one, for ecp-mpc].
+    #[arg(long, value_enum)]
+    score: Option<ScoreName>,
+    /// `--score egocentric`: the latest N predictions whose truth is known make its quantile
+    /// [default: 50; 15 for ecp-mpc, as its published evaluation].
     #[arg(long, value_name = "N")]
     score_window: Option<usize>,
     /// Step size: ACP's kappa (also after the gate's switch), ACI's gamma.
@@ -243,6 +247,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerName::Rrt => CrowdPlanner::Rrt,
         PlannerName::CpSipp => CrowdPlanner::CpSipp,
         PlannerName::AcpMpc => CrowdPlanner::AcpMpc,
+        PlannerName::EcpMpc => CrowdPlanner::EcpMpc,
+    };
+    let ecp = args.planner == PlannerName::EcpMpc;
+    let score = match args.score {
+        Some(ScoreName::Max) if ecp => {
+            return Err(CliError::input(
+                "--score max: --planner ecp-mpc scores egocentrically (its own regions)",
+            ));
+        }
+        Some(s) => s,
+        None if ecp => ScoreName::Egocentric,
+        None => ScoreName::Max,
     };
     let mut settings = CrowdSettings::new(planner, miscoverage, &label);
     settings.method = method;
@@ -262,11 +278,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         settings.options.cell = cell;
     }
-    settings.score = match args.score {
+    settings.score = match score {
         ScoreName::Max => CrowdScore::Max,
         ScoreName::Egocentric => CrowdScore::Egocentric,
     };
-    match (args.score, args.score_window) {
+    if ecp {
+        settings.score_window = cpnav_crowd::ECP_WINDOW;
+    }
+    match (score, args.score_window) {
         (ScoreName::Max, Some(w)) => {
             return Err(CliError::input(format!(
                 "--score-window {w}: needs --score egocentric"
@@ -280,7 +299,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (ScoreName::Egocentric, Some(w)) => settings.score_window = w,
         (_, None) => {}
     }
-    if args.score == ScoreName::Egocentric {
+    if ecp {
+        if args.holonomic {
+            return Err(CliError::input(
+                "--holonomic: --planner ecp-mpc drives the unicycle only",
+            ));
+        }
+        if args.method != MethodName::Acp {
+            return Err(CliError::input(
+                "--method: --planner ecp-mpc runs its own ACI per candidate (leave --method at acp)",
+            ));
+        }
+    } else if score == ScoreName::Egocentric {
         if args.planner != PlannerName::AcpMpc {
             return Err(CliError::input(
                 "--score egocentric: needs --planner acp-mpc (the only planner with a radius per position)",
@@ -341,5 +371,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         report.degraded_steps,
         report.warmup_collision_steps
     );
+    if let Some(c) = report.candidate_miscoverage {
+        outln!(
+            "ecp-mpc: miscoverage over every candidate and horizon (its published count) {c:.3}"
+        );
+    }
     Ok(())
 }
