@@ -239,6 +239,8 @@ fn bad_input_exits_2_with_one_line() {
         eth("rrt", &["--miscoverage", "1.5"]),
         eth("rrt", &["--start-index", "100000"]),
         eth("rrt", &["--max-steps", "0"]),
+        // a cap above the scene's (100 on ETH)
+        eth("rrt", &["--max-steps", "101"]),
         eth("cp-sipp", &["--cell", "-1"]),
         // an index whose frame id does not fit in 64 bits
         eth("acp-mpc", &["--start-index", "4611686018427387904"]),

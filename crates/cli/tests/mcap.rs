@@ -124,7 +124,14 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
     let dir = tempfile::tempdir().expect("tmp");
     let scenario = dataset("scenarios/room-32-32-4.toml");
     let missing = dir.path().join("no-such-folder/plan.mcap");
-    let cases: [(&Path, &str); 2] = [(&missing, "does not exist"), (dir.path(), "is a folder")];
+    // an existing file that is no MCAP log (a copy of the scenario: an input) is kept
+    let input = dir.path().join("scenario.toml");
+    std::fs::copy(&scenario, &input).expect("copy");
+    let cases: [(&Path, &str); 3] = [
+        (&missing, "does not exist"),
+        (dir.path(), "is a folder"),
+        (&input, "not an MCAP log"),
+    ];
     for (path, why) in cases {
         for command in [
             vec![
@@ -158,4 +165,26 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
         }
     }
     assert!(!missing.exists());
+    assert_eq!(
+        std::fs::read(&input).expect("kept"),
+        std::fs::read(&scenario).expect("scenario")
+    );
+}
+
+#[test]
+fn an_earlier_mcap_log_is_overwritten() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let file = dir.path().join("plan.mcap");
+    let scenario = dataset("scenarios/room-32-32-4.toml");
+    for _ in 0..2 {
+        let out = cpnav()
+            .arg("plan")
+            .arg(&scenario)
+            .args(["--planner", "cp-sipp", "--json", "--mcap"])
+            .arg(&file)
+            .output()
+            .expect("run");
+        assert_eq!(out.status.code(), Some(0));
+        assert!(std::fs::read(&file).expect("log").starts_with(b"\x89MCAP"));
+    }
 }

@@ -2,7 +2,8 @@
 //! planning steps) of ETH from sample 200 with constant velocity, per planner. A whole
 //! benchmark run (`cargo xtask crowd`) is about 13 runs of up to 100 steps per planner and
 //! predictor, so these numbers times ~40 give its planning cost without the GIFs. The last
-//! case is ACP-MPC with ECP-MPC's egocentric score (a radius per position).
+//! cases are ACP-MPC with ECP-MPC's egocentric score (a radius per position) and ECP-MPC
+//! itself (the reference, with its own regions).
 
 use cpnav_conformal::Miscoverage;
 use cpnav_crowd::{Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, run_crowd};
@@ -18,7 +19,10 @@ fn runs(c: &mut Criterion) {
     let cases = CrowdPlanner::ALL
         .into_iter()
         .map(|p| (p, CrowdScore::Max))
-        .chain([(CrowdPlanner::AcpMpc, CrowdScore::Egocentric)]);
+        .chain([
+            (CrowdPlanner::AcpMpc, CrowdScore::Egocentric),
+            (CrowdPlanner::EcpMpc, CrowdScore::Egocentric),
+        ]);
     for (planner, score) in cases {
         let mut settings = CrowdSettings::new(planner, a, "cv");
         settings.max_steps = Some(30);

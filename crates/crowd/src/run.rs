@@ -419,7 +419,7 @@ fn motion_clearance(
 ///
 /// # Errors
 /// [`CrowdError::StartPastData`] for a start after the tracks' last frame; bad settings
-/// (method parameters, cell size, a step cap of 0, a method that the 15-step warm-up leaves
+/// (method parameters, cell size, a step cap of 0 or above the scene's, a method that the 15-step warm-up leaves
 /// without a finite radius at the target, e.g. `split` at 0.05); a predictor's failure.
 pub fn run_crowd(
     crowd: &Crowd,
@@ -442,6 +442,17 @@ pub fn run_crowd(
     let cap = settings.max_steps.unwrap_or(spec.max_steps);
     if cap == 0 {
         return Err(CrowdError::bad("max-steps", 0, "must be >= 1"));
+    }
+    if cap > spec.max_steps {
+        return Err(CrowdError::bad(
+            "max-steps",
+            cap,
+            format!(
+                "a cap below the scene's: at most {} on {}",
+                spec.max_steps,
+                spec.scene.name()
+            ),
+        ));
     }
     let a = settings.miscoverage;
     // the warm-up's predictions are the calibration: split, PID, the gate and ACP on the

@@ -152,7 +152,8 @@ impl ExchangeabilityGate {
         check_sample(&calibration, Sample::Calibration)?;
         Ok(Self {
             calibration,
-            batch: Vec::with_capacity(config.warmup),
+            // grown as scores come: `warmup` is a count the caller chose, not a size to reserve
+            batch: Vec::new(),
             decision: GateDecision::Undecided {
                 collected: 0,
                 needed: config.warmup,

@@ -204,3 +204,20 @@ fn decisions_serialize_with_a_state_tag() {
         r#"{"state":"exchangeable","ks":0.0,"p_value":1.0,"n_calibration":2,"n_new":2}"#
     );
 }
+
+#[test]
+fn a_huge_warmup_reserves_nothing_and_waits_for_its_scores() {
+    // the count is the caller's choice: building the gate must not allocate it up front
+    let config = GateConfig::new(1 << 40, 0.05, 1, 99, 0).expect("valid");
+    let mut gate = ExchangeabilityGate::new(calibration(), config).expect("gate");
+    for k in 0..10 {
+        gate.push(f64::from(k)).expect("push");
+    }
+    assert_eq!(
+        *gate.decision(),
+        GateDecision::Undecided {
+            collected: 10,
+            needed: 1 << 40
+        }
+    );
+}

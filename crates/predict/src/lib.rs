@@ -62,7 +62,9 @@ pub use pipeline::{
     Calibration, Coverage, DisplacementErrors, FrameSelection, MAX_STEPS, PredictionSource, Sample,
     SampleSpec, calibration_scores, check_steps, coverage, evaluate, frame_scores, samples,
 };
-pub use predictor::{ConstantVelocity, LinearFit, Predictor, check_input, check_output};
+pub use predictor::{
+    ConstantVelocity, LinearFit, MAX_HORIZON, Predictor, check_input, check_output,
+};
 pub use scene::{EXTRA_TRAINING_FILES, Scene, datasets_dir, eth_ucy_dir, models_dir};
 pub use split_check::{SceneCoverage, scene_coverage};
 pub use tracks::{FRAME_STEP, SAMPLE_PERIOD_S, TrackRow, Tracks};

@@ -54,6 +54,11 @@ pub fn check_input(observed: &[Point2], min_len: usize, horizon: usize) -> Resul
     if horizon == 0 {
         return Err(PredictError::BadInput("horizon must be >= 1".into()));
     }
+    if horizon > MAX_HORIZON {
+        return Err(PredictError::BadInput(format!(
+            "horizon {horizon} is larger than the supported {MAX_HORIZON}"
+        )));
+    }
     if observed.len() < min_len {
         return Err(PredictError::BadInput(format!(
             "{} observed positions, need at least {min_len}",
@@ -70,6 +75,10 @@ pub fn check_input(observed: &[Point2], min_len: usize, horizon: usize) -> Resul
     }
     Ok(())
 }
+
+/// The largest horizon a predictor is asked for ([`check_input`]): 10,000 steps (over an hour
+/// of ETH/UCY samples), so a mistyped count is an error, not an allocation that aborts.
+pub const MAX_HORIZON: usize = 10_000;
 
 /// Checks a prediction: exactly `horizon` finite positions.
 ///
@@ -167,6 +176,22 @@ impl Predictor for LinearFit {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_horizon_beyond_the_cap_is_an_error_not_an_allocation() {
+        let walk = [[0.0, 0.0], [1.0, 0.0]];
+        for h in [MAX_HORIZON + 1, 1 << 40, usize::MAX] {
+            let e = ConstantVelocity.predict(&walk, h).expect_err("too long");
+            assert!(e.to_string().contains("horizon"), "{e}");
+        }
+        assert_eq!(
+            ConstantVelocity
+                .predict(&walk, MAX_HORIZON)
+                .expect("ok")
+                .len(),
+            MAX_HORIZON
+        );
+    }
 
     fn line(p0: Point2, v: Point2, n: usize) -> Vec<Point2> {
         (0..n)

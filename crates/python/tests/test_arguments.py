@@ -59,3 +59,28 @@ def test_the_range_ends_and_numpy_integers_are_accepted():
     assert repr(cpnav.Method.gate(block=None)) == repr(cpnav.Method.gate())
     run = cpnav.crowd("eth", "acp-mpc", start_index=300, max_steps=np.int32(20), log=False)
     assert run["max_steps"] == 20
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda v: cpnav.OnlineConformal(cpnav.Method.split(), 0.1, v),
+        lambda v: cpnav.Method.gate(horizon=v),
+        lambda v: cpnav.predict([[[0.0, 0.0], [1.0, 1.0]]], "cv", horizon=v),
+    ],
+)
+@pytest.mark.parametrize("value", [10_001, 2**40, U64])
+def test_a_huge_count_is_an_input_error_not_an_abort(call, value):
+    # a count beyond the libraries' caps (10,000 horizons) is refused before anything is
+    # allocated for it
+    with pytest.raises(cpnav.InputError, match="horizon"):
+        call(value)
+
+
+def test_a_huge_warmup_reserves_nothing():
+    gate = cpnav.ExchangeabilityGate(SCORES, warmup=2**40)
+    for score in [1.0, 2.0, 3.0]:
+        gate.push(score)
+    assert gate.pushed == 3
+    assert gate.decision["state"] == "undecided"
+    assert gate.decision["needed"] == 2**40

@@ -421,12 +421,19 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             "planner.time_limit_ms = {ms}: must be finite and > 0"
         )));
     }
+    if let Some(r) = p.posthoc_retries
+        && r > MAX_POSTHOC_RETRIES
+    {
+        return Err(err(format!(
+            "planner.posthoc_retries = {r}: must be at most {MAX_POSTHOC_RETRIES}"
+        )));
+    }
     let planner = PlannerSettings {
         horizon: p.horizon,
         iterations: p.iterations,
         time_limit_ms: p.time_limit_ms,
         rrt,
-        posthoc_retries: p.posthoc_retries.unwrap_or(3).min(100),
+        posthoc_retries: p.posthoc_retries.unwrap_or(3),
         fallback,
     };
     let schedule =
@@ -706,6 +713,9 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         replay_scene,
     })
 }
+
+/// The largest `planner.posthoc_retries` (the baseline's replans after a failed check).
+pub const MAX_POSTHOC_RETRIES: usize = 100;
 
 /// The largest `planner.iterations` (one replan of 2e5 iterations takes about a second).
 pub const MAX_ITERATIONS: usize = 200_000;

@@ -426,3 +426,21 @@ fn crossing_family_of_200() {
     );
     assert!(plain.0 >= 190 && gated.0 >= 190, "{plain:?} {gated:?}");
 }
+
+#[test]
+fn posthoc_retries_above_the_cap_are_refused_not_clamped() {
+    let with = |r: usize| {
+        STATIONARY.replace(
+            "iterations = 200",
+            &format!("iterations = 200\nposthoc_retries = {r}"),
+        )
+    };
+    let s = parse_scenario(&with(100), Path::new("s.toml")).expect("at the cap");
+    assert_eq!(s.planner.posthoc_retries, 100);
+    for r in [101, usize::MAX] {
+        let e = parse_scenario(&with(r), Path::new("s.toml"))
+            .expect_err("above the cap")
+            .to_string();
+        assert!(e.contains("posthoc_retries") && e.contains("100"), "{e}");
+    }
+}

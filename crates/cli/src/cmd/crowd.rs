@@ -146,7 +146,7 @@ pub struct Args {
     /// CP-SIPP: the grid's cell side in metres (default: a diagonal move per step is 0.8 m/s).
     #[arg(long)]
     cell: Option<f64>,
-    /// A step cap below the scene's (100; UNIV 300).
+    /// A step cap below the scene's (100; UNIV 300); a larger one exits 2.
     #[arg(long)]
     max_steps: Option<usize>,
     /// Leave the per-step log out of the JSON.

@@ -5,8 +5,13 @@ use crate::error::CliError;
 use cpnav_viz::VizError;
 use std::path::Path;
 
-/// Refuses an `--mcap` path that cannot be a new file before any work is done: a folder, or a
-/// file in a folder that does not exist (exit 2, one line naming the option).
+/// The magic bytes an MCAP file starts with.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP";
+
+/// Refuses an `--mcap` path that cannot be a new file before any work is done: a folder, a
+/// file in a folder that does not exist, or an existing file that is not an MCAP log (an
+/// input, a scenario, anything the user would lose), exit 2 with one line naming the option.
+/// An earlier MCAP log is overwritten.
 pub fn check_path(path: &Path) -> Result<(), CliError> {
     let bad = |why: &str| CliError::input(format!("--mcap {}: {why}", path.display()));
     if path.as_os_str().is_empty() {
@@ -20,6 +25,18 @@ pub fn check_path(path: &Path) -> Result<(), CliError> {
         && !parent.is_dir()
     {
         return Err(bad(&format!("folder {} does not exist", parent.display())));
+    }
+    if path.is_file() {
+        let mut head = [0u8; 5];
+        let is_mcap = std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+            .is_ok()
+            && head == MCAP_MAGIC;
+        if !is_mcap {
+            return Err(bad(
+                "exists and is not an MCAP log (an input?); refusing to overwrite it",
+            ));
+        }
     }
     Ok(())
 }

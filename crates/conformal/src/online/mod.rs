@@ -337,6 +337,10 @@ struct Gate {
     state: GateState,
 }
 
+/// The most horizons an [`OnlineConformal`] holds (a mistyped count is an error, not an
+/// allocation that aborts).
+pub const MAX_HORIZONS: usize = 10_000;
+
 fn bad(name: &'static str, value: f64, reason: &'static str) -> ConformalError {
     ConformalError::BadParameter {
         name,
@@ -361,6 +365,13 @@ impl OnlineConformal {
     ) -> Result<Self> {
         if horizons == 0 {
             return Err(bad("horizons", 0.0, "must be >= 1"));
+        }
+        if horizons > MAX_HORIZONS {
+            return Err(bad(
+                "horizons",
+                horizons as f64,
+                "must be at most MAX_HORIZONS (10000)",
+            ));
         }
         let rows: Vec<Vec<Miscoverage>> = levels.iter().map(|&a| vec![a; horizons]).collect();
         Self::with_targets(method, &rows, delay)
@@ -393,6 +404,13 @@ impl OnlineConformal {
                 "horizons",
                 horizons as f64,
                 "must be >= 1 and the same in every row",
+            ));
+        }
+        if horizons > MAX_HORIZONS {
+            return Err(bad(
+                "horizons",
+                horizons as f64,
+                "must be at most MAX_HORIZONS (10000)",
             ));
         }
         if delay < 1 {

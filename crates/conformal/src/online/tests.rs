@@ -332,3 +332,14 @@ fn a_warm_up_too_short_for_a_finite_quantile_is_refused_for_the_methods_that_res
         );
     }
 }
+
+#[test]
+fn a_count_of_horizons_beyond_the_cap_is_an_error_not_an_allocation() {
+    for horizons in [MAX_HORIZONS + 1, 1 << 40, usize::MAX] {
+        let e = OnlineConformal::new(Method::Split, &[a(0.1)], horizons, 1).expect_err("too many");
+        assert!(e.to_string().contains("horizons"), "{e}");
+        let row = vec![a(0.1); MAX_HORIZONS + 1];
+        assert!(OnlineConformal::per_horizon(Method::Split, &row, 1).is_err());
+    }
+    assert!(OnlineConformal::new(Method::Split, &[a(0.1)], MAX_HORIZONS, 1).is_ok());
+}
