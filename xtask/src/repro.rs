@@ -82,12 +82,14 @@ fn cp_sipp(scenario: Option<PathBuf>, out: Option<PathBuf>) -> Result<()> {
     let mut r = Results::create("cp-sipp", out.as_deref())?;
     crate::repro_sipp::run(&scenario, r.dir())?;
     r.file("frames.png");
+    r.file("run.gif");
+    r.file("run.mcap");
     r.file("plan.json");
     r.finish(
         None,
         json!({"scenario": display_path(&scenario), "planner": "cp-sipp", "inflation_miscoverage": 0.05}),
         json!({"time": "steps", "distance": "cells"}),
-        json!({"figure": "frames.png", "data": "plan.json"}),
+        json!({"figure": "frames.png", "animation": "run.gif", "log": "run.mcap", "data": "plan.json"}),
     )?;
     Ok(())
 }
