@@ -43,7 +43,7 @@ pub enum SamplingError {
         reason: String,
     },
     /// A malformed tracks file (`frame ped x y`).
-    #[error("{file}: line {line}: {reason}")]
+    #[error("{}{}: {reason}", file.display(), line_of(*line))]
     Tracks {
         /// The tracks file.
         file: PathBuf,
@@ -104,5 +104,14 @@ pub(crate) fn non_negative(name: &str, x: f64) -> Result<f64> {
         Ok(x)
     } else {
         Err(SamplingError::bad(name, x, "must be finite and >= 0"))
+    }
+}
+
+/// `: line N`, or nothing for the whole file (line 0).
+fn line_of(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(": line {line}")
     }
 }

@@ -510,12 +510,9 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                 let file = rel(&tracks);
                 let scene = Scene::of_tracks_file(&file);
                 replay_scenes.push(scene);
-                let data =
-                    cpnav_predict::Tracks::read(&file).map_err(|e| SamplingError::Tracks {
-                        file: file.clone(),
-                        line: 0,
-                        reason: e.to_string(),
-                    })?;
+                // the predictor's error names the tracks file (and its line)
+                let data = cpnav_predict::Tracks::read(&file)
+                    .map_err(|e| err(format!("{name}.tracks: {e}")))?;
                 let source = ReplaySource {
                     ped,
                     frame_start,
@@ -523,7 +520,8 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                     scale,
                     offset,
                 };
-                let (positions, history_len) = replay_track(&data, &file, &source, history)?;
+                let (positions, history_len) = replay_track(&data, &file, &source, history)
+                    .map_err(|e| err(format!("{name}.ped: {e}")))?;
                 ObstacleMotion::Replay {
                     positions,
                     history_len,
@@ -635,6 +633,31 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             }
         }
     };
+    // ACP's own checks name its settings (`step`); these name the scenario's keys
+    if !(acp.kappa.is_finite() && acp.kappa > 0.0) {
+        return Err(err(format!(
+            "acp.kappa = {}: must be finite and > 0",
+            acp.kappa
+        )));
+    }
+    if !(acp.lambda_min.is_finite() && acp.lambda_min > 0.0) {
+        return Err(err(format!(
+            "acp.lambda_min = {}: must be finite and > 0",
+            acp.lambda_min
+        )));
+    }
+    if !(acp.lambda_max.is_finite() && acp.lambda_max >= acp.lambda_min) {
+        return Err(err(format!(
+            "acp.lambda_max = {}: must be finite and >= acp.lambda_min ({})",
+            acp.lambda_max, acp.lambda_min
+        )));
+    }
+    if !(acp.lambda0 >= acp.lambda_min && acp.lambda0 <= acp.lambda_max) {
+        return Err(err(format!(
+            "acp.lambda0 = {}: must lie in [acp.lambda_min, acp.lambda_max] = [{}, {}]",
+            acp.lambda0, acp.lambda_min, acp.lambda_max
+        )));
+    }
     let gate = match raw.gate {
         Some(g) if g.enabled => {
             if g.warmup == 0 || g.warmup > MAX_GATE_WINDOW {

@@ -444,3 +444,39 @@ fn posthoc_retries_above_the_cap_are_refused_not_clamped() {
         assert!(e.contains("posthoc_retries") && e.contains("100"), "{e}");
     }
 }
+
+#[test]
+fn bad_acp_settings_name_the_scenario_key() {
+    for (line, key) in [
+        ("kappa = 0.0", "acp.kappa"),
+        ("kappa = -1.0", "acp.kappa"),
+        ("lambda_min = 0.0", "acp.lambda_min"),
+        ("lambda_min = 2.0\nlambda_max = 1.0", "acp.lambda_max"),
+        ("lambda0 = 1000.0", "acp.lambda0"),
+    ] {
+        let text = format!("{STATIONARY}\n[acp]\n{line}\n");
+        let e = parse_scenario(&text, Path::new("s.toml"))
+            .expect_err(line)
+            .to_string();
+        assert!(e.contains(key) && e.contains("s.toml"), "{line}: {e}");
+    }
+}
+
+#[test]
+fn a_bad_replay_obstacle_names_the_scenario_key_and_no_line_zero() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(dir.path().join("one.txt"), "780 1 0.0 0.0\n790 1 0.1 0.0\n").expect("tracks");
+    for (tracks, ped, key) in [
+        ("nope.txt", 1, "obstacle[1].tracks"),
+        ("one.txt", 99, "obstacle[1].ped"),
+    ] {
+        let text = format!(
+            "{STATIONARY}\n[[obstacle]]\nradius = 0.3\nmotion = \"replay\"\ntracks = \"{tracks}\"\nped = {ped}\nframe_start = 780\n"
+        );
+        let e = parse_scenario(&text, &dir.path().join("s.toml"))
+            .expect_err(tracks)
+            .to_string();
+        assert!(e.contains(key) && e.contains(tracks), "{e}");
+        assert!(!e.contains("line 0"), "{e}");
+    }
+}
