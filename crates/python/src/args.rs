@@ -17,18 +17,24 @@ use crate::errors::input;
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
 
-/// The argument `name` as an integer in `[0, max]` (`max` is `T`'s largest value).
-fn unsigned<T: TryFrom<u128>>(obj: &Bound<'_, PyAny>, name: &str, max: u128) -> PyResult<T> {
+/// The argument `name` as an integer in `[min, max]` (`T`'s range, or narrower).
+fn integer<T: TryFrom<i128>>(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    min: i128,
+    max: i128,
+) -> PyResult<T> {
     let out_of_range = || {
         let text = obj
             .str()
             .map_or_else(|_| "?".to_string(), |s| s.to_string());
-        input(format!("{name} {text}: must be an integer in [0, {max}]"))
+        input(format!(
+            "{name} {text}: must be an integer in [{min}, {max}]"
+        ))
     };
     match obj.extract::<i128>() {
-        Ok(v) => u128::try_from(v)
-            .ok()
-            .filter(|&v| v <= max)
+        Ok(v) => Some(v)
+            .filter(|v| (min..=max).contains(v))
             .and_then(|v| T::try_from(v).ok())
             .ok_or_else(out_of_range),
         Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => Err(out_of_range()),
@@ -39,6 +45,11 @@ fn unsigned<T: TryFrom<u128>>(obj: &Bound<'_, PyAny>, name: &str, max: u128) -> 
         ))),
         Err(e) => Err(e),
     }
+}
+
+/// The argument `name` as an integer in `[0, max]` (`max` is `T`'s largest value).
+fn unsigned<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, max: u128) -> PyResult<T> {
+    integer(obj, name, 0, i128::try_from(max).unwrap_or(i128::MAX))
 }
 
 /// One extractor per argument name: `name: value T` (the value), `name: optional T` (`None`
@@ -63,6 +74,21 @@ macro_rules! unsigned_arguments {
                 return Ok(None);
             }
             unsigned(obj, $label, <$t>::MAX as u128).map(Some)
+        }
+    };
+    (@one $f:ident, $label:expr, signed, $t:ty) => {
+        #[doc = concat!("The `", $label, "` argument, signed (module docs).")]
+        pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<$t> {
+            integer(obj, $label, <$t>::MIN as i128, <$t>::MAX as i128)
+        }
+    };
+    (@one $f:ident, $label:expr, optional_signed, $t:ty) => {
+        #[doc = concat!("The `", $label, "` argument, signed, or `None` (module docs).")]
+        pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<Option<$t>> {
+            if obj.is_none() {
+                return Ok(None);
+            }
+            integer(obj, $label, <$t>::MIN as i128, <$t>::MAX as i128).map(Some)
         }
     };
     (@one $f:ident, $label:expr, pair, $t:ty) => {
@@ -94,4 +120,10 @@ unsigned_arguments! {
     t: value usize;
     start: pair usize;
     goal: pair usize;
+    h: value usize;
+    delay: signed i64;
+    frame_step: signed i64;
+    frame_start: optional_signed i64;
+    frame_end: optional_signed i64;
+    connectivity: signed i64;
 }

@@ -364,7 +364,7 @@ impl PyOnline {
 
     /// The radius of horizon ``h`` handed out for the prediction made at the current step
     /// (``inf`` when no finite radius is valid yet).
-    fn radius(&self, h: usize) -> PyResult<f64> {
+    fn radius(&self, #[pyo3(from_py_with = crate::args::h)] h: usize) -> PyResult<f64> {
         let mut s = self.lock()?;
         let h = s.check_h(h)?;
         Ok(s.issue()?[h - 1])
@@ -382,7 +382,7 @@ impl PyOnline {
     /// Raises:
     ///     InputError: a NaN, infinite or negative score, ``h`` outside ``1..K``, or a second
     ///         score for the same horizon in one step.
-    fn observe(&self, score: f64, h: usize) -> PyResult<()> {
+    fn observe(&self, score: f64, #[pyo3(from_py_with = crate::args::h)] h: usize) -> PyResult<()> {
         let mut s = self.lock()?;
         let h = s.check_h(h)?;
         if s.observed[h - 1] == Some(s.now) {
@@ -409,7 +409,7 @@ impl PyOnline {
 
     /// Sets the ACP base of horizon ``h`` for the regions handed out from now on (methods
     /// with ``base="external"``; ignored otherwise).
-    fn set_base(&self, h: usize, base: f64) -> PyResult<()> {
+    fn set_base(&self, #[pyo3(from_py_with = crate::args::h)] h: usize, base: f64) -> PyResult<()> {
         let mut s = self.lock()?;
         let h = s.check_h(h)?;
         s.oc.set_base(0, h, base).map_err(errors::conformal)
@@ -539,7 +539,7 @@ pub fn replay_stream<'py>(
     method: &Bound<'py, PyMethod>,
     miscoverage: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::args::warmup)] warmup: usize,
-    delay: i64,
+    #[pyo3(from_py_with = crate::args::delay)] delay: i64,
 ) -> PyResult<Bound<'py, PyAny>> {
     let a = arrays::miscoverage(miscoverage, "miscoverage")?;
     let rows = arrays::rows(scores, "scores", "(n, K)")?;

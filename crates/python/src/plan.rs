@@ -174,7 +174,7 @@ impl PyScenario {
         obstacle_radius: Radius,
         confidence_levels: Vec<f64>,
         min_confidence: MinArg,
-        connectivity: i64,
+        #[pyo3(from_py_with = crate::args::connectivity)] connectivity: i64,
         robot_radius: f64,
         gamma: f64,
         goal_mode: &str,
@@ -288,7 +288,11 @@ impl PyScenario {
 
     /// The clearance ``d(s, t) = min_i (|s - p_i(t)| - r_i) - robot_radius`` of every cell at
     /// time ``t``, an ``(H, W)`` array (``inf`` without obstacles).
-    fn clearance<'py>(&self, py: Python<'py>, t: usize) -> Bound<'py, PyAny> {
+    fn clearance<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::args::t)] t: usize,
+    ) -> Bound<'py, PyAny> {
         let p = &self.problem;
         Array2::from_shape_fn((p.grid.height(), p.grid.width()), |(y, x)| {
             p.clearance(x, y, t)
@@ -299,7 +303,11 @@ impl PyScenario {
 
     /// The confidence ``c(s, t)`` of every cell at time ``t >= 1``, an ``(H, W)`` array (the
     /// planners' per-cell confidence, whether or not the cell is free).
-    fn confidence<'py>(&self, py: Python<'py>, t: usize) -> Bound<'py, PyAny> {
+    fn confidence<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::args::t)] t: usize,
+    ) -> Bound<'py, PyAny> {
         let p = &self.problem;
         Array2::from_shape_fn((p.grid.height(), p.grid.width()), |(y, x)| {
             p.confidence(x, y, t)

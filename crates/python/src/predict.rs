@@ -222,10 +222,10 @@ pub fn calibrate<'py>(
     predictions: Option<PathBuf>,
     #[pyo3(from_py_with = crate::args::observe)] observe: usize,
     #[pyo3(from_py_with = crate::args::horizon)] horizon: usize,
-    frame_start: Option<i64>,
-    frame_end: Option<i64>,
+    #[pyo3(from_py_with = crate::args::frame_start)] frame_start: Option<i64>,
+    #[pyo3(from_py_with = crate::args::frame_end)] frame_end: Option<i64>,
     #[pyo3(from_py_with = crate::args::frame_stride)] frame_stride: usize,
-    frame_step: i64,
+    #[pyo3(from_py_with = crate::args::frame_step)] frame_step: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
     if observe == 0 {
         return Err(errors::input("observe must be >= 1"));

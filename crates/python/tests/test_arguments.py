@@ -84,3 +84,35 @@ def test_a_huge_warmup_reserves_nothing():
     assert gate.pushed == 3
     assert gate.decision["state"] == "undecided"
     assert gate.decision["needed"] == 2**40
+
+
+def _online():
+    calibration = np.arange(1, 10.0).reshape(9, 1)
+    return cpnav.OnlineConformal(cpnav.Method.split(), 0.1, 1, calibration=calibration)
+
+
+def _scenario(**kw):
+    return cpnav.Scenario(np.ones((3, 3), bool), (0, 0), (2, 2), 5, [[0.1]], [[[2.0, 2.0]]], **kw)
+
+
+TRACKS = "datasets/eth-ucy/biwi_hotel.txt"
+
+
+@pytest.mark.parametrize(
+    "call, name, value",
+    [
+        (lambda v: _online().radius(v), "h", -1),
+        (lambda v: _online().radius(v), "h", 2**64),
+        (lambda v: _online().observe(1.0, v), "h", -1),
+        (lambda v: _scenario().confidence(v), "t", -1),
+        (lambda v: _scenario().clearance(v), "t", -1),
+        (lambda v: _scenario(connectivity=v), "connectivity", 2**64),
+        (lambda v: cpnav.replay(list(range(20)), np.ones((20, 1)), cpnav.Method.aci(), 0.1, warmup=5, delay=v), "delay", 2**63),
+        (lambda v: cpnav.calibrate(TRACKS, "cv", frame_step=v), "frame_step", 2**63),
+        (lambda v: cpnav.calibrate(TRACKS, "cv", frame_start=v), "frame_start", 2**63),
+        (lambda v: cpnav.calibrate(TRACKS, "cv", frame_end=v), "frame_end", -(2**63) - 1),
+    ],
+)
+def test_other_integer_arguments_out_of_range_are_input_errors_naming_them(call, name, value):
+    with pytest.raises(cpnav.InputError, match=f"^{name} {value}: must be an integer in"):
+        call(value)
