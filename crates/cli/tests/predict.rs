@@ -238,6 +238,33 @@ fn calibrate_lstm_uses_the_held_out_scenes_model_and_its_values() {
     assert!((rows[0][11] - PINNED.1).abs() < 1e-4, "{}", rows[0][11]);
 }
 
+#[test]
+fn predictions_for_another_scene_are_warned_about_on_stderr() {
+    // ETH's Trajectron++ file on HOTEL's tracks: the frame ids overlap, the pedestrians do
+    // not (3% of HOTEL's positions in its frames have a prediction)
+    let dir = tempfile::tempdir().unwrap();
+    let out = cpnav()
+        .arg("calibrate")
+        .arg("--tracks")
+        .arg(data("eth-ucy/biwi_hotel.txt"))
+        .arg("--predictions")
+        .arg(data("trajectron/biwi_eth.csv"))
+        .arg("--out")
+        .arg(dir.path().join("s.csv"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("warning") && err.contains("another scene") && err.contains("biwi_eth.csv"),
+        "{err}"
+    );
+    // stdout is still the one JSON object
+    json_of(&out.stdout);
+}
+
 /// `cpnav calibrate --predictor lstm` on biwi_eth.txt: the first row's h1 and h12.
 const PINNED: (f64, f64) = (0.074294, 1.647809);
 
@@ -263,6 +290,23 @@ fn calibrate_and_coverage_on_disjoint_frames_of_eth_with_trajectron() {
         json_of(&a.get_output().stdout)
     };
     let jc = run(&[], &cal);
+    // the file is ETH's: no warning
+    let quiet = cpnav()
+        .arg("calibrate")
+        .arg("--tracks")
+        .arg(&tracks)
+        .arg("--predictions")
+        .arg(&preds)
+        .arg("--out")
+        .arg(dir.path().join("all.csv"))
+        .output()
+        .unwrap();
+    assert!(quiet.status.success());
+    assert!(
+        quiet.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&quiet.stderr)
+    );
     // one past the first qualifying frame: the odd-numbered qualifying frames
     let first = jc["frames"][0].as_i64().unwrap();
     let jt = run(&["--frame-start", &(first + 1).to_string()], &test);

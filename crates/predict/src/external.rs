@@ -168,6 +168,53 @@ impl ExternalPredictions {
         self.paths.keys().any(|&(f, _)| f == frame)
     }
 
+    /// How many of `tracks`' rows inside this file's frame range have a prediction made at
+    /// their frame for their pedestrian, and how many rows that range holds. A file for
+    /// another scene covers few: the bundled Trajectron++ file covers 93% of ETH's rows and
+    /// 3% of HOTEL's.
+    ///
+    /// ```
+    /// use cpnav_predict::{ExternalPredictions, Tracks};
+    /// let p = ExternalPredictions::from_reader("frame,ped,horizon,x,y\n10,1,1,0,0\n".as_bytes(), "p.csv")?;
+    /// let t = Tracks::from_reader("10 1 0 0\n10 2 1 1\n30 1 2 2\n".as_bytes(), "t.txt")?;
+    /// assert_eq!(p.coverage_of(&t), (1, 2)); // frame 30 is outside the file's frames
+    /// # Ok::<(), cpnav_predict::PredictError>(())
+    /// ```
+    pub fn coverage_of(&self, tracks: &crate::Tracks) -> (usize, usize) {
+        let (Some(lo), Some(hi)) = (
+            self.paths.keys().map(|k| k.0).min(),
+            self.paths.keys().map(|k| k.0).max(),
+        ) else {
+            return (0, 0);
+        };
+        let mut covered = 0;
+        let mut in_range = 0;
+        for row in tracks.rows().filter(|r| (lo..=hi).contains(&r.frame)) {
+            in_range += 1;
+            covered += usize::from(self.paths.contains_key(&(row.frame, row.ped)));
+        }
+        (covered, in_range)
+    }
+
+    /// A one-line warning when this file covers under half of `tracks`' rows in its frames
+    /// ([`ExternalPredictions::coverage_of`]): predictions made for another scene, most likely.
+    /// `file` and `tracks_file` name the two in the line.
+    pub fn mismatch_warning(
+        &self,
+        tracks: &crate::Tracks,
+        file: &Path,
+        tracks_file: &Path,
+    ) -> Option<String> {
+        let (covered, in_range) = self.coverage_of(tracks);
+        (in_range > 0 && 2 * covered < in_range).then(|| {
+            format!(
+                "{}: only {covered} of the {in_range} pedestrian positions of {} in its frames have a prediction (predictions for another scene?); the others are predicted by constant velocity or left out",
+                file.display(),
+                tracks_file.display()
+            )
+        })
+    }
+
     /// Number of prediction rows read.
     pub fn len(&self) -> usize {
         self.rows

@@ -128,6 +128,9 @@ pub fn crowd<'py>(
                     spec.tracks_path().display()
                 )));
             }
+            if let Some(w) = ext.mismatch_warning(&frames, &file, &spec.tracks_path()) {
+                crate::errors::warn(py, &w)?;
+            }
             let label = format!("predictions:{}", file.display());
             (Forecaster::External(ext), label)
         }

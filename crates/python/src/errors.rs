@@ -89,6 +89,13 @@ fn raise(cell: &PyOnceLock<Py<PyType>>, message: String) -> PyErr {
     })
 }
 
+/// A `UserWarning` with this message (the command line's `warning:` line on stderr).
+pub fn warn(py: Python<'_>, message: &str) -> PyResult<()> {
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    let text = std::ffi::CString::new(message).unwrap_or_default();
+    PyErr::warn(py, &category, &text, 1)
+}
+
 /// An `InputError` (exit code 2) with this message.
 pub fn input(message: impl std::fmt::Display) -> PyErr {
     raise(&INPUT_ERROR, message.to_string())

@@ -259,6 +259,11 @@ pub fn calibrate<'py>(
         .map(ExternalPredictions::read)
         .transpose()
         .map_err(errors::predict)?;
+    if let (Some(ext), Some(file)) = (&external, &predictions)
+        && let Some(w) = ext.mismatch_warning(&track_data, file, &tracks)
+    {
+        errors::warn(py, &w)?;
+    }
     let cal = py
         .detach(|| {
             let source = match (&model, &external) {

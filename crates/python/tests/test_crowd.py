@@ -106,3 +106,17 @@ def test_ecp_mpc_is_the_cli_json_with_its_own_score(cli):
         cpnav.crowd("hotel", "ecp-mpc", score="max")
     with pytest.raises(cpnav.InputError, match="unicycle"):
         cpnav.crowd("hotel", "ecp-mpc", holonomic=True)
+
+
+def test_predictions_for_another_scene_are_warned_about(datasets):
+    with pytest.warns(UserWarning, match="another scene"):
+        out = cpnav.crowd(
+            "hotel", "acp-mpc", predictor=None,
+            predictions=datasets / "trajectron" / "biwi_eth.csv", max_steps=20, log=False,
+        )
+    assert out["forecasts"]["external"] == 0
+    with pytest.warns(UserWarning, match="another scene"):
+        cpnav.calibrate(
+            datasets / "eth-ucy" / "biwi_hotel.txt",
+            predictions=datasets / "trajectron" / "biwi_eth.csv",
+        )

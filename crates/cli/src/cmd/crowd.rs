@@ -237,6 +237,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     tracks.display()
                 )));
             }
+            if let Some(w) = ext.mismatch_warning(&frames, file, &tracks) {
+                eprintln!("cpnav crowd: warning: {w}");
+            }
             let label = format!("predictions:{}", file.display());
             (Forecaster::External(ext), label)
         }

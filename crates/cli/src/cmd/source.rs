@@ -77,6 +77,9 @@ impl SourceArgs {
             }
             (None, Some(csv)) => {
                 external = ExternalPredictions::read(csv)?;
+                if let Some(w) = external.mismatch_warning(&tracks, csv, &self.tracks) {
+                    eprintln!("cpnav: warning: {w}");
+                }
                 PredictionSource::External(&external)
             }
             (None, None) => return Err(CliError::input("give --predictor or --predictions")),
