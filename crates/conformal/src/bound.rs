@@ -16,6 +16,8 @@
 /// assert!((union_bound([0.99, 0.98, 0.97]) - 0.06).abs() < 1e-12);
 /// assert_eq!(union_bound([0.5, 0.4]), 1.0);
 /// assert_eq!(union_bound(std::iter::empty::<f64>()), 0.0);
+/// // an empty sum is +0, not the -0 of `Iterator::sum` (which JSON would print as -0.0)
+/// assert!(union_bound(std::iter::empty::<f64>()).is_sign_positive());
 /// ```
 pub fn union_bound<I: IntoIterator<Item = f64>>(confidences: I) -> f64 {
     let total: f64 = confidences
@@ -28,5 +30,6 @@ pub fn union_bound<I: IntoIterator<Item = f64>>(confidences: I) -> f64 {
             }
         })
         .sum();
-    total.min(1.0)
+    // `sum` of nothing is -0.0; adding +0.0 makes it +0.0 and changes nothing else
+    (total + 0.0).min(1.0)
 }
