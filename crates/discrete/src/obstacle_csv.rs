@@ -111,6 +111,14 @@ impl<'a> Source<'a> {
                 Ok(Box::new(&data[from..to]))
             }
             Source::File(path) => {
+                // a folder opens on Linux and fails only on the first read, which the CSV
+                // reader would report at line 0: say what it is instead
+                if path.is_dir() {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidInput,
+                        "is a folder, not a file",
+                    ));
+                }
                 let mut file = std::fs::File::open(path)?;
                 file.seek(SeekFrom::Start(from))?;
                 Ok(match to {

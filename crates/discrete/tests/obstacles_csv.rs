@@ -294,6 +294,17 @@ fn a_missing_csv_names_the_file() {
 }
 
 #[test]
+fn a_folder_as_the_csv_says_so_without_a_line_number() {
+    let dir = temp_dir("folder");
+    std::fs::create_dir_all(dir.join("sub")).expect("folder");
+    let scenario = write(&dir, "s.toml", &format!("obstacles_csv = \"sub\"\n{HEAD}"));
+    let msg = load(&scenario).unwrap_err().to_string();
+    assert!(msg.contains("is a folder, not a file"), "{msg}");
+    assert!(!msg.contains("line 0"), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn obstacles_csv_together_with_tables_is_an_error_naming_the_scenario_and_key() {
     let dir = temp_dir("both");
     write(&dir, "o.csv", "id,radius,t,x,y\n0,0.5,0,5,5\n");

@@ -106,6 +106,12 @@ impl Tracks {
         for (i, line) in reader.lines().enumerate() {
             let n = i as u64 + 1;
             let line = line.map_err(|e| crate::error::line_error(&label, n, e))?;
+            // a byte-order mark before the first line, as the CSV readers accept it
+            let line = if i == 0 {
+                line.strip_prefix('\u{feff}').unwrap_or(&line)
+            } else {
+                &line
+            };
             let text = line.trim();
             if text.is_empty() || text.starts_with('#') {
                 continue;
@@ -220,6 +226,14 @@ mod tests {
             PredictError::Parse { line, message, .. } => (line, message),
             other => panic!("unexpected {other}"),
         }
+    }
+
+    #[test]
+    fn a_byte_order_mark_before_the_first_line_is_accepted_only_there() {
+        let t = Tracks::from_reader("\u{feff}10 1 0.5 1.5\n20 1 0.6 1.5\n".as_bytes(), "t.txt")
+            .expect("a leading BOM");
+        assert_eq!(t.len(), 2);
+        assert_eq!(err_line("10 1 0.5 1.5\n\u{feff}20 1 0.6 1.5\n").0, 2);
     }
 
     #[test]

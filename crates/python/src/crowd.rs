@@ -70,7 +70,7 @@ fn crowd_error(e: CrowdError) -> PyErr {
     scene, planner = "acp-rrt", *, predictor = Some("cv"), predictions = None,
     start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
     log = true, score = None, score_window = None
-))]
+), text_signature = "(scene, planner='acp-rrt', *, predictor='cv', predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None)")]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
     py: Python<'py>,

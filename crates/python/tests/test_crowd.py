@@ -120,3 +120,12 @@ def test_predictions_for_another_scene_are_warned_about(datasets):
             datasets / "eth-ucy" / "biwi_hotel.txt",
             predictions=datasets / "trajectron" / "biwi_eth.csv",
         )
+
+
+def test_the_signature_shows_the_defaults():
+    import inspect
+
+    params = inspect.signature(cpnav.crowd).parameters
+    assert params["predictor"].default == "cv"
+    assert params["planner"].default == "acp-rrt"
+    assert params["score"].default is None
