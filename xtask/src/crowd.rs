@@ -146,6 +146,20 @@ fn planner_label(planner: &str, score: CrowdScore) -> String {
     }
 }
 
+/// The scores `planner` runs with among `scores`: ECP-MPC its own (egocentric), ACP-MPC
+/// every one, the others the max score (one radius per horizon).
+fn scores_of(planner: CrowdPlanner, scores: &[CrowdScore]) -> Vec<CrowdScore> {
+    match planner {
+        CrowdPlanner::EcpMpc => vec![CrowdScore::Egocentric],
+        CrowdPlanner::AcpMpc => scores.to_vec(),
+        _ => scores
+            .iter()
+            .copied()
+            .filter(|&s| s == CrowdScore::Max)
+            .collect(),
+    }
+}
+
 /// The first value that repeats an earlier one.
 fn repeated<T: Ord + Clone>(values: impl IntoIterator<Item = T>) -> Option<T> {
     let mut seen = std::collections::BTreeSet::new();
@@ -174,20 +188,7 @@ fn jobs(
                 &args.starts[..]
             };
             for &planner in planners {
-                // ECP-MPC has one score, its own
-                let own = [CrowdScore::Egocentric];
-                let scores = if planner == CrowdPlanner::EcpMpc {
-                    &own[..]
-                } else {
-                    scores
-                };
-                for &score in scores {
-                    if score == CrowdScore::Egocentric
-                        && planner != CrowdPlanner::AcpMpc
-                        && planner != CrowdPlanner::EcpMpc
-                    {
-                        continue;
-                    }
+                for score in scores_of(planner, scores) {
                     for &start in starts {
                         for seed in args.seed..args.seed.saturating_add(args.seeds) {
                             jobs.push(Job {

@@ -42,9 +42,9 @@
 //! arcs instead of Euler steps, and the harness's forecasts (the published figures use
 //! Trajectron++ on every scene).
 
-use crate::conformal::{MiscoverageReport, RegionTally, Scored, due, matched, retire};
+use crate::conformal::{MiscoverageReport, RegionTally, Scored, due, retire};
 use crate::crowd::Forecast;
-use crate::egocentric::{distance, egocentric_score};
+use crate::egocentric::{Outcome, distance, pairs};
 use crate::error::{CrowdError, Result};
 use crate::planner::CrowdPlan;
 use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
@@ -143,21 +143,16 @@ fn candidates(pose: Pose, horizon: usize, segment: usize) -> Vec<Candidate> {
         .collect()
 }
 
-/// One step of ECP-MPC's planner: the plan, every candidate's positions and radii
-/// (`[j * H + h - 1]`), the executed candidate and whether it was safe.
+/// One step of ECP-MPC's planner: the plan and what it issued.
 #[derive(Debug, Clone)]
-pub(crate) struct EcpStep {
-    pub(crate) plan: CrowdPlan,
-    pub(crate) issued: Vec<f64>,
-    pub(crate) positions: Vec<Point2>,
-    pub(crate) quantiles: Vec<f64>,
-    pub(crate) executed: usize,
-    pub(crate) feasible: bool,
+struct EcpStep {
+    plan: CrowdPlan,
+    issue: Issue,
 }
 
 /// ECP-MPC's choice (module docs) with the radius `radius(j, h, x)` of candidate `j` at
 /// horizon `h` and position `x`.
-pub(crate) fn plan_ecp_step(
+fn plan_ecp_step(
     pose: Pose,
     goal: Point2,
     forecasts: &[Forecast],
@@ -198,11 +193,7 @@ pub(crate) fn plan_ecp_step(
     }
     let standing = cands
         .iter()
-        .position(|c| {
-            c.commands
-                .iter()
-                .all(|u| u.linear == 0.0 && u.angular == 0.0)
-        })
+        .position(|c| c.commands.iter().all(|u| *u == Command::default()))
         .unwrap_or(0);
     let (executed, feasible) = match best {
         Some((_, j)) => (j, true),
@@ -230,25 +221,12 @@ pub(crate) fn plan_ecp_step(
     };
     EcpStep {
         plan,
-        issued,
-        positions,
-        quantiles,
-        executed,
-        feasible,
-    }
-}
-
-/// The predicted and true positions at `s + h` of the pedestrians predicted at `s` and present
-/// at `s + h` (both empty with nobody: every position then scores 0).
-#[derive(Debug, Clone, Default)]
-struct Outcome {
-    predicted: Vec<Point2>,
-    truth: Vec<Point2>,
-}
-
-impl Outcome {
-    fn score(&self, x: Point2) -> f64 {
-        egocentric_score(x, &self.predicted, &self.truth).unwrap_or(0.0)
+        issue: Issue {
+            positions,
+            quantiles,
+            executed,
+            feasible,
+        },
     }
 }
 
@@ -381,14 +359,13 @@ impl EcpMpc {
         let a = self.target.value();
         let mut out = Vec::new();
         for (p, h) in due(&self.pending, |p| p.made_at, now, self.horizon) {
-            let (predicted, truth): (Vec<Point2>, Vec<Point2>) =
-                matched(&p.forecasts, present, h).unzip();
-            let outcome = Outcome { predicted, truth };
+            // nobody predicted and present: an empty outcome, every position scoring 0
+            let outcome = pairs(&p.forecasts, present, h).unwrap_or_default();
             if let Some(issue) = &p.issue {
                 let n = issue.quantiles.len() / self.horizon;
                 for j in 0..n {
                     let k = j * self.horizon + h - 1;
-                    let e = outcome.score(issue.positions[k]);
+                    let e = outcome.score(issue.positions[k]).unwrap_or(0.0);
                     let miss = e > issue.quantiles[k];
                     self.alpha[k] += self.settings.step * (a - f64::from(u8::from(miss)));
                     self.candidate_scored += 1;
@@ -438,7 +415,7 @@ impl EcpMpc {
         let mut scores: Vec<f64> = known
             .iter()
             .skip(known.len().saturating_sub(b))
-            .map(|o| o.score(x))
+            .map(|o| o.score(x).unwrap_or(0.0))
             .collect();
         if scores.is_empty() {
             return ECP_PRIOR_PER_STEP * h as f64;
@@ -464,17 +441,12 @@ impl EcpMpc {
             self.settings.segment,
             &|j, k, x| self.quantile(k, x, self.alpha[j * h + k - 1]),
         );
-        for (k, q) in step.issued.iter().enumerate() {
+        let issued = step.issue.quantiles[step.issue.executed * h..][..h].to_vec();
+        for (k, q) in issued.iter().enumerate() {
             self.radius_sum[k] += q;
         }
         self.planned += 1;
-        let issued = step.issued.clone();
-        self.staged = Some(Issue {
-            positions: step.positions,
-            quantiles: step.quantiles,
-            executed: step.executed,
-            feasible: step.feasible,
-        });
+        self.staged = Some(step.issue);
         (step.plan, issued)
     }
 

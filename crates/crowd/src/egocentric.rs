@@ -69,15 +69,28 @@ pub fn egocentric_score(x: Point2, predicted: &[Point2], truth: &[Point2]) -> Op
 
 /// The predicted and true positions, at `s + h`, of the pedestrians predicted at `s` and present
 /// at `s + h` (`None` with nobody).
-fn pairs(forecasts: &[Forecast], present: &[(i64, Point2)], h: usize) -> Option<Outcome> {
+pub(crate) fn pairs(
+    forecasts: &[Forecast],
+    present: &[(i64, Point2)],
+    h: usize,
+) -> Option<Outcome> {
     let (predicted, truth): (Vec<Point2>, Vec<Point2>) = matched(forecasts, present, h).unzip();
     (!predicted.is_empty()).then_some(Outcome { predicted, truth })
 }
 
+/// The predicted and true positions at `s + h` of the pedestrians predicted at `s` and present
+/// at `s + h`.
 #[derive(Debug, Clone, Default)]
-struct Outcome {
-    predicted: Vec<Point2>,
-    truth: Vec<Point2>,
+pub(crate) struct Outcome {
+    pub(crate) predicted: Vec<Point2>,
+    pub(crate) truth: Vec<Point2>,
+}
+
+impl Outcome {
+    /// `E(x)`, `None` with nobody ([`egocentric_score`]).
+    pub(crate) fn score(&self, x: Point2) -> Option<f64> {
+        egocentric_score(x, &self.predicted, &self.truth)
+    }
 }
 
 /// What a planning step chose, for the feedback: the plan's positions at `t + 1..=t + H`, the
@@ -178,10 +191,7 @@ impl EgocentricConformal {
     /// docs), `None` with no outcome known.
     fn quantile(&self, h: usize, x: Point2) -> Option<f64> {
         let known = &self.known[h - 1];
-        let mut scores: Vec<f64> = known
-            .iter()
-            .filter_map(|o| egocentric_score(x, &o.predicted, &o.truth))
-            .collect();
+        let mut scores: Vec<f64> = known.iter().filter_map(|o| o.score(x)).collect();
         if scores.is_empty() {
             return None;
         }

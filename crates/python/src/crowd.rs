@@ -10,7 +10,7 @@ use cpnav_crowd::{
     Crowd, CrowdError, CrowdPlanner, CrowdScore, CrowdSettings, Forecaster, RobotModel, SceneSpec,
     run_crowd,
 };
-use cpnav_predict::{ExternalPredictions, Tracks};
+use cpnav_predict::ExternalPredictions;
 use pyo3::prelude::*;
 use std::path::PathBuf;
 
@@ -93,24 +93,12 @@ pub fn crowd<'py>(
             "planner {planner:?}: expected acp-rrt, rrt, cp-sipp, acp-mpc or ecp-mpc"
         )));
     };
-    let ecp = kind == CrowdPlanner::EcpMpc;
-    let score = match score {
-        None if ecp => CrowdScore::Egocentric,
-        None => CrowdScore::Max,
-        Some(name) => match CrowdScore::from_name(name) {
-            Some(CrowdScore::Max) if ecp => {
-                return Err(errors::input(
-                    "score \"max\": planner \"ecp-mpc\" scores egocentrically (its own regions)",
-                ));
-            }
-            Some(s) => s,
-            None => {
-                return Err(errors::input(format!(
-                    "score {name:?}: expected max or egocentric"
-                )));
-            }
-        },
-    };
+    let score = score
+        .map(|name| {
+            CrowdScore::from_name(name)
+                .ok_or_else(|| errors::input(format!("score {name:?}: expected max or egocentric")))
+        })
+        .transpose()?;
     let a = Miscoverage::new(miscoverage).map_err(errors::conformal)?;
     if max_steps == Some(0) {
         return Err(errors::input("max_steps 0: must be >= 1"));
@@ -120,7 +108,7 @@ pub fn crowd<'py>(
     let (forecaster, label) = match (predictions, predictor) {
         (Some(file), _) => {
             let ext = ExternalPredictions::read(&file).map_err(errors::predict)?;
-            let frames = Tracks::read(spec.tracks_path()).map_err(errors::predict)?;
+            let frames = crowd.tracks();
             if !frames.frames().any(|f| ext.has_frame(f)) {
                 return Err(errors::input(format!(
                     "predictions: {}: no frame of {} has a prediction (predictions for another scene?)",
@@ -128,7 +116,7 @@ pub fn crowd<'py>(
                     spec.tracks_path().display()
                 )));
             }
-            if let Some(w) = ext.mismatch_warning(&frames, &file, &spec.tracks_path()) {
+            if let Some(w) = ext.mismatch_warning(frames, &file, &spec.tracks_path()) {
                 crate::errors::warn(py, &w)?;
             }
             let label = format!("predictions:{}", file.display());
@@ -146,8 +134,11 @@ pub fn crowd<'py>(
     let mut settings = CrowdSettings::new(kind, a, &label);
     settings.seed = seed;
     settings.max_steps = max_steps;
-    settings.score = score;
-    match (score, score_window) {
+    // the planner's own score unless given; the library refuses what ECP-MPC cannot run
+    if let Some(score) = score {
+        settings.score = score;
+    }
+    match (settings.score, score_window) {
         (CrowdScore::Max, Some(w)) => {
             return Err(errors::input(format!(
                 "score_window {w}: needs score=\"egocentric\""

@@ -228,8 +228,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 .map_err(|e| CliError::from(e).context("--predictions"))?;
             // a file for another scene would leave every pedestrian to the constant-velocity
             // fallback without a word: refuse it
-            let frames = cpnav_predict::Tracks::read(&tracks)
-                .map_err(|e| predictor_error(e, None, &tracks))?;
+            let frames = crowd.tracks();
             if !frames.frames().any(|f| ext.has_frame(f)) {
                 return Err(CliError::input(format!(
                     "--predictions: {}: no frame of {} has a prediction (predictions for another scene?)",
@@ -237,7 +236,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     tracks.display()
                 )));
             }
-            if let Some(w) = ext.mismatch_warning(&frames, file, &tracks) {
+            if let Some(w) = ext.mismatch_warning(frames, file, &tracks) {
                 eprintln!("cpnav crowd: warning: {w}");
             }
             let label = format!("predictions:{}", file.display());
@@ -251,17 +250,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
         PlannerName::CpSipp => CrowdPlanner::CpSipp,
         PlannerName::AcpMpc => CrowdPlanner::AcpMpc,
         PlannerName::EcpMpc => CrowdPlanner::EcpMpc,
-    };
-    let ecp = args.planner == PlannerName::EcpMpc;
-    let score = match args.score {
-        Some(ScoreName::Max) if ecp => {
-            return Err(CliError::input(
-                "--score max: --planner ecp-mpc scores egocentrically (its own regions)",
-            ));
-        }
-        Some(s) => s,
-        None if ecp => ScoreName::Egocentric,
-        None => ScoreName::Max,
     };
     let mut settings = CrowdSettings::new(planner, miscoverage, &label);
     settings.method = method;
@@ -281,39 +269,29 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         settings.options.cell = cell;
     }
-    settings.score = match score {
-        ScoreName::Max => CrowdScore::Max,
-        ScoreName::Egocentric => CrowdScore::Egocentric,
-    };
-    if ecp {
-        settings.score_window = cpnav_crowd::ECP_WINDOW;
+    // the planner's own score and window unless given (ECP-MPC's is egocentric over 15; the
+    // library refuses what ECP-MPC cannot run: another score, the holonomic robot, a method)
+    if let Some(score) = args.score {
+        settings.score = match score {
+            ScoreName::Max => CrowdScore::Max,
+            ScoreName::Egocentric => CrowdScore::Egocentric,
+        };
     }
-    match (score, args.score_window) {
-        (ScoreName::Max, Some(w)) => {
+    match (settings.score, args.score_window) {
+        (CrowdScore::Max, Some(w)) => {
             return Err(CliError::input(format!(
                 "--score-window {w}: needs --score egocentric"
             )));
         }
-        (ScoreName::Egocentric, Some(w)) if !(1..=MAX_EGOCENTRIC_WINDOW).contains(&w) => {
+        (CrowdScore::Egocentric, Some(w)) if !(1..=MAX_EGOCENTRIC_WINDOW).contains(&w) => {
             return Err(CliError::input(format!(
                 "--score-window {w}: must be in 1..={MAX_EGOCENTRIC_WINDOW}"
             )));
         }
-        (ScoreName::Egocentric, Some(w)) => settings.score_window = w,
+        (CrowdScore::Egocentric, Some(w)) => settings.score_window = w,
         (_, None) => {}
     }
-    if ecp {
-        if args.holonomic {
-            return Err(CliError::input(
-                "--holonomic: --planner ecp-mpc drives the unicycle only",
-            ));
-        }
-        if args.method != MethodName::Acp {
-            return Err(CliError::input(
-                "--method: --planner ecp-mpc runs its own ACI per candidate (leave --method at acp)",
-            ));
-        }
-    } else if score == ScoreName::Egocentric {
+    if planner != CrowdPlanner::EcpMpc && settings.score == CrowdScore::Egocentric {
         if args.planner != PlannerName::AcpMpc {
             return Err(CliError::input(
                 "--score egocentric: needs --planner acp-mpc (the only planner with a radius per position)",
