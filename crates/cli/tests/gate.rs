@@ -297,3 +297,54 @@ fn bad_options_exit_2_naming_the_option() {
         .assert()
         .code(2);
 }
+
+#[test]
+fn a_test_that_cannot_reject_warns_on_stderr_and_keeps_its_stdout() {
+    let dir = tempfile::tempdir().unwrap();
+    let (c, n) = (weyl(100, 0, 0.0), weyl(100, 0, 10.0));
+    let cal = write(dir.path(), "cal.csv", &scores_csv(&c));
+    let new = write(dir.path(), "new.csv", &scores_csv(&n));
+    // block L, N permutations at level 0.05: (stderr, JSON)
+    let run = |block: &str, permutations: &str| {
+        let opts = [
+            "--block",
+            block,
+            "--permutations",
+            permutations,
+            "--seed",
+            "0",
+            "--level",
+            "0.05",
+            "--json",
+        ];
+        let out = gate(&cal, &new, &opts)
+            .assert()
+            .success()
+            .get_output()
+            .clone();
+        (
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            json_of(&out.stdout),
+        )
+    };
+    // p >= 1/10 can never be below 0.05, however far apart the samples
+    let (stderr, v) = run("1", "9");
+    assert!(
+        stderr.starts_with("cpnav gate: warning: permutations 9: the p-value is at least 1/10")
+            && stderr.contains("use at least 20 permutations"),
+        "{stderr}"
+    );
+    assert_eq!(v["reject"], false);
+    assert_eq!(v["ks"], 1.0);
+    // one block: nothing to shuffle
+    let (stderr, v) = run("200", "99");
+    assert!(
+        stderr.contains("block 200 >= the 200 pooled scores"),
+        "{stderr}"
+    );
+    assert_eq!(v["p_value"], 1.0);
+    // enough permutations: no warning, and the samples are told apart
+    let (stderr, v) = run("1", "20");
+    assert!(stderr.is_empty(), "{stderr}");
+    assert_eq!(v["reject"], true);
+}

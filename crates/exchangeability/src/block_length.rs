@@ -58,16 +58,30 @@ pub fn politis_white_block_length(x: &[f64]) -> Result<f64, ExchangeabilityError
             .sum::<f64>()
             / nf
     };
-    let r: Vec<f64> = (0..=(m_max + k_n).min(n - 1)).map(acov).collect();
+    // R(k) for k <= last, computed as far as the search needs (O(n) each): the search
+    // usually stops at a small m, so the work is O(n m) rather than O(n sqrt n)
+    let last = (m_max + k_n).min(n - 1);
+    let mut r: Vec<f64> = vec![acov(0)];
+    let upto = |r: &mut Vec<f64>, k: usize| {
+        while r.len() <= k.min(last) {
+            r.push(acov(r.len()));
+        }
+    };
     if r[0] <= 0.0 {
         return Ok(1.0);
     }
-    let rho = |k: usize| r.get(k).map_or(0.0, |v| v / r[0]);
     let bound = 2.0 * (nf.log10() / nf).sqrt();
-    let m_hat = (0..=m_max)
-        .find(|&m| (1..=k_n).all(|j| rho(m + j).abs() < bound))
-        .unwrap_or(m_max);
+    let mut m_hat = m_max;
+    for m in 0..=m_max {
+        upto(&mut r, m + k_n);
+        let rho = |k: usize| r.get(k).map_or(0.0, |v| v / r[0]);
+        if (1..=k_n).all(|j| rho(m + j).abs() < bound) {
+            m_hat = m;
+            break;
+        }
+    }
     let big_m = (2 * m_hat).clamp(1, m_max);
+    upto(&mut r, big_m);
     let window = |s: f64| {
         let s = s.abs();
         if s <= 0.5 {
@@ -157,6 +171,55 @@ mod tests {
             }
             assert!(b > last);
             last = b;
+        }
+    }
+
+    /// The module docs' formula with every autocovariance up to `M + K_n` computed up front.
+    fn eager(x: &[f64]) -> f64 {
+        let n = x.len();
+        let nf = n as f64;
+        let mean = x.iter().sum::<f64>() / nf;
+        let r: Vec<f64> = (0..n)
+            .map(|k| {
+                (0..n - k)
+                    .map(|t| (x[t] - mean) * (x[t + k] - mean))
+                    .sum::<f64>()
+                    / nf
+            })
+            .collect();
+        let k_n = 5usize.max(nf.log10().sqrt().ceil() as usize);
+        let m_max = (nf.sqrt().ceil() as usize + k_n).min(n - 1);
+        let rho = |k: usize| if k < n { r[k] / r[0] } else { 0.0 };
+        let bound = 2.0 * (nf.log10() / nf).sqrt();
+        let m_hat = (0..=m_max)
+            .find(|&m| (1..=k_n).all(|j| rho(m + j).abs() < bound))
+            .unwrap_or(m_max);
+        let big_m = (2 * m_hat).clamp(1, m_max);
+        let lam = |s: f64| if s <= 0.5 { 1.0 } else { 2.0 * (1.0 - s) };
+        let (mut g, mut g0) = (0.0, r[0]);
+        for (k, rk) in r.iter().enumerate().take(big_m + 1).skip(1) {
+            let w = lam(k as f64 / big_m as f64);
+            g += 2.0 * w * k as f64 * rk;
+            g0 += 2.0 * w * rk;
+        }
+        ((2.0 * g * g / (4.0 / 3.0 * g0 * g0)).cbrt() * nf.cbrt()).max(1.0)
+    }
+
+    #[test]
+    fn the_lazy_autocovariances_give_the_eager_formula() {
+        // from independent to strongly dependent, where the search runs to its end
+        for (phi, n, seed) in [
+            (0.0, 500, 1),
+            (0.5, 800, 2),
+            (0.9, 1500, 3),
+            (0.99, 2000, 4),
+        ] {
+            let x = ar1(phi, n, seed);
+            let (lazy, want) = (politis_white_block_length(&x).unwrap(), eager(&x));
+            assert!(
+                (lazy - want).abs() <= 1e-9 * want,
+                "phi {phi}: {lazy} vs {want}"
+            );
         }
     }
 

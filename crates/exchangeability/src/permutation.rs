@@ -136,6 +136,38 @@ impl BlockPermutationTest {
         Ok(())
     }
 
+    /// Why this test can never reject at `level` on `pooled = n + m` scores, if it cannot:
+    /// its p-value is at least `1 / (N + 1)`, and one block (`L >= n + m`) leaves nothing to
+    /// shuffle (`p = 1`). A message for a warning; `None` when a rejection is possible.
+    ///
+    /// ```
+    /// use cpnav_exchangeability::BlockPermutationTest;
+    /// let test = BlockPermutationTest::new(1, 9, 0)?;
+    /// assert!(test.cannot_reject(0.05, 200).is_some()); // p >= 1/10
+    /// assert!(test.cannot_reject(0.2, 200).is_none());
+    /// # Ok::<(), cpnav_exchangeability::ExchangeabilityError>(())
+    /// ```
+    pub fn cannot_reject(&self, level: f64, pooled: usize) -> Option<String> {
+        let floor = 1.0 / (self.permutations as f64 + 1.0);
+        if self.block >= pooled {
+            Some(format!(
+                "block {} >= the {pooled} pooled scores: one block, nothing to shuffle, p = 1; \
+                 the test cannot reject",
+                self.block
+            ))
+        } else if floor >= level {
+            Some(format!(
+                "permutations {}: the p-value is at least 1/{} = {floor}, never below level \
+                 {level}; the test cannot reject (use at least {} permutations)",
+                self.permutations,
+                self.permutations + 1,
+                (1.0 / level).floor() as usize
+            ))
+        } else {
+            None
+        }
+    }
+
     /// Runs the test on `calibration` (the first `n` values of `Z`) and `new` (the last `m`).
     ///
     /// O((n + m) log(n + m)) once to rank the pooled scores, then O(n + m) per permutation:

@@ -9,13 +9,14 @@
 //! InputError: seed -1: must be an integer in [0, 18446744073709551615]
 //! ```
 //!
-//! A value that is no integer at all (`seed=1.5`) is PyO3's `TypeError`, `argument 'seed':
-//! ...` (a programming error, not bad data). Anything with `__index__` (a numpy integer) is
-//! accepted.
+//! A value that is no integer at all (`seed=1.5`, or a bool: `True` is no count) is a
+//! `TypeError`, `argument 'seed': ...` (a programming error, not bad data). Anything with
+//! `__index__` (a numpy integer) is accepted.
 
 use crate::errors::input;
 use pyo3::exceptions::{PyOverflowError, PyTypeError};
 use pyo3::prelude::*;
+use pyo3::types::PyBool;
 
 /// The argument `name` as an integer in `[min, max]` (`T`'s range, or narrower).
 fn integer<T: TryFrom<i128>>(
@@ -32,6 +33,12 @@ fn integer<T: TryFrom<i128>>(
             "{name} {text}: must be an integer in [{min}, {max}]"
         ))
     };
+    // `True` is an int to Python; as a count or a seed it is a slip, not a 1
+    if obj.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!(
+            "argument '{name}': expected an integer, got a bool"
+        )));
+    }
     match obj.extract::<i128>() {
         Ok(v) => Some(v)
             .filter(|v| (min..=max).contains(v))

@@ -5,8 +5,46 @@ use crate::errors;
 use cpnav_conformal::{Miscoverage, ScoreTable};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyString;
+
+/// Refuses what `numpy.asarray(value, float)` would read without a word but not as numbers:
+/// strings, complex numbers (their imaginary part dropped), dates, objects such as `None`
+/// (read as NaN), and a masked array with a masked entry (the mask dropped). Booleans and
+/// integers are numbers.
+pub fn check_numeric(value: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
+    let np = value.py().import("numpy")?;
+    let ma = np.getattr("ma")?;
+    if ma.call_method1("isMaskedArray", (value,))?.is_truthy()?
+        && ma
+            .call_method1("getmaskarray", (value,))?
+            .call_method0("any")?
+            .is_truthy()?
+    {
+        return Err(errors::input(format!(
+            "{name}: a masked array with masked entries (fill or drop them first)"
+        )));
+    }
+    let dtype = match np.call_method1("asarray", (value,)) {
+        Ok(array) => array.getattr("dtype")?,
+        Err(e) => {
+            return Err(errors::input(format!(
+                "{name}: not an array of numbers ({})",
+                e.value(value.py())
+            )));
+        }
+    };
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+        Ok(())
+    } else {
+        Err(errors::input(format!(
+            "{name}: expected numbers, got numpy dtype {}",
+            value_text(&dtype)
+        )))
+    }
+}
 
 /// Reads an array-like as `float64` and checks its number of dimensions.
 fn float_array<'py>(
@@ -15,6 +53,7 @@ fn float_array<'py>(
     ndim: usize,
     shape: &str,
 ) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    check_numeric(value, name)?;
     let array: PyArrayLikeDyn<'py, f64, AllowTypeChange> = value.extract().map_err(|e| {
         errors::input(format!(
             "{name}: expected an {shape} array of numbers ({e})"
@@ -83,15 +122,33 @@ pub fn score_table(value: &Bound<'_, PyAny>, name: &str) -> PyResult<ScoreTable>
     ScoreTable::from_rows(&rows).map_err(|e| errors::input(format!("{name}: {e}")))
 }
 
+/// Whether `value` is a numpy float narrower than `float64` (a `float32` scalar or 0-d
+/// array): its shortest decimal is its own, not the widened `float64`'s.
+fn is_narrow_float(value: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let Ok(dtype) = value.getattr("dtype") else {
+        return Ok(false);
+    };
+    let (Ok(kind), Ok(size)) = (dtype.getattr("kind"), dtype.getattr("itemsize")) else {
+        return Ok(false);
+    };
+    Ok(kind.extract::<String>().is_ok_and(|k| k == "f")
+        && size.extract::<usize>().is_ok_and(|s| s < 8)
+        && value.getattr("ndim")?.extract::<usize>()? == 0)
+}
+
 /// A miscoverage from a float (read as its shortest decimal, `0.1` is exactly 1/10, as the
-/// command line reads its text) or from a string (`"0.05"`, `"1/20"`).
+/// command line reads its text; a numpy `float32` as its own shortest decimal, so
+/// `np.float32(0.7)` is 7/10) or from a string (`"0.05"`, `"1/20"`). Anything else (`None`)
+/// is a `TypeError`.
 pub fn miscoverage(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Miscoverage> {
     let parsed = if let Ok(text) = value.cast::<PyString>() {
         text.to_cow()?.parse::<Miscoverage>()
+    } else if is_narrow_float(value)? {
+        value_text(value).parse::<Miscoverage>()
     } else {
         let x: f64 = value.extract().map_err(|_| {
-            errors::input(format!(
-                "{name} {}: expected a float or a decimal string",
+            PyTypeError::new_err(format!(
+                "argument '{name}': expected a float or a decimal string, got {}",
                 value.repr().map_or_else(|_| "?".into(), |r| r.to_string())
             ))
         })?;

@@ -6,8 +6,12 @@ use crate::errors;
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, Quantile};
 use numpy::ndarray::ArrayD;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLikeDyn};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyString};
+
+/// The most levels [`quantile_table`] takes.
+const MAX_LEVELS: usize = 10_000;
 
 fn form(paper_confidence: bool) -> ConfidenceForm {
     if paper_confidence {
@@ -75,7 +79,8 @@ fn parse_miscoverage(value: &Bound<'_, PyAny>) -> PyResult<cpnav_conformal::Misc
 ///     ``(L, K)`` float array: row ``l`` is ``quantiles(scores, miscoverages[l])``.
 ///
 /// Raises:
-///     InputError: no levels, a level outside (0, 1), bad scores.
+///     InputError: no levels (or more than 10,000), a level outside (0, 1), bad scores.
+///     TypeError: a string instead of a sequence of levels.
 ///
 /// Example:
 ///     >>> scores = np.arange(1, 10, dtype=float).reshape(9, 1)
@@ -90,10 +95,25 @@ pub fn quantile_table<'py>(
     miscoverages: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let table = score_table(scores, "scores")?;
+    if miscoverages.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(
+            "argument 'miscoverages': expected a sequence of levels, got a string (use [\"0.1\"])",
+        ));
+    }
+    // an endless iterator is read up to one level past the cap, not forever
     let levels = miscoverages
         .try_iter()?
+        .take(MAX_LEVELS + 1)
         .map(|a| miscoverage(&a?, "miscoverages"))
         .collect::<PyResult<Vec<_>>>()?;
+    if levels.is_empty() {
+        return Err(errors::input("miscoverages: no levels"));
+    }
+    if levels.len() > MAX_LEVELS {
+        return Err(errors::input(format!(
+            "miscoverages: more than {MAX_LEVELS} levels"
+        )));
+    }
     let cal = CalibratedScores::new(&table);
     let q = cal.quantile_table(&levels).map_err(errors::conformal)?;
     let rows: Vec<Vec<f64>> = q.values.iter().map(|r| finite_or_inf(r)).collect();
@@ -125,7 +145,11 @@ pub fn rank(
 ///     paper_confidence: divide by ``n`` (the paper) instead of ``n + 1``.
 ///
 /// Returns:
-///     A float for a float clearance, else a float array of the clearance's shape.
+///     A float for a scalar clearance (a float or a 0-d array), else a float array of the
+///     clearance's shape.
+///
+/// Raises:
+///     InputError: bad scores; a NaN or non-numeric clearance.
 ///
 /// Example:
 ///     >>> scores = np.array([[0.1], [0.2], [0.3], [0.4]])
@@ -145,13 +169,20 @@ pub fn confidence<'py>(
     let table = score_table(scores, "scores")?;
     let cal = CalibratedScores::new(&table);
     let form = form(paper_confidence);
-    if let Ok(d) = clearance.extract::<f64>() {
-        return Ok(cal.confidence(t, d, form).into_pyobject(py)?.into_any());
-    }
+    arrays::check_numeric(clearance, "clearance")?;
     let d: PyArrayLikeDyn<'py, f64, AllowTypeChange> = clearance
         .extract()
         .map_err(|e| errors::input(format!("clearance: expected numbers ({e})")))?;
-    let c: ArrayD<f64> = d.as_array().mapv(|d| cal.confidence(t, d, form));
+    let d = d.as_array();
+    if d.iter().any(|v| v.is_nan()) {
+        return Err(errors::input("clearance: NaN has no confidence"));
+    }
+    // a scalar (a float or a 0-d array) gives a float, anything else an array of its shape
+    if d.ndim() == 0 {
+        let d = d.iter().next().copied().unwrap_or(f64::NAN);
+        return Ok(cal.confidence(t, d, form).into_pyobject(py)?.into_any());
+    }
+    let c: ArrayD<f64> = d.mapv(|d| cal.confidence(t, d, form));
     Ok(c.into_pyarray(py).into_any())
 }
 

@@ -10,7 +10,7 @@ use cpnav_crowd::{
     Crowd, CrowdError, CrowdPlanner, CrowdScore, CrowdSettings, Forecaster, RobotModel, SceneSpec,
     run_crowd,
 };
-use cpnav_predict::ExternalPredictions;
+use cpnav_predict::{ExternalPredictions, PredictorName};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 
@@ -26,6 +26,19 @@ fn crowd_error(e: CrowdError) -> PyErr {
     }
 }
 
+/// What forecasts the run, before it is built.
+enum Source {
+    External(ExternalPredictions),
+    Oracle,
+    Named(PredictorName),
+}
+
+/// A failure of the run, raised once the GIL is back.
+enum Failure {
+    Predictor(String),
+    Run(CrowdError),
+}
+
 /// One run of the crowd-navigation protocol (ECP-MPC's, on the bundled ETH/UCY tracks), as
 /// ``cpnav crowd --json``: the robot waits 15 steps while the conformal state collects scores,
 /// then plans every 0.4 s step against the pedestrians' forecasts inflated by the online
@@ -38,11 +51,12 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///         with its own egocentric score and ACI per candidate).
 ///     predictor: ``"cv"``, ``"linear"``, ``"lstm"`` (the shipped model trained without the
 ///         scene), ``"lstm:MODEL"``, or ``"oracle"`` (the true future positions: a bound, not
-///         a predictor); or None with ``predictions``.
+///         a predictor); None: ``"cv"``, unless ``predictions`` is given.
 ///     predictions: a predictions CSV ``frame,ped,horizon,x,y`` instead of a predictor (e.g.
-///         ``datasets/trajectron/biwi_eth.csv``).
+///         ``datasets/trajectron/biwi_eth.csv``); not with ``predictor``.
 ///     start_index: the sample index the run starts at (the protocol's are 100, 200, 300).
-///     miscoverage: the target of every horizon's region, in ``(0, 1)``.
+///     miscoverage: the target of every horizon's region, in ``(0, 1)``, as for
+///         :func:`quantiles` (a float or a string such as ``"1/20"``).
 ///     seed: seed of the RRTs' sampling.
 ///     holonomic: the labelled holonomic variant instead of the unicycle.
 ///     max_steps: a step cap below the scene's.
@@ -67,10 +81,10 @@ fn crowd_error(e: CrowdError) -> PyErr {
 ///     (True, 43, 0.0)
 #[pyfunction]
 #[pyo3(signature = (
-    scene, planner = "acp-rrt", *, predictor = Some("cv"), predictions = None,
-    start_index = 100, miscoverage = 0.1, seed = 0, holonomic = false, max_steps = None,
+    scene, planner = "acp-rrt", *, predictor = None, predictions = None,
+    start_index = 100, miscoverage = None, seed = 0, holonomic = false, max_steps = None,
     log = true, score = None, score_window = None
-), text_signature = "(scene, planner='acp-rrt', *, predictor='cv', predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None)")]
+), text_signature = "(scene, planner='acp-rrt', *, predictor=None, predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None)")]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
     py: Python<'py>,
@@ -79,7 +93,7 @@ pub fn crowd<'py>(
     predictor: Option<&str>,
     predictions: Option<PathBuf>,
     #[pyo3(from_py_with = crate::args::start_index)] start_index: usize,
-    miscoverage: f64,
+    miscoverage: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = crate::args::seed)] seed: u64,
     holonomic: bool,
     #[pyo3(from_py_with = crate::args::max_steps)] max_steps: Option<usize>,
@@ -99,14 +113,21 @@ pub fn crowd<'py>(
                 .ok_or_else(|| errors::input(format!("score {name:?}: expected max or egocentric")))
         })
         .transpose()?;
-    let a = Miscoverage::new(miscoverage).map_err(errors::conformal)?;
+    let a = match miscoverage {
+        Some(value) => arrays::miscoverage(value, "miscoverage")?,
+        None => Miscoverage::from_ratio(1, 10).map_err(errors::conformal)?,
+    };
     if max_steps == Some(0) {
         return Err(errors::input("max_steps 0: must be >= 1"));
     }
     let spec = SceneSpec::of(scene);
     let crowd = Crowd::load(spec).map_err(crowd_error)?;
-    let (forecaster, label) = match (predictions, predictor) {
-        (Some(file), _) => {
+    // the forecaster is built where the run is, without the GIL (a model is not `Sync`)
+    let (source, label) = match (predictions, predictor) {
+        (Some(_), Some(_)) => {
+            return Err(errors::input("give predictor or predictions, not both"));
+        }
+        (Some(file), None) => {
             let ext = ExternalPredictions::read(&file).map_err(errors::predict)?;
             let frames = crowd.tracks();
             if !frames.frames().any(|f| ext.has_frame(f)) {
@@ -120,16 +141,13 @@ pub fn crowd<'py>(
                 crate::errors::warn(py, &w)?;
             }
             let label = format!("predictions:{}", file.display());
-            (Forecaster::External(ext), label)
+            (Source::External(ext), label)
         }
-        (None, Some("oracle")) => (Forecaster::oracle(&crowd), "oracle".to_string()),
-        (None, Some(name)) => {
-            let model = predictor_name(name)?
-                .build_for_scene(scene)
-                .map_err(|e| errors::input(format!("predictor {name}: {e}")))?;
-            (Forecaster::Model(model), name.to_string())
+        (None, Some("oracle")) => (Source::Oracle, "oracle".to_string()),
+        (None, name) => {
+            let name = name.unwrap_or("cv");
+            (Source::Named(predictor_name(name)?), name.to_string())
         }
-        (None, None) => return Err(errors::input("a predictor or predictions is needed")),
     };
     let mut settings = CrowdSettings::new(kind, a, &label);
     settings.seed = seed;
@@ -150,8 +168,22 @@ pub fn crowd<'py>(
     if holonomic {
         settings.robot = RobotModel::Holonomic;
     }
-    let mut report =
-        run_crowd(&crowd, start_index, forecaster.source(), &settings).map_err(crowd_error)?;
+    let mut report = py
+        .detach(|| {
+            let forecaster = match source {
+                Source::External(ext) => Forecaster::External(ext),
+                Source::Oracle => Forecaster::oracle(&crowd),
+                Source::Named(name) => Forecaster::Model(
+                    name.build_for_scene(scene)
+                        .map_err(|e| Failure::Predictor(format!("predictor {label}: {e}")))?,
+                ),
+            };
+            run_crowd(&crowd, start_index, forecaster.source(), &settings).map_err(Failure::Run)
+        })
+        .map_err(|f| match f {
+            Failure::Predictor(m) => errors::input(m),
+            Failure::Run(e) => crowd_error(e),
+        })?;
     if !log {
         report.log.clear();
     }

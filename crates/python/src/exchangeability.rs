@@ -22,9 +22,22 @@ use std::sync::{Mutex, MutexGuard};
 #[pyfunction]
 #[pyo3(signature = (a, b))]
 pub fn ks_distance(a: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let a = arrays::vector(a, "a")?;
-    let b = arrays::vector(b, "b")?;
+    let a = sample(a, "a")?;
+    let b = sample(b, "b")?;
     cpnav_exchangeability::ks_distance(&a, &b).map_err(errors::exchangeability)
+}
+
+/// A non-empty 1-D sample of finite values, its faults named by the argument (the library
+/// names its roles, "calibration" and "new", which [`ks_distance`]'s `a` and `b` are not).
+fn sample(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let v = arrays::vector(value, name)?;
+    if v.is_empty() {
+        return Err(errors::input(format!("{name}: the sample is empty")));
+    }
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(errors::input(format!("{name}[{i}] = {x}: must be finite")));
+    }
+    Ok(v)
 }
 
 /// Maps a test-construction error to the argument at fault, as ``cpnav gate`` does.
@@ -75,6 +88,9 @@ pub fn gate<'py>(
     let test = BlockPermutationTest::new(block, permutations, seed).map_err(test_error)?;
     let calibration = arrays::vector(calibration, "calibration")?;
     let new = arrays::vector(new, "new")?;
+    if let Some(w) = test.cannot_reject(level, calibration.len() + new.len()) {
+        errors::warn(py, &w)?;
+    }
     let outcome = py
         .detach(|| test.run(&calibration, &new))
         .map_err(errors::exchangeability)?;
@@ -95,9 +111,10 @@ pub fn gate<'py>(
 ///     1
 #[pyfunction]
 #[pyo3(signature = (x))]
-pub fn automatic_block_length(x: &Bound<'_, PyAny>) -> PyResult<usize> {
+pub fn automatic_block_length(py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<usize> {
     let x = arrays::vector(x, "x")?;
-    cpnav_exchangeability::automatic_block_length(&x).map_err(errors::exchangeability)
+    py.detach(|| cpnav_exchangeability::automatic_block_length(&x))
+        .map_err(errors::exchangeability)
 }
 
 /// The warm-up exchangeability gate (the paper's Sec. 3.2.1): collects ``warmup`` new scores,
@@ -138,6 +155,7 @@ impl PyGate {
     #[new]
     #[pyo3(signature = (calibration, *, warmup = 50, level = 0.05, block = 1, permutations = 999, seed = 0))]
     fn new(
+        py: Python<'_>,
         calibration: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::args::warmup)] warmup: usize,
         level: f64,
@@ -153,7 +171,11 @@ impl PyGate {
             permutations,
             seed,
         };
+        let pooled = calibration.len() + warmup;
         let gate = ExchangeabilityGate::new(calibration, config).map_err(test_error)?;
+        if let Some(w) = config.test().cannot_reject(level, pooled) {
+            errors::warn(py, &w)?;
+        }
         Ok(PyGate {
             inner: Mutex::new(gate),
         })

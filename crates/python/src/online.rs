@@ -3,10 +3,10 @@
 
 use crate::arrays;
 use crate::errors;
-use cpnav_conformal::Miscoverage;
 use cpnav_conformal::online::{
     AcpBase, AcpSettings, GateSettings, Method, OnlineConformal, PidSettings, Tally, replay,
 };
+use cpnav_conformal::{ConformalError, Miscoverage};
 use pyo3::prelude::*;
 use std::sync::{Mutex, MutexGuard};
 
@@ -30,8 +30,8 @@ use std::sync::{Mutex, MutexGuard};
 ///     Traceback (most recent call last):
 ///     ...
 ///     cpnav.InputError: parameter step = 0: must be finite and > 0
-#[pyclass(module = "cpnav", name = "Method", frozen)]
-#[derive(Debug, Clone, Copy)]
+#[pyclass(module = "cpnav", name = "Method", frozen, eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PyMethod(pub Method);
 
 fn acp_base(base: &str, window: usize) -> PyResult<AcpBase> {
@@ -59,8 +59,39 @@ impl PyMethod {
         // quantile at it) come when the method meets its target, so check at a = 1/2, the
         // target every window of >= 1 score serves
         let a = Miscoverage::from_ratio(1, 2).map_err(errors::conformal)?;
-        OnlineConformal::new(method, &[a], horizons, 1).map_err(errors::conformal)?;
+        OnlineConformal::new(method, &[a], horizons, 1).map_err(|e| method_error(e, method, a))?;
         Ok(PyMethod(method))
+    }
+}
+
+/// A library error as Python names it: an ACP window too small for the target names its
+/// argument (`window_base` of [`PyMethod::gate`], `window` of [`PyMethod::acp`]) and the
+/// number of scores it needs.
+fn method_error(e: ConformalError, method: Method, a: Miscoverage) -> PyErr {
+    let arg = match method {
+        Method::Gate { .. } => "window_base",
+        _ => "window",
+    };
+    match e {
+        ConformalError::BadParameter {
+            name: "window",
+            value,
+            reason,
+        } if matches!(method, Method::Gate { .. } | Method::Acp(_)) => {
+            if value < 1.0 {
+                errors::input(format!("{arg} {value}: must be >= 1"))
+            } else if reason.contains("too few scores") {
+                errors::input(format!(
+                    "{arg} {value}: holds too few scores for a finite quantile at miscoverage \
+                     {} (at least {})",
+                    a.value(),
+                    a.min_samples()
+                ))
+            } else {
+                errors::input(format!("{arg} {value}: {reason}"))
+            }
+        }
+        e => errors::conformal(e),
     }
 }
 
@@ -257,17 +288,20 @@ impl Online {
         Ok(self.issued.as_deref().unwrap_or_default())
     }
 
-    fn calibrate(&mut self, table: &[Vec<f64>]) -> PyResult<()> {
+    /// Adds the calibration scores of the argument `name`.
+    fn calibrate(&mut self, table: &[Vec<f64>], name: &str) -> PyResult<()> {
         let k = self.oc.horizons();
         if let Some(row) = table.iter().find(|r| r.len() != k) {
             return Err(errors::input(format!(
-                "calibration: {} columns, the regions have {k} horizons",
+                "{name}: {} columns, the regions have {k} horizons",
                 row.len()
             )));
         }
         for h in 1..=k {
             let column: Vec<f64> = table.iter().map(|r| r[h - 1]).collect();
-            self.oc.calibrate(h, &column).map_err(errors::conformal)?;
+            self.oc
+                .calibrate(h, &column)
+                .map_err(|e| errors::input(format!("{name}: {e}")))?;
         }
         Ok(())
     }
@@ -338,8 +372,8 @@ impl PyOnline {
         calibration: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let a = arrays::miscoverage(miscoverage, "miscoverage")?;
-        let mut oc =
-            OnlineConformal::new(method.get().0, &[a], horizons, 1).map_err(errors::conformal)?;
+        let mut oc = OnlineConformal::new(method.get().0, &[a], horizons, 1)
+            .map_err(|e| method_error(e, method.get().0, a))?;
         oc.advance(0).map_err(errors::conformal)?;
         let mut online = Online {
             oc,
@@ -349,7 +383,7 @@ impl PyOnline {
             observed: vec![None; horizons],
         };
         if let Some(c) = calibration {
-            online.calibrate(&arrays::rows(c, "calibration", "(n, K)")?)?;
+            online.calibrate(&arrays::rows(c, "calibration", "(n, K)")?, "calibration")?;
         }
         Ok(PyOnline {
             inner: Mutex::new(online),
@@ -359,7 +393,7 @@ impl PyOnline {
     /// Adds ``(n, K)`` calibration scores known from the start (historical data).
     fn calibrate(&self, scores: &Bound<'_, PyAny>) -> PyResult<()> {
         let rows = arrays::rows(scores, "scores", "(n, K)")?;
-        self.lock()?.calibrate(&rows)
+        self.lock()?.calibrate(&rows, "scores")
     }
 
     /// The radius of horizon ``h`` handed out for the prediction made at the current step
@@ -549,9 +583,23 @@ pub fn replay_stream<'py>(
             rows.len()
         )));
     }
+    if times.len() != rows.len() {
+        return Err(errors::input(format!(
+            "times: {} values for {} score rows (one time per row)",
+            times.len(),
+            rows.len()
+        )));
+    }
+    if let Some(j) = (1..times.len()).find(|&j| times[j] <= times[j - 1]) {
+        return Err(errors::input(format!(
+            "times: not strictly increasing at index {j} ({} after {})",
+            times[j],
+            times[j - 1]
+        )));
+    }
     let method = method.get().0;
     let report = py
         .detach(|| replay(&times, &rows, warmup, method, a, delay))
-        .map_err(errors::conformal)?;
+        .map_err(|e| method_error(e, method, a))?;
     arrays::json(py, &report)
 }

@@ -8,8 +8,8 @@ use cpnav_discrete::{
     Connectivity, DiscObstacle, GoalMode, Grid, MinConfidence, PlanOutput, Planner, Problem,
     load_scenario,
 };
+use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use std::path::PathBuf;
@@ -80,17 +80,24 @@ fn grid(passable: &Bound<'_, PyAny>) -> PyResult<Grid> {
             return Grid::from_rows(&rows, "<rows>").map_err(errors::discrete);
         }
     }
-    let cells: PyArrayLike2<'_, bool, AllowTypeChange> = passable.extract().map_err(|e| {
-        errors::input(format!(
-            "passable: expected an (H, W) boolean array or a list of map rows ({e})"
-        ))
-    })?;
-    let view = cells.as_array();
-    let (height, width) = view.dim();
+    // booleans, or numbers that are 0 or 1: a float map (NaN for unknown, 0.5) is no map
+    let rows = arrays::rows(passable, "passable", "(H, W) boolean")?;
+    let (height, width) = (rows.len(), rows.first().map_or(0, Vec::len));
+    if height == 0 || width == 0 {
+        return Err(errors::input(format!(
+            "passable: the map is empty (shape ({height}, {width}))"
+        )));
+    }
     let mut grid = Grid::open(width, height).map_err(errors::discrete)?;
-    for ((y, x), &free) in view.indexed_iter() {
-        if !free {
-            grid.set_passable(x as i64, y as i64, false);
+    for (y, row) in rows.iter().enumerate() {
+        for (x, &v) in row.iter().enumerate() {
+            if v == 0.0 {
+                grid.set_passable(x as i64, y as i64, false);
+            } else if v != 1.0 {
+                return Err(errors::input(format!(
+                    "passable[{y}, {x}] = {v}: expected True / False (or 1 / 0)"
+                )));
+            }
         }
     }
     Ok(grid)

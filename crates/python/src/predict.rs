@@ -52,7 +52,7 @@ pub(crate) fn predictor_name(text: &str) -> PyResult<PredictorName> {
 ///         LSTM trained on every ETH/UCY scene but ``scene``) or ``"lstm:PATH"`` (a
 ///         safetensors model file).
 ///     scene: the held-out scene of the shipped LSTM (``eth``, ``hotel``, ``univ``,
-///         ``zara1``, ``zara2``); needed for ``"lstm"``, ignored otherwise.
+///         ``zara1``, ``zara2``); needed for ``"lstm"``, checked but unused otherwise.
 ///
 /// Example:
 ///     >>> walk = np.array([[[0.4 * t, 0.0] for t in range(8)]])   # (1, 8, 2)
@@ -67,6 +67,8 @@ pub(crate) fn predictor_name(text: &str) -> PyResult<PredictorName> {
 pub struct PyPredictor {
     model: Model,
     name: String,
+    /// The held-out scene of the shipped LSTM, as given (for the repr).
+    scene: Option<String>,
 }
 
 impl PyPredictor {
@@ -83,12 +85,17 @@ impl PyPredictor {
         Ok(PyPredictor {
             model,
             name: name.to_string(),
+            scene: None,
         })
     }
 
     /// Builds `name` with the held-out scene named by the caller.
     fn for_scene(name: &str, scene_name: Option<&str>) -> PyResult<Self> {
-        Self::build(name, || {
+        // a scene is checked even where it is not used: `scene="mars"` is a slip
+        if let Some(s) = scene_name {
+            scene(s)?;
+        }
+        let mut built = Self::build(name, || {
             let held_out = scene_name.ok_or_else(|| {
                 errors::input(
                     "predictor \"lstm\" needs scene= (the held-out scene of the shipped \
@@ -97,7 +104,11 @@ impl PyPredictor {
                 )
             })?;
             scene(held_out)
-        })
+        })?;
+        if matches!(built.model, Model::Lstm(_)) && name == "lstm" {
+            built.scene = scene_name.map(str::to_string);
+        }
+        Ok(built)
     }
 
     /// Builds `name` for a tracks file, as the command line does: plain `lstm` is the shipped
@@ -162,7 +173,10 @@ impl PyPredictor {
     }
 
     fn __repr__(&self) -> String {
-        format!("cpnav.Predictor({:?})", self.name)
+        match &self.scene {
+            Some(s) => format!("cpnav.Predictor({:?}, scene={s:?})", self.name),
+            None => format!("cpnav.Predictor({:?})", self.name),
+        }
     }
 }
 
@@ -235,6 +249,17 @@ pub fn calibrate<'py>(
     }
     if frame_step <= 0 {
         return Err(errors::input("frame_step must be >= 1"));
+    }
+    // the library's checks name its fields (`selection.stride`); name the arguments here
+    if frame_stride == 0 {
+        return Err(errors::input("frame_stride 0: must be >= 1"));
+    }
+    if let (Some(start), Some(end)) = (frame_start, frame_end)
+        && start > end
+    {
+        return Err(errors::input(format!(
+            "frame_start {start}: is after frame_end {end}"
+        )));
     }
     let track_data = Tracks::read(&tracks).map_err(errors::predict)?;
     let selection = FrameSelection {

@@ -63,8 +63,18 @@ def test_errors(tmp_path):
         cpnav.crowd("eth", predictor=None, predictions=elsewhere)
     with pytest.raises(cpnav.InputError, match="lstm:nowhere"):
         cpnav.crowd("eth", predictor="lstm:nowhere.safetensors")
-    with pytest.raises(cpnav.InputError, match="needed"):
-        cpnav.crowd("eth", predictor=None)
+    with pytest.raises(cpnav.InputError, match="not both"):
+        cpnav.crowd("eth", predictor="cv", predictions="datasets/trajectron/biwi_eth.csv")
+
+
+def test_no_predictor_is_constant_velocity_and_a_miscoverage_may_be_text():
+    plain = cpnav.crowd("hotel", "acp-mpc", start_index=200, max_steps=20, log=False)
+    assert plain["predictor"] == "cv"
+    text = cpnav.crowd(
+        "hotel", "acp-mpc", predictor=None, start_index=200, max_steps=20, log=False,
+        miscoverage="1/10",
+    )
+    assert text == plain
 
 
 def test_the_egocentric_score_is_the_cli_json(cli):
@@ -126,6 +136,7 @@ def test_the_signature_shows_the_defaults():
     import inspect
 
     params = inspect.signature(cpnav.crowd).parameters
-    assert params["predictor"].default == "cv"
+    assert params["predictor"].default is None
+    assert params["miscoverage"].default == 0.1
     assert params["planner"].default == "acp-rrt"
     assert params["score"].default is None

@@ -159,7 +159,7 @@ def test_bad_parameters_raise_at_construction():
     # a window of 5 scores has a finite quantile at 0.5, never at 0.1 (it needs 9)
     small = cpnav.Method.acp(base="window", window=5)
     cpnav.OnlineConformal(small, 0.5, 1)
-    with pytest.raises(cpnav.InputError, match="window = 5"):
+    with pytest.raises(cpnav.InputError, match=r"^window 5: .* at miscoverage 0.1 \(at least 9\)$"):
         cpnav.OnlineConformal(small, 0.1, 1)
 
 

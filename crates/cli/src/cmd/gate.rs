@@ -77,6 +77,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let test = BlockPermutationTest::new(args.block, args.permutations, args.seed)?;
     let calibration = read_scores(&args.calibration)?;
     let new = read_scores(&args.new)?;
+    if let Some(w) = test.cannot_reject(args.level, calibration.len() + new.len()) {
+        eprintln!("cpnav gate: warning: {w}");
+    }
     let outcome = test.run(&calibration, &new)?;
     let out = Output {
         ks: outcome.ks,

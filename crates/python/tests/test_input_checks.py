@@ -1,0 +1,191 @@
+"""Inputs that numpy or PyO3 would read without a word, and messages that name the argument
+at fault: each is refused (InputError, or TypeError for a wrong type) or warned about."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import cpnav
+
+SCORES = np.arange(1, 10, dtype=float).reshape(9, 1)
+
+
+@pytest.mark.parametrize(
+    "scores, message",
+    [
+        (np.array([[1 + 2j], [3 + 0j]]), "dtype complex128"),
+        (np.array([["1.5"], ["2"]]), "dtype <U3"),
+        (np.array([[np.datetime64("2020-01-01")]]), "dtype datetime64"),
+        ([[1.0], [None]], "dtype object"),
+        ([[1.0], [2.0, 3.0]], "not an array of numbers"),
+        (np.ma.masked_array([[1.0], [2.0]], mask=[[True], [False]]), "masked"),
+    ],
+)
+def test_what_is_no_number_is_refused_not_converted(scores, message):
+    with pytest.raises(cpnav.InputError, match=f"^scores: .*{message}"):
+        cpnav.quantiles(scores, 0.5)
+
+
+def test_numbers_of_every_kind_and_an_unmasked_masked_array_are_read():
+    want = cpnav.quantiles(SCORES, 0.2)
+    assert cpnav.quantiles(SCORES.astype(np.int32), 0.2).tolist() == want.tolist()
+    assert cpnav.quantiles(SCORES.astype(np.float32), 0.2).tolist() == want.tolist()
+    assert cpnav.quantiles(np.ma.masked_array(SCORES), 0.2).tolist() == want.tolist()
+    assert cpnav.quantiles(np.ones((3, 1), bool), 0.5).tolist() == [1.0]
+
+
+def test_a_float32_miscoverage_is_its_own_shortest_decimal():
+    # np.float32(0.7) widens to 0.699999988..., whose rank would be 4, not 0.7's 3
+    assert cpnav.rank(9, np.float32(0.7)) == cpnav.rank(9, 0.7) == cpnav.rank(9, "0.7") == 3
+    assert cpnav.rank(9, np.float16(0.5)) == cpnav.rank(9, 0.5)
+    assert cpnav.quantiles(SCORES, np.float32(0.7)).tolist() == cpnav.quantiles(SCORES, 0.7).tolist()
+
+
+def test_a_miscoverage_of_the_wrong_type_is_a_type_error():
+    with pytest.raises(TypeError, match="argument 'miscoverage'.*None"):
+        cpnav.quantiles(SCORES, None)
+    with pytest.raises(TypeError, match="argument 'miscoverages': .*string"):
+        cpnav.quantile_table(SCORES, "0.1")
+    with pytest.raises(cpnav.InputError, match="^miscoverages: no levels$"):
+        cpnav.quantile_table(SCORES, [])
+
+
+def test_an_endless_iterator_of_levels_is_refused_not_read_forever():
+    import itertools
+
+    with pytest.raises(cpnav.InputError, match="more than 10000 levels"):
+        cpnav.quantile_table(SCORES, itertools.repeat(0.5))
+
+
+def test_a_bool_is_no_count():
+    with pytest.raises(TypeError, match="argument 'n': expected an integer, got a bool"):
+        cpnav.rank(True, 0.1)
+    with pytest.raises(TypeError, match="argument 'seed'"):
+        cpnav.gate([1.0, 2.0], [3.0, 4.0], seed=False)
+
+
+def test_confidence_refuses_nan_and_text_and_returns_a_float_for_a_scalar():
+    s = np.array([[0.1], [0.2], [0.3], [0.4]])
+    for bad in (None, float("nan"), [0.2, float("nan")], "0.25"):
+        with pytest.raises(cpnav.InputError, match="^clearance"):
+            cpnav.confidence(s, bad)
+    for scalar in (0.25, np.float32(0.25), np.array(0.25)):
+        out = cpnav.confidence(s, scalar)
+        assert isinstance(out, float) and out == 0.4
+    assert cpnav.confidence(s, [0.25, np.inf]).tolist() == [0.4, 0.8]
+
+
+def test_a_map_is_booleans_or_zeros_and_ones():
+    ok = cpnav.Scenario(np.array([[1, 0], [1, 1]]), (0, 0), (1, 1), 5, [[0.1]], [])
+    assert ok.passable.tolist() == [[True, False], [True, True]]
+    for bad, cell in ((np.full((3, 3), np.nan), "0, 0"), (np.array([[1.0, 0.5]]), "0, 1")):
+        with pytest.raises(cpnav.InputError, match=rf"^passable\[{cell}\] = "):
+            cpnav.Scenario(bad, (0, 0), (0, 0), 5, [[0.1]], [])
+    with pytest.raises(cpnav.InputError, match=r"^passable: the map is empty \(shape \(0, 0\)\)"):
+        cpnav.Scenario(np.ones((0, 0), bool), (0, 0), (0, 0), 5, [[0.1]], [])
+    with pytest.raises(cpnav.InputError, match=r"got shape \(5,\)$"):
+        cpnav.Scenario(np.ones(5, bool), (0, 0), (0, 0), 5, [[0.1]], [])
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (
+            lambda: cpnav.OnlineConformal(
+                cpnav.Method.gate(window=50, base="window", window_base=3), 0.1, 1
+            ),
+            r"^window_base 3: holds too few scores .* miscoverage 0.1 \(at least 9\)$",
+        ),
+        (
+            lambda: cpnav.OnlineConformal(cpnav.Method.acp(base="window", window=18), 0.05, 1),
+            r"^window 18: .* miscoverage 0.05 \(at least 19\)$",
+        ),
+        (lambda: cpnav.Method.gate(base="window", window_base=0), "^window_base 0: must be >= 1$"),
+        (
+            lambda: cpnav.calibrate("datasets/eth-ucy/biwi_hotel.txt", "cv", frame_stride=0),
+            "^frame_stride 0: must be >= 1$",
+        ),
+        (
+            lambda: cpnav.calibrate(
+                "datasets/eth-ucy/biwi_hotel.txt", "cv", frame_start=5000, frame_end=100
+            ),
+            "^frame_start 5000: is after frame_end 100$",
+        ),
+        (lambda: cpnav.ks_distance([], [1.0]), "^a: the sample is empty$"),
+        (lambda: cpnav.ks_distance([1.0], [2.0, float("nan")]), r"^b\[1\] = NaN: must be finite$"),
+        (
+            lambda: cpnav.replay(list(range(50)), np.ones((100, 2)), cpnav.Method.aci(), 0.1),
+            "^times: 50 values for 100 score rows",
+        ),
+        (
+            lambda: cpnav.replay([0, 1, 1], np.ones((3, 2)), cpnav.Method.aci(), 0.1, warmup=1),
+            r"^times: not strictly increasing at index 2 \(1 after 1\)$",
+        ),
+        (
+            lambda: cpnav.OnlineConformal(
+                cpnav.Method.split(), 0.1, 1, calibration=[[float("nan")]]
+            ),
+            "^calibration: score at sample 0",
+        ),
+        (lambda: cpnav.Predictor("cv", scene="mars"), '^scene "mars"'),
+    ],
+)
+def test_messages_name_the_argument_at_fault(call, message):
+    with pytest.raises(cpnav.InputError, match=message):
+        call()
+
+
+def test_a_gate_that_cannot_reject_says_so():
+    far = np.arange(100.0) + 1000
+    with pytest.warns(UserWarning, match="permutations 9: .* cannot reject .* at least 20"):
+        out = cpnav.gate(np.arange(100.0), far, permutations=9, level=0.05)
+    assert out["ks"] == 1.0 and not out["reject"]
+    with pytest.warns(UserWarning, match="block 100 >= the 8 pooled scores"):
+        cpnav.gate([1.0, 2.0, 3.0, 4.0], [10.0, 11.0, 12.0, 13.0], block=100)
+    with pytest.warns(UserWarning, match="cannot reject"):
+        cpnav.ExchangeabilityGate(np.arange(100.0), warmup=3, permutations=9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cpnav.gate(np.arange(100.0), far, permutations=20, level=0.05)
+
+
+def test_methods_compare_by_their_settings_and_predictors_show_their_scene():
+    assert cpnav.Method.aci() == cpnav.Method.aci(step=0.05)
+    assert cpnav.Method.aci() != cpnav.Method.aci(step=0.1)
+    assert cpnav.Method.gate() != cpnav.Method.acp()
+    assert repr(cpnav.Predictor("lstm", scene="eth")) == 'cpnav.Predictor("lstm", scene="eth")'
+    assert repr(cpnav.Predictor("cv")) == 'cpnav.Predictor("cv")'
+
+
+def test_long_calls_let_other_threads_run():
+    import threading
+    import time
+
+    x = np.cumsum(np.random.default_rng(0).normal(size=300_000))
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.005)
+
+    for call in (
+        lambda: cpnav.automatic_block_length(x),
+        lambda: cpnav.crowd("univ", "acp-mpc", start_index=100, max_steps=120, log=False),
+    ):
+        ticks.clear()
+        stop.clear()
+        t = threading.Thread(target=tick)
+        t.start()
+        time.sleep(0.02)
+        start = time.perf_counter()
+        call()
+        end = time.perf_counter()
+        stop.set()
+        t.join()
+        # holding the GIL, the ticker could not tick while the call runs
+        assert end - start > 0.05, "the call is too quick to tell"
+        inside = [x for x in ticks if start + 0.01 < x < end - 0.01]
+        assert len(inside) >= 3, (len(inside), end - start)
