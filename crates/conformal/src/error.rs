@@ -70,6 +70,10 @@ pub enum ConformalError {
         /// The target miscoverage.
         miscoverage: f64,
     },
+    /// The exchangeability gate of an online method could not run its test (its block
+    /// length, permutations or the batch it tests).
+    #[error("the exchangeability gate: {0}")]
+    Gate(String),
     /// A parameter of an online method out of range.
     #[error("parameter {name} = {value}: {reason}")]
     BadParameter {

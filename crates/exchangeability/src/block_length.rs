@@ -23,6 +23,9 @@
 
 use crate::error::ExchangeabilityError;
 
+/// The fewest scores [`politis_white_block_length`] estimates a length from.
+pub const MIN_BLOCK_LENGTH_SCORES: usize = 8;
+
 /// The multiple of the Politis-White length that [`automatic_block_length`] returns.
 pub const BLOCK_LENGTH_FACTOR: f64 = 1.0;
 
@@ -33,7 +36,7 @@ pub const BLOCK_LENGTH_FACTOR: f64 = 1.0;
 /// [`ExchangeabilityError::BlockLength`] for fewer than 8 values or a non-finite one.
 pub fn politis_white_block_length(x: &[f64]) -> Result<f64, ExchangeabilityError> {
     let n = x.len();
-    if n < 8 {
+    if n < MIN_BLOCK_LENGTH_SCORES {
         return Err(ExchangeabilityError::BlockLength {
             reason: "needs at least 8 scores",
             value: n as f64,

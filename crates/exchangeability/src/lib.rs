@@ -79,7 +79,10 @@ mod gate;
 mod ks;
 mod permutation;
 
-pub use block_length::{BLOCK_LENGTH_FACTOR, automatic_block_length, politis_white_block_length};
+pub use block_length::{
+    BLOCK_LENGTH_FACTOR, MIN_BLOCK_LENGTH_SCORES, automatic_block_length,
+    politis_white_block_length,
+};
 pub use error::{ExchangeabilityError, Sample};
 pub use gate::{ExchangeabilityGate, GateConfig, GateDecision};
 pub use ks::{KsDistance, ks_distance, ks_distance_exact};

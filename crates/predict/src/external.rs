@@ -19,6 +19,14 @@ pub struct ExternalPredictions {
     rows: usize,
 }
 
+/// A predictions file holds horizons `1..=H` of each frame and pedestrian; one that leaves
+/// more than this many horizons empty per row (a row of horizon 10,000 alone) is refused,
+/// not allocated (docs/limits.md).
+pub const MAX_SLOTS_PER_ROW: usize = 16;
+
+/// Below this many horizons held in all, any file is read (short files with long horizons).
+const MIN_SLOT_CAP: usize = 1 << 20;
+
 impl ExternalPredictions {
     /// Reads a predictions CSV.
     ///
@@ -79,6 +87,8 @@ impl ExternalPredictions {
             find("y")?,
         );
         let mut out = ExternalPredictions::default();
+        // slots reserved so far: a (frame, ped) key holds horizons 1..=h once one row has h
+        let mut slots = 0usize;
         for (row, &line) in csv.rows.iter().zip(&csv.lines) {
             let id = |c: usize, what: &str| {
                 parse_id(&row[c].to_string())
@@ -97,6 +107,23 @@ impl ExternalPredictions {
             let h = horizon as usize;
             let path = out.paths.entry((frame, ped)).or_default();
             if path.len() < h {
+                slots += h - path.len();
+                let cap = MAX_SLOTS_PER_ROW
+                    .saturating_mul(out.rows + 1)
+                    .max(MIN_SLOT_CAP);
+                if slots > cap {
+                    return Err(PredictError::parse(
+                        label,
+                        line,
+                        format!(
+                            "horizon {horizon}: the rows so far leave most horizons empty \
+                             ({slots} horizons held for {} rows; at most \
+                             {MAX_SLOTS_PER_ROW} per row): predictions are read as horizons \
+                             1..H of each frame and pedestrian",
+                            out.rows + 1
+                        ),
+                    ));
+                }
                 path.resize(h, None);
             }
             if path[h - 1].replace([row[cx], row[cy]]).is_some() {
@@ -247,6 +274,26 @@ mod tests {
         assert_eq!(line_of(&format!("{head}10,1,1,1,0\n")), 3);
         assert_eq!(line_of(&format!("{head}10,1,2,1\n")), 3);
         assert_eq!(line_of("frame,ped,x,y\n10,1,0,0\n"), 1);
+    }
+
+    #[test]
+    fn rows_of_long_horizons_alone_are_refused_not_allocated() {
+        // 20,000 such rows (349 KB) asked for 4.8 GB: each reserved 10,000 horizons
+        let mut text = String::from("frame,ped,horizon,x,y\n");
+        for f in 0..20_000 {
+            text.push_str(&format!("{},1,10000,0,0\n", 10 * f));
+        }
+        let e = ExternalPredictions::from_reader(text.as_bytes(), "p.csv").unwrap_err();
+        let PredictError::Parse { line, .. } = &e else {
+            panic!("unexpected {e}");
+        };
+        // the 105th row passes the floor of 2^20 horizons held (10,000 each)
+        assert_eq!(*line, 106, "{e}");
+        assert!(e.to_string().contains("leave most horizons empty"), "{e}");
+        // a few of them are read: a short file may have long horizons
+        let few: String = text.lines().take(51).map(|l| format!("{l}\n")).collect();
+        let p = ExternalPredictions::from_reader(few.as_bytes(), "p.csv").unwrap();
+        assert_eq!(p.len(), 50);
     }
 
     #[test]

@@ -56,7 +56,7 @@ mod tracks;
 mod trajnet;
 
 pub use error::{PredictError, Result};
-pub use external::ExternalPredictions;
+pub use external::{ExternalPredictions, MAX_SLOTS_PER_ROW};
 pub use named::PredictorName;
 pub use pipeline::{
     Calibration, Coverage, DisplacementErrors, FrameSelection, MAX_STEPS, PredictionSource, Sample,

@@ -183,10 +183,20 @@ pub fn horizon_targets(schedule: &ConfidenceSchedule, horizon: usize) -> Result<
             let c = schedule.at((k - 1) as f64);
             let a = ((1.0 - c) * 1e12).round() / 1e12;
             Miscoverage::new(a).map_err(|_| {
+                // the schedule decays from its start to its end: the first step is the start
+                let key = if k == 1 {
+                    "confidence.start"
+                } else {
+                    "confidence.end"
+                };
                 SamplingError::bad(
-                    "confidence.start",
+                    key,
                     c,
-                    "a demanded confidence must be < 1 (no finite radius has confidence 1)",
+                    format!(
+                        "the confidence demanded at step {k} must lie in [1e-12, 1 - 1e-12] \
+                         (its miscoverage 1 - c, to 12 decimals, in (0, 1); no finite radius \
+                         has confidence 1)"
+                    ),
                 )
             })
         })

@@ -272,9 +272,71 @@ pub fn footprint_from_urdf_text(
         }
         None => return Err(err("no XML element: not a URDF file".into())),
     }
+    // the XML parser recurses per nesting level: a deep file would overflow the stack
+    let depth = element_depth(text);
+    if depth > MAX_URDF_DEPTH {
+        return Err(err(format!(
+            "elements nested {depth} deep: at most {MAX_URDF_DEPTH} (a URDF nests about 5)"
+        )));
+    }
     let robot =
         urdf_rs::read_from_string(text).map_err(|e| err(e.to_string().replace('\n', " ")))?;
     footprint_impl(&robot, base_link, path)
+}
+
+/// The deepest nesting of elements a URDF file may have (its XML parser recurses per level).
+pub const MAX_URDF_DEPTH: usize = 64;
+
+/// The deepest element nesting of an XML text, in one linear pass: comments, CDATA,
+/// processing instructions and declarations are skipped, quoted attribute values may hold
+/// `>`, and `<a/>` does not nest. Malformed text gives some count; the parser judges it.
+fn element_depth(text: &str) -> usize {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut deepest) = (0usize, 0usize, 0usize);
+    // the index just past the first `end` at or after `from` (the text's end if none)
+    let past = |from: usize, end: &str| {
+        text.get(from..)
+            .and_then(|t| t.find(end))
+            .map_or(b.len(), |k| from + k + end.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = past(i + 4, "-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = past(i + 9, "]]>");
+        } else if rest.starts_with(b"<?") {
+            i = past(i + 2, "?>");
+        } else if rest.starts_with(b"<!") {
+            i = past(i + 2, ">");
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = past(i + 2, ">");
+        } else {
+            // a start tag: to its `>` outside quotes
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if !(j < b.len() && j > i + 1 && b[j - 1] == b'/') {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            i = j + 1;
+        }
+    }
+    deepest
 }
 
 /// The name of the first element of an XML text, after the declaration, comments,

@@ -383,6 +383,14 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             p.max_steps
         )));
     }
+    // the per-step log holds H radii per step
+    if p.max_steps.saturating_mul(p.horizon) > MAX_CELLS {
+        return Err(err(format!(
+            "planner.max_steps x planner.horizon = {} x {}: must be at most {MAX_CELLS} \
+             (the run's log holds one radius per step and horizon)",
+            p.max_steps, p.horizon
+        )));
+    }
     let rrt = RrtConfig {
         step: p.step.unwrap_or(RrtConfig::default().step),
         goal_bias: p.goal_bias.unwrap_or(RrtConfig::default().goal_bias),
@@ -415,10 +423,15 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         )));
     }
     if let Some(ms) = p.time_limit_ms
-        && !(ms.is_finite() && ms > 0.0)
+        && !(ms > 0.0 && ms <= MAX_TIME_LIMIT_MS)
     {
         return Err(err(format!(
-            "planner.time_limit_ms = {ms}: must be finite and > 0"
+            "planner.time_limit_ms = {}: must be > 0 and at most {MAX_TIME_LIMIT_MS} (a day)",
+            if ms.abs() < 1e15 {
+                ms.to_string()
+            } else {
+                format!("{ms:e}")
+            }
         )));
     }
     if let Some(r) = p.posthoc_retries
@@ -536,6 +549,21 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         obstacle.validate(&name).map_err(wrap)?;
         obstacles.push(obstacle);
     }
+    // the conformal layer keeps every obstacle's H predicted positions for H steps
+    let pending = obstacles
+        .len()
+        .saturating_mul(p.horizon)
+        .saturating_mul(p.horizon);
+    if pending > MAX_CELLS {
+        return Err(err(format!(
+            "{} obstacles x planner.horizon^2 = {} x {}^2: must be at most {MAX_CELLS} (the \
+             conformal layer keeps each obstacle's predictions for every horizon until its \
+             scores are known)",
+            obstacles.len(),
+            obstacles.len(),
+            p.horizon
+        )));
+    }
 
     let c = raw.conformal;
     let miscoverage =
@@ -555,6 +583,13 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                 return Err(err(format!(
                     "conformal.simulate.samples = {}: must be in 1..=100000",
                     sim.samples
+                )));
+            }
+            if sim.samples.saturating_mul(p.horizon) > MAX_CELLS {
+                return Err(err(format!(
+                    "conformal.simulate.samples x planner.horizon = {} x {}: must be at most \
+                     {MAX_CELLS} (one score per sample and horizon)",
+                    sim.samples, p.horizon
                 )));
             }
             let model: Box<dyn Predictor> = match &predictor {
@@ -685,6 +720,10 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                     )));
                 }
             };
+            // checked before a Mondrian layer divides it among its groups
+            if !(g.level > 0.0 && g.level < 1.0) {
+                return Err(err(format!("gate.level = {}: must be in (0, 1)", g.level)));
+            }
             Some(GateSpec {
                 horizon: g.horizon,
                 warmup: g.warmup.max(2),
@@ -740,6 +779,14 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
 /// The largest `planner.posthoc_retries` (the baseline's replans after a failed check).
 pub const MAX_POSTHOC_RETRIES: usize = 100;
 
+/// The largest `planner.time_limit_ms`: a day.
+pub const MAX_TIME_LIMIT_MS: f64 = 86_400_000.0;
+
+/// The most cells of the run's tables that a scenario may ask for: `max_steps x horizon` (the
+/// log's radii), `samples x horizon` (the simulated calibration scores) and `obstacles x
+/// horizon^2` (the conformal layer's pending predictions); 2e7, about 160 MB of `f64` each.
+pub const MAX_CELLS: usize = 20_000_000;
+
 /// The largest `planner.iterations` (one replan of 2e5 iterations takes about a second).
 pub const MAX_ITERATIONS: usize = 200_000;
 /// The largest `gate.permutations`.
@@ -764,7 +811,7 @@ fn parse_fallback(text: &str) -> std::result::Result<Fallback, String> {
 /// # Errors
 /// As [`parse_scenario`], plus an unreadable file.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
-    let text = std::fs::read_to_string(path).map_err(|e| SamplingError::Scenario {
+    let text = cpnav_conformal::input::read_text(path).map_err(|e| SamplingError::Scenario {
         file: path.to_path_buf(),
         reason: e.to_string(),
     })?;

@@ -42,21 +42,22 @@ impl Termination for IterationBudget {
 /// Stop once a wall-clock duration has passed since construction (not reproducible).
 #[derive(Debug, Clone, Copy)]
 pub struct WallTime {
-    deadline: Instant,
+    /// `None`: a limit past what the clock can represent, never reached.
+    deadline: Option<Instant>,
 }
 
 impl WallTime {
-    /// A deadline `limit` from now.
+    /// A deadline `limit` from now (one the clock cannot represent is never reached).
     pub fn new(limit: Duration) -> Self {
         Self {
-            deadline: Instant::now() + limit,
+            deadline: Instant::now().checked_add(limit),
         }
     }
 }
 
 impl Termination for WallTime {
     fn should_stop(&mut self, _iterations: usize) -> bool {
-        Instant::now() >= self.deadline
+        self.deadline.is_some_and(|d| Instant::now() >= d)
     }
 }
 

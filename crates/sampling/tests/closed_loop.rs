@@ -446,6 +446,118 @@ fn posthoc_retries_above_the_cap_are_refused_not_clamped() {
 }
 
 #[test]
+fn sizes_that_multiply_past_the_cap_and_bad_time_limits_are_refused_naming_the_keys() {
+    let refused = |text: String| {
+        parse_scenario(&text, Path::new("s.toml"))
+            .expect_err("refused")
+            .to_string()
+    };
+    // each factor within its own range, the product not (16 GB of scores, 80 GB of log)
+    let e = refused(
+        STATIONARY
+            .replace("horizon = 5", "horizon = 300")
+            .replace("samples = 400", "samples = 100000")
+            .replace("max_steps = 300", "max_steps = 1"),
+    );
+    assert!(
+        e.contains("conformal.simulate.samples x planner.horizon = 100000 x 300"),
+        "{e}"
+    );
+    let e = refused(
+        STATIONARY
+            .replace("max_steps = 300", "max_steps = 1000000")
+            .replace("horizon = 5", "horizon = 100"),
+    );
+    assert!(
+        e.contains("planner.max_steps x planner.horizon = 1000000 x 100"),
+        "{e}"
+    );
+    let e = refused(
+        STATIONARY
+            .replace("horizon = 5", "horizon = 5000")
+            .replace("max_steps = 300", "max_steps = 1"),
+    );
+    assert!(
+        e.contains("1 obstacles x planner.horizon^2 = 1 x 5000^2"),
+        "{e}"
+    );
+    // a limit no clock holds was a panic (Duration / Instant overflow)
+    for ms in ["1e30", "1e22", "-1.0", "nan"] {
+        let e = refused(STATIONARY.replace(
+            "iterations = 200",
+            &format!("iterations = 200\ntime_limit_ms = {ms}"),
+        ));
+        assert!(
+            e.contains("planner.time_limit_ms") && e.contains("at most 86400000"),
+            "{ms}: {e}"
+        );
+    }
+    let ok = STATIONARY
+        .replace(
+            "iterations = 200",
+            "iterations = 200\ntime_limit_ms = 86400000",
+        )
+        .replace("max_steps = 300", "max_steps = 3");
+    let s = parse_scenario(&ok, Path::new("s.toml")).expect("a day is allowed");
+    run_closed_loop(&s, PlannerKind::AcpRrt, 0, RunOptions::default()).expect("runs");
+}
+
+#[test]
+fn a_gate_level_of_1_or_more_is_refused_before_a_mondrian_layer_divides_it() {
+    // an obstacle that stops: `parked_step` makes two groups, each gated at level / 2, and a
+    // level of 2 was accepted as two gates at 1
+    let gated = |level: &str| {
+        format!(
+            r#"
+history = 2
+[world]
+bounds = [[0.0, 0.0], [10.0, 10.0]]
+[robot]
+start = [1.0, 5.0]
+radius = 0.3
+v_max = 1.0
+[goal]
+center = [9.0, 5.0]
+radius = 0.5
+[planner]
+horizon = 10
+iterations = 200
+max_steps = 20
+[gate]
+warmup = 8
+level = {level}
+block = 2
+permutations = 99
+[confidence]
+start = 0.95
+end = 0.8
+[conformal]
+miscoverage = 0.1
+parked_step = 0.05
+[conformal.simulate]
+samples = 300
+seed = 1
+[[obstacle]]
+radius = 0.5
+motion = "scripted"
+path = [[5.0, 5.0], [5.0, 6.0], [5.0, 7.0]]
+"#
+        )
+    };
+    parse_scenario(&gated("0.1"), Path::new("s.toml")).expect("a level in (0, 1)");
+    for level in ["2.0", "1.0", "0.0"] {
+        let e = parse_scenario(&gated(level), Path::new("s.toml"))
+            .expect_err("refused")
+            .to_string();
+        let shown = level.trim_end_matches(".0");
+        assert!(
+            e.contains(&format!("gate.level = {shown}: must be in (0, 1)")),
+            "{e}"
+        );
+    }
+}
+
+#[test]
 fn bad_acp_settings_name_the_scenario_key() {
     for (line, key) in [
         ("kappa = 0.0", "acp.kappa"),

@@ -81,3 +81,29 @@ fn a_flat_urdf_footprint_is_an_error_not_a_parry_panic() {
         );
     }
 }
+
+#[test]
+fn a_deeply_nested_urdf_is_an_error_not_a_stack_overflow() {
+    // 8000 nested elements (8004 with robot, link, collision, geometry) overflowed the XML
+    // parser's stack: the process aborted
+    let deep = format!(
+        "<robot name=\"r\"><link name=\"base\">{}{BOX}{}</link></robot>",
+        "<a>".repeat(8000),
+        "</a>".repeat(8000)
+    );
+    let e = error_of("deep.urdf", &deep);
+    assert!(
+        e.contains("deep.urdf") && e.contains("nested 8004 deep: at most 64"),
+        "{e}"
+    );
+    // comments, CDATA, quoted `>` and self-closing tags do not nest (100 of each would pass
+    // the cap if they did); a shallow file still loads
+    let many = "<a>".repeat(100);
+    let closed = "<inertial/>".repeat(100);
+    let shallow = format!(
+        "<?xml version=\"1.0\"?><!-- {many} --><robot name=\"r\"><link name=\"base>\">\
+         <![CDATA[{many}]]>{BOX}</link>{closed}</robot>"
+    );
+    let (_dir, path) = write("ok.urdf", &shallow);
+    footprint_from_urdf_file(&path, None).expect("a shallow URDF loads");
+}

@@ -62,6 +62,7 @@ pub use regions::{AciRegion, AcpRegion, OnlineRegion, PidRegion, SplitRegion};
 
 use crate::error::{ConformalError, Result};
 use crate::miscoverage::Miscoverage;
+use cpnav_exchangeability::MIN_BLOCK_LENGTH_SCORES;
 use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 
@@ -218,11 +219,23 @@ impl Method {
     }
 
     /// [`ConformalError::WarmupTooShort`] when `warmup` calibration samples leave the method
-    /// without a finite radius at `miscoverage` (see [`needs_calibration`](Self::needs_calibration)).
+    /// without a finite radius at `miscoverage` (see [`needs_calibration`](Self::needs_calibration));
+    /// [`ConformalError::Gate`] when a gate with the automatic block length has fewer than
+    /// [`MIN_BLOCK_LENGTH_SCORES`] warm-up scores to estimate it from.
     ///
     /// # Errors
     /// As said.
     pub fn check_warmup(&self, warmup: usize, miscoverage: Miscoverage) -> Result<()> {
+        // the automatic block length is estimated from the warm-up's scores: 8 at least
+        if let Method::Gate { gate, .. } = self
+            && gate.block.is_none()
+            && warmup < MIN_BLOCK_LENGTH_SCORES
+        {
+            return Err(ConformalError::Gate(format!(
+                "an automatic block length needs at least {MIN_BLOCK_LENGTH_SCORES} warm-up \
+                 scores, the warm-up has {warmup} (give a block length, or a longer warm-up)"
+            )));
+        }
         let needed = miscoverage.min_samples();
         if self.needs_calibration() && warmup < needed {
             return Err(ConformalError::WarmupTooShort {
@@ -777,7 +790,7 @@ impl OnlineConformal {
             None => {
                 // at least two blocks in every new batch, or the shuffle cannot move it
                 let b = cpnav_exchangeability::automatic_block_length(calibration)
-                    .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?
+                    .map_err(|e| ConformalError::Gate(e.to_string()))?
                     .min(gate.settings.window / 2)
                     .max(1);
                 gate.block = Some(b);
@@ -793,10 +806,10 @@ impl OnlineConformal {
             gate.settings.permutations,
             test_seed,
         )
-        .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?;
+        .map_err(|e| ConformalError::Gate(e.to_string()))?;
         let outcome = test
             .run(calibration, &gate.batch)
-            .map_err(|e| ConformalError::Shape(format!("gate: {e}")))?;
+            .map_err(|e| ConformalError::Gate(e.to_string()))?;
         gate.state.last = Some((outcome.ks, outcome.p_value));
         gate.batch.clear();
         if outcome.reject(gate.settings.level * 0.5f64.powi(k)) {

@@ -51,10 +51,15 @@ pub struct PlannedStep {
 }
 
 fn budget(planner: &PlannerSettings) -> Box<dyn Termination> {
-    match planner.time_limit_ms {
-        Some(ms) => Box::new(Either(
+    // a limit no `Duration` holds (NaN, negative, astronomically long) is no wall-time limit:
+    // the iteration budget still ends the search
+    match planner
+        .time_limit_ms
+        .and_then(|ms| Duration::try_from_secs_f64(ms / 1000.0).ok())
+    {
+        Some(limit) => Box::new(Either(
             IterationBudget(planner.iterations),
-            WallTime::new(Duration::from_secs_f64(ms / 1000.0)),
+            WallTime::new(limit),
         )),
         None => Box::new(IterationBudget(planner.iterations)),
     }
