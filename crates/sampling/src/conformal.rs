@@ -144,6 +144,9 @@ struct Pending {
     used: Vec<f64>,
     /// The Mondrian group it was issued in.
     group: usize,
+    /// What is wrong with it, found when it was remembered ([`ConformalLayer::observe`]
+    /// refuses it when it is scored).
+    fault: Option<&'static str>,
 }
 
 /// One Mondrian group's regions and calibration.
@@ -434,6 +437,18 @@ impl ConformalLayer {
                 format!("must return {} positions", self.horizon),
             ));
         }
+        // a NaN position would score 0 (`f64::max` drops it): always covered
+        if let Some(q) = predictions
+            .iter()
+            .flatten()
+            .find(|q| !(q[0].is_finite() && q[1].is_finite()))
+        {
+            return Err(SamplingError::bad(
+                "predictor",
+                format!("{q:?}"),
+                "returned a non-finite position",
+            ));
+        }
         for g in &mut self.groups {
             g.method.advance(now)?;
             g.split.advance(now)?;
@@ -457,13 +472,28 @@ impl ConformalLayer {
     }
 
     /// Remembers the predictions made at `now` (in the group of the latest issue) and the
-    /// radii the robot planned with, to score them when their times arrive.
+    /// radii the robot planned with, to score them when their times arrive. They should hold
+    /// `H` positions per obstacle and `H` radii; [`ConformalLayer::observe`] refuses them
+    /// otherwise.
     pub fn remember(&mut self, now: i64, predictions: Vec<Vec<Point2>>, used: Vec<f64>) {
+        let h = self.horizon;
+        let fault = if used.len() != h || predictions.iter().any(|x| x.len() != h) {
+            Some("its predictions and radii must each hold H horizons")
+        } else if predictions
+            .iter()
+            .flatten()
+            .any(|q| !(q[0].is_finite() && q[1].is_finite()))
+        {
+            Some("a predicted position is not finite")
+        } else {
+            None
+        };
         self.pending.push_back(Pending {
             made_at: now,
             predictions,
             used,
             group: self.current,
+            fault,
         });
     }
 
@@ -471,7 +501,8 @@ impl ConformalLayer {
     /// whose target time is `now` and feeds the scores back. Returns `(k, R_k)`.
     ///
     /// # Errors
-    /// A truth vector of another length than the predictions', a non-finite position.
+    /// A truth vector of another length than the predictions', a non-finite position;
+    /// remembered predictions or radii that are not `H` long, or a non-finite one.
     pub fn observe(&mut self, now: i64, truth: &[Point2]) -> Result<Vec<(usize, f64)>> {
         if let Some(q) = truth
             .iter()
@@ -490,6 +521,13 @@ impl ConformalLayer {
                 continue;
             }
             let k = k as usize;
+            if let Some(fault) = p.fault {
+                return Err(SamplingError::bad(
+                    "remembered step",
+                    p.made_at,
+                    format!("{fault} (H = {})", self.horizon),
+                ));
+            }
             if p.predictions.len() != truth.len() {
                 return Err(SamplingError::bad(
                     "obstacles",

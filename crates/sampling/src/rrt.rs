@@ -291,9 +291,15 @@ pub fn plan(
     }
     // the wait child of each node (a chain of waits at one position)
     let mut wait_child: Vec<Option<usize>> = vec![None];
+    // the field is public: a NaN bias (no goal sampling) must not reach `random_bool`
+    let goal_bias = if config.goal_bias.is_nan() {
+        0.0
+    } else {
+        config.goal_bias.clamp(0.0, 1.0)
+    };
     while reached.is_none() && !termination.should_stop(iterations) {
         iterations += 1;
-        let x_rand = if rng.random_bool(config.goal_bias.clamp(0.0, 1.0)) {
+        let x_rand = if rng.random_bool(goal_bias) {
             let r = problem.goal.radius * rng.random::<f64>().sqrt();
             let a = std::f64::consts::TAU * rng.random::<f64>();
             [

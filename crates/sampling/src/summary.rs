@@ -163,7 +163,17 @@ impl RunSummary {
         }
         let n = runs.len() as f64;
         let frac = |f: &dyn Fn(&RunDigest) -> bool| runs.iter().filter(|r| f(r)).count() as f64 / n;
-        let longest = runs.iter().map(|r| r.steps).max().unwrap_or(0);
+        // the curves are as long as the longest recorded one (a digest read from a file may
+        // claim any `steps`; its curves are what it holds)
+        let longest = runs
+            .iter()
+            .map(|r| {
+                r.avg_node_confidence
+                    .len()
+                    .max(r.next_step_confidence.len())
+            })
+            .max()
+            .unwrap_or(0);
         let g = |i: usize| mean(runs.iter().map(|r| r.guarantees[i] as f64));
         Ok(Self {
             runs: runs.len(),
@@ -393,6 +403,19 @@ mod tests {
         assert_eq!(fwd, rev);
         assert!(RunSummary::of(&[a.clone(), a]).is_err());
         assert!(RunSummary::of(&[]).is_err());
+    }
+
+    #[test]
+    fn a_digest_claiming_huge_steps_sizes_no_curve_by_them() {
+        // read from a file, a digest may claim any `steps` (1e15 allocated petabytes before)
+        let mut huge = run(0, true, 2, &[Some(1.0), Some(0.5)]);
+        huge.steps = 1_000_000_000_000_000;
+        let s = RunSummary::of(&[huge, run(1, true, 3, &[None, None, Some(0.25)])]).unwrap();
+        assert_eq!(
+            s.avg_node_confidence_curve,
+            vec![Some(1.0), Some(0.5), Some(0.25)]
+        );
+        assert_eq!(s.next_step_confidence_curve.len(), 3);
     }
 
     #[test]

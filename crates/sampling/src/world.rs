@@ -239,6 +239,8 @@ impl World {
     /// # Ok::<(), cpnav_sampling::SamplingError>(())
     /// ```
     pub fn new(bounds: Bounds, statics: Vec<StaticShape>) -> Result<Self> {
+        // the fields are public: a literal skips `Bounds::new`'s checks, which sampling needs
+        let bounds = Bounds::new(bounds.min, bounds.max)?;
         let statics = statics
             .into_iter()
             .enumerate()

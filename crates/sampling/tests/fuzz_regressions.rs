@@ -66,3 +66,39 @@ path = [[1.0, 1.0]]
         .to_string();
     assert!(e.contains("one-point.toml") && e.contains("no area"), "{e}");
 }
+
+/// An audit of the library: predictions or radii of the wrong length given to
+/// `ConformalLayer::remember` were indexed when scored (a panic), and a NaN prediction
+/// scored 0, always covered.
+#[test]
+fn the_conformal_layer_refuses_short_or_non_finite_predictions_instead_of_panicking() {
+    use cpnav_conformal::{Miscoverage, ScoreTable};
+    use cpnav_sampling::{AcpConfig, ConfidenceSchedule, ConformalLayer};
+    let table = ScoreTable::from_rows(&[[0.1, 0.2]; 20]).unwrap();
+    let schedule = ConfidenceSchedule::new(0.9, 0.9, 2.0).unwrap();
+    let layer = || {
+        let a = Miscoverage::new(0.1).unwrap();
+        ConformalLayer::new(&table, &schedule, 2, a, &AcpConfig::default(), None).unwrap()
+    };
+    let mut l = layer();
+    l.remember(0, vec![vec![]], vec![]);
+    let e = l.observe(1, &[[0.0, 0.0]]).unwrap_err().to_string();
+    assert!(
+        e.contains("remembered step = 0") && e.contains("(H = 2)"),
+        "{e}"
+    );
+    let mut l = layer();
+    l.remember(0, vec![vec![[f64::NAN, 0.0], [0.0, 0.0]]], vec![1.0, 1.0]);
+    let e = l.observe(1, &[[0.0, 0.0]]).unwrap_err().to_string();
+    assert!(e.contains("not finite"), "{e}");
+    let mut l = layer();
+    let nan = vec![vec![[0.0, 0.0], [f64::NAN, 1.0]]];
+    let e = l.issue(0, [0.0, 0.0], &nan).unwrap_err().to_string();
+    assert!(e.contains("non-finite position"), "{e}");
+    // well-formed: scored against the radius used
+    let mut l = layer();
+    l.issue(0, [0.0, 0.0], &[vec![[0.0, 0.0], [0.0, 0.0]]])
+        .unwrap();
+    l.remember(0, vec![vec![[0.0, 0.0], [0.0, 0.0]]], vec![0.5, 0.5]);
+    assert_eq!(l.observe(1, &[[0.3, 0.4]]).unwrap(), vec![(1, 0.5)]);
+}

@@ -201,3 +201,42 @@ fn missing_or_nan_predictions_are_never_accepted() {
         ));
     }
 }
+
+/// An audit of the library: the public fields skip their constructors' checks. A reversed
+/// `Bounds` literal reached `random_range` and a NaN `goal_bias` reached `random_bool`, both
+/// panics; now the world refuses the bounds and the planner samples no goal.
+#[test]
+fn literal_bounds_and_a_nan_goal_bias_are_no_panics() {
+    let reversed = Bounds {
+        min: [1.0, 1.0],
+        max: [0.0, 0.0],
+    };
+    let e = World::new(reversed, vec![]).unwrap_err().to_string();
+    assert!(e.contains("bounds.max.x"), "{e}");
+    let world = World::new(Bounds::new([0.0, 0.0], [10.0, 10.0]).unwrap(), vec![]).unwrap();
+    let fp = Footprint::disc(0.2).unwrap();
+    let problem = Problem {
+        world: &world,
+        footprint: &fp,
+        v_max: 1.0,
+        start: [1.0, 1.0],
+        goal: Goal {
+            center: [9.0, 9.0],
+            radius: 0.5,
+        },
+        obstacles: &[],
+        radii: &[0.0; 20],
+        schedule: ConfidenceSchedule::new(0.9, 0.8, 20.0).unwrap(),
+    };
+    let config = RrtConfig {
+        goal_bias: f64::NAN,
+        ..RrtConfig::default()
+    };
+    let out = plan(
+        &problem,
+        &config,
+        &mut IterationBudget(300),
+        &mut rng_from_seed(1),
+    );
+    assert!(out.iterations <= 300);
+}

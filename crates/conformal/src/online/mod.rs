@@ -324,6 +324,8 @@ pub struct OnlineConformal {
     gate: Option<Gate>,
     /// Issued radii by prediction time: `(primary, shadow)` per level and horizon.
     issued: BTreeMap<i64, IssuedRecord>,
+    /// Prediction times whose every score was delivered (a later score for one is a repeat).
+    closed: std::collections::BTreeSet<i64>,
     held: BinaryHeap<Reverse<Held>>,
     now: Option<i64>,
     tallies: Vec<Vec<Tally>>,
@@ -337,6 +339,8 @@ struct IssuedRecord {
     adaptive: bool,
     /// Horizons whose score has not been delivered yet.
     open: usize,
+    /// `[h - 1]`: whether horizon `h`'s score was delivered.
+    delivered: Vec<bool>,
 }
 
 #[derive(Debug)]
@@ -506,6 +510,7 @@ impl OnlineConformal {
             shadow,
             gate,
             issued: BTreeMap::new(),
+            closed: std::collections::BTreeSet::new(),
             held: BinaryHeap::new(),
             now: None,
             tallies: vec![vec![Tally::default(); horizons]; targets.len()],
@@ -682,6 +687,7 @@ impl OnlineConformal {
                 shadow,
                 adaptive,
                 open: self.horizons,
+                delivered: vec![false; self.horizons],
             },
         );
         Ok(Issued {
@@ -697,11 +703,29 @@ impl OnlineConformal {
     ///
     /// # Errors
     /// [`ConformalError::BadScore`] for a NaN, infinite or negative score; a horizon outside
-    /// `1..=K`; a second score for the same issued prediction and horizon is not detected here
-    /// (the caller scores each prediction once per horizon).
+    /// `1..=K`; a prediction made after the clock; a score for an issued prediction all of
+    /// whose scores were delivered. A second score for the same issued prediction and horizon
+    /// while the prediction is still open is refused when it is delivered
+    /// ([`OnlineConformal::advance`]).
     pub fn record(&mut self, made_at: i64, h: usize, score: f64) -> Result<()> {
         self.check_h(h)?;
         crate::quantile::check_scores(&[score], h)?;
+        if let Some(now) = self.now
+            && made_at > now
+        {
+            return Err(bad(
+                "made_at",
+                made_at as f64,
+                "a score of a prediction not made yet (after the clock)",
+            ));
+        }
+        if self.closed.contains(&made_at) {
+            return Err(bad(
+                "made_at",
+                made_at as f64,
+                "every score of this prediction was delivered already: a repeat",
+            ));
+        }
         let arrival = made_at.saturating_add((h as i64).saturating_mul(self.delay));
         self.held.push(Reverse(Held {
             arrival,
@@ -719,7 +743,8 @@ impl OnlineConformal {
     /// by then, oldest arrival first. Returns how many were delivered.
     ///
     /// # Errors
-    /// A clock that goes back; an error of the gate's test.
+    /// A clock that goes back; an error of the gate's test; a repeated score of an issued
+    /// prediction and horizon.
     pub fn advance(&mut self, now: i64) -> Result<usize> {
         if self.now.is_some_and(|n| now < n) {
             return Err(bad("time", now as f64, "the clock cannot go back"));
@@ -743,6 +768,13 @@ impl OnlineConformal {
             self.add_calibration(h, score);
             return Ok(());
         };
+        if std::mem::replace(&mut rec.delivered[k], true) {
+            return Err(bad(
+                "made_at",
+                made_at as f64,
+                "this horizon's score was delivered already: a repeat",
+            ));
+        }
         for l in 0..self.levels.len() {
             let used_primary = rec.primary[l][k];
             self.primary[l][k].update(score, used_primary)?;
@@ -761,6 +793,7 @@ impl OnlineConformal {
         rec.open -= 1;
         if rec.open == 0 {
             self.issued.remove(&made_at);
+            self.closed.insert(made_at);
         }
         let gate_h = self.gate.as_ref().map(|g| g.settings.horizon);
         if gate_h == Some(h) {

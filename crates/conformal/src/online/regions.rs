@@ -37,6 +37,14 @@ impl Sorted {
         self.0.insert(at, x);
     }
 
+    /// Removes one copy of `x` (nothing when absent).
+    fn remove(&mut self, x: f64) {
+        let at = self.0.partition_point(|&y| y < x);
+        if self.0.get(at) == Some(&x) {
+            self.0.remove(at);
+        }
+    }
+
     /// `ceil((n+1)(1-a))`-th smallest, exactly (infinite past `n`; infinite when empty).
     fn quantile(&self, a: Miscoverage) -> f64 {
         order_statistic(&self.0, a.rank(self.0.len())).to_f64()
@@ -155,6 +163,8 @@ pub struct AcpRegion {
     known: Sorted,
     /// The latest known scores, oldest first (for [`AcpBase::Window`]).
     recent: std::collections::VecDeque<f64>,
+    /// The same scores, sorted (the windowed base's quantile without a sort per radius).
+    recent_sorted: Sorted,
     steps: usize,
     errors: usize,
     /// Sum of the parts of `step (e - a)` that the clip removed.
@@ -206,6 +216,7 @@ impl AcpRegion {
             calibration: Sorted::default(),
             known: Sorted::default(),
             recent: std::collections::VecDeque::new(),
+            recent_sorted: Sorted::default(),
             steps: 0,
             errors: 0,
             clipped: 0.0,
@@ -223,11 +234,7 @@ impl AcpRegion {
         match self.settings.base {
             AcpBase::Calibrated => self.calibration.quantile(self.target),
             AcpBase::Running => self.known.quantile(self.target),
-            AcpBase::Window(_) => {
-                let mut w = Sorted(self.recent.iter().copied().collect());
-                w.0.sort_by(f64::total_cmp);
-                w.quantile(self.target)
-            }
+            AcpBase::Window(_) => self.recent_sorted.quantile(self.target),
             AcpBase::External => external,
         }
     }
@@ -237,8 +244,11 @@ impl AcpRegion {
             AcpBase::Running => self.known.insert(score),
             AcpBase::Window(n) => {
                 self.recent.push_back(score);
+                self.recent_sorted.insert(score);
                 while self.recent.len() > n.max(1) {
-                    self.recent.pop_front();
+                    if let Some(old) = self.recent.pop_front() {
+                        self.recent_sorted.remove(old);
+                    }
                 }
             }
             AcpBase::Calibrated | AcpBase::External => {}
@@ -412,5 +422,40 @@ impl OnlineRegion for PidRegion {
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.calibration.0.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_windowed_base_is_the_quantile_of_the_latest_scores_sorted_afresh() {
+        let a = Miscoverage::new(0.2).unwrap();
+        let settings = AcpSettings {
+            step: 0.05,
+            lambda0: 1.0,
+            lambda_min: 0.01,
+            lambda_max: 100.0,
+            base: AcpBase::Window(7),
+        };
+        let mut r = AcpRegion::new(a, settings).unwrap();
+        // repeated values, so a removal must take one copy of the oldest, not every copy
+        let stream: Vec<f64> = (0..200u64).map(|i| ((i * 37) % 11) as f64 / 4.0).collect();
+        for (i, &x) in stream.iter().enumerate() {
+            if i < 5 {
+                r.calibrate(x);
+            } else {
+                r.update(x, 1.0).unwrap();
+            }
+            let mut window: Vec<f64> = stream[i.saturating_sub(6)..=i].to_vec();
+            window.sort_by(f64::total_cmp);
+            let want = order_statistic(&window, a.rank(window.len())).to_f64();
+            assert_eq!(
+                r.base(f64::NAN).to_bits(),
+                want.to_bits(),
+                "after score {i}"
+            );
+        }
     }
 }

@@ -178,6 +178,32 @@ fn order_errors_are_refused() {
     assert_eq!(oc.issue(0).unwrap().radii[0][0], 2.0);
 }
 
+#[test]
+fn a_repeated_or_premature_score_is_refused_not_counted_twice() {
+    // K = 2, delay 1: the prediction of t = 0 is issued, its horizon-1 score arrives at 1
+    let mut oc = OnlineConformal::new(Method::Aci { step: 0.1 }, &[a(0.5)], 2, 1).unwrap();
+    oc.calibrate(1, &[1.0, 2.0, 3.0]).unwrap();
+    oc.calibrate(2, &[1.0, 2.0, 3.0]).unwrap();
+    oc.advance(0).unwrap();
+    oc.issue(0).unwrap();
+    oc.advance(1).unwrap();
+    oc.record(0, 1, 5.0).unwrap();
+    assert_eq!(oc.tallies()[0][0].scored, 1);
+    // the same horizon again while the prediction is open: refused when delivered
+    let e = oc.record(0, 1, 5.0).unwrap_err().to_string();
+    assert!(e.contains("delivered already"), "{e}");
+    assert_eq!(oc.tallies()[0][0].scored, 1);
+    // horizon 2 closes it; any later score of it is a repeat, not calibration
+    oc.advance(2).unwrap();
+    oc.record(0, 2, 1.0).unwrap();
+    assert_eq!(oc.tallies()[0][1].scored, 1);
+    let e = oc.record(0, 2, 1.0).unwrap_err().to_string();
+    assert!(e.contains("a repeat"), "{e}");
+    // a prediction after the clock does not exist yet
+    let e = oc.record(7, 1, 1.0).unwrap_err().to_string();
+    assert!(e.contains("not made yet"), "{e}");
+}
+
 /// A deterministic pseudo-random stream in [0, 1).
 fn lcg(seed: u64, n: usize) -> Vec<f64> {
     let mut x = seed
