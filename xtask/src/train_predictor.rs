@@ -52,7 +52,7 @@ pub fn samples_of(files: &[&str], spec: SampleSpec) -> Result<Vec<cpnav_predict:
     for f in files {
         let path = eth_ucy_dir().join(f);
         let tracks = Tracks::read(&path).with_context(|| format!("reading {}", path.display()))?;
-        all.extend(samples(&tracks, spec));
+        all.extend(samples(&tracks, spec)?);
     }
     Ok(all)
 }

@@ -169,6 +169,10 @@ fn bad_input_exits_2_with_one_line_naming_the_fault() {
         ),
         (Box::new(|t| t.replace("warmup = 8", "warmup = 0")), "gate"),
         (
+            Box::new(|t| t.replace("warmup = 8", "warmup = 1")),
+            "gate.warmup = 1: must be in 2..=",
+        ),
+        (
             Box::new(|t| t.replace("radius = 0.8\nmotion", "radius = -0.8\nmotion")),
             "obstacle[0].radius",
         ),

@@ -138,7 +138,8 @@ pub fn is_input_io(kind: io::ErrorKind) -> bool {
 pub fn read_bounded(path: &Path, max: u64) -> io::Result<Vec<u8>> {
     let file = std::fs::File::open(path)?;
     let mut bytes = Vec::new();
-    file.take(max + 1).read_to_end(&mut bytes)?;
+    // `max = u64::MAX` has no `max + 1` (it wrapped to 0: an empty read); saturate instead
+    file.take(max.saturating_add(1)).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max {
         return Err(io::Error::new(
             io::ErrorKind::InvalidData,

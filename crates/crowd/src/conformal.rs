@@ -38,7 +38,7 @@
 //! tracks, also those whose truth comes after the robot reached the goal.
 
 use crate::crowd::Forecast;
-use crate::error::Result;
+use crate::error::{CrowdError, Result};
 use cpnav_conformal::Miscoverage;
 use cpnav_conformal::Point2;
 use cpnav_conformal::online::{AcpBase, Method, OnlineConformal};
@@ -275,8 +275,19 @@ impl CrowdConformal {
                 continue;
             };
             if let Some(used) = &p.used {
+                // `remember` takes any vector: one radius per horizon is what it needs
+                let Some(&u) = used.get(h - 1) else {
+                    return Err(CrowdError::bad(
+                        "used radii",
+                        used.len(),
+                        format!(
+                            "the step made at {} must hold {} radii",
+                            p.made_at, self.horizon
+                        ),
+                    ));
+                };
                 self.used_scored[h - 1] += 1;
-                self.used_misses[h - 1] += usize::from(score > used[h - 1]);
+                self.used_misses[h - 1] += usize::from(score > u);
             }
             out.push(Scored {
                 made_at: p.made_at,
@@ -359,6 +370,16 @@ mod tests {
             path,
             kind: ForecastKind::Model,
         }
+    }
+
+    #[test]
+    fn radii_used_of_the_wrong_length_are_an_error_not_a_panic() {
+        let a = Miscoverage::new(0.5).expect("a");
+        let mut c = CrowdConformal::new(Method::Split, a, 2).expect("layer");
+        c.observe(0, &[(1, [0.0, 0.0])]).expect("observe");
+        c.remember(0, vec![forecast(1, vec![[0.0, 0.0]; 2])], Some(vec![]));
+        let e = c.observe(1, &[(1, [0.5, 0.0])]).unwrap_err().to_string();
+        assert!(e.contains("must hold 2 radii"), "{e}");
     }
 
     #[test]

@@ -105,12 +105,17 @@ pub struct Sample {
 /// let text: String = (0..5).map(|k| format!("{} 1 {} 0\n", 10 * k, k)).collect();
 /// let t = Tracks::from_reader(text.as_bytes(), "mem")?;
 /// let spec = SampleSpec { observe: 2, horizon: 2, frame_step: 10 };
-/// let s = samples(&t, spec);
+/// let s = samples(&t, spec)?;
 /// assert_eq!(s.iter().map(|s| s.frame).collect::<Vec<_>>(), vec![10, 20]);
 /// assert_eq!(s[0].future, vec![[2.0, 0.0], [3.0, 0.0]]);
 /// # Ok::<(), cpnav_predict::PredictError>(())
 /// ```
-pub fn samples(tracks: &Tracks, spec: SampleSpec) -> Vec<Sample> {
+///
+/// # Errors
+/// As [`SampleSpec::validate`]: no observed position, a horizon of 0 or above the cap, a
+/// frame step that is not positive (a step of 0 made every history one point repeated).
+pub fn samples(tracks: &Tracks, spec: SampleSpec) -> Result<Vec<Sample>> {
+    spec.validate()?;
     let mut out = Vec::new();
     for frame in tracks.frames() {
         for &(ped, _) in tracks.pedestrians_at(frame) {
@@ -127,7 +132,7 @@ pub fn samples(tracks: &Tracks, spec: SampleSpec) -> Vec<Sample> {
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// Where the predictions of a calibration come from.
@@ -508,8 +513,16 @@ mod tests {
                 horizon: 12,
                 frame_step: 10,
             },
-        );
+        )
+        .unwrap();
         assert_eq!(s.len(), 21 - 19);
+        // a spec the histories cannot be read with is an error, not repeated points
+        let bad = SampleSpec {
+            observe: 8,
+            horizon: 12,
+            frame_step: 0,
+        };
+        assert!(samples(&toy(), bad).is_err());
         let e = evaluate(&s, &ConstantVelocity).unwrap();
         assert!(e.ade < 1e-12 && e.fde < 1e-12);
         assert!(evaluate(&[], &ConstantVelocity).is_err());

@@ -22,7 +22,7 @@ fn faer_matches_burn_on_every_shipped_model_and_scene() {
         let mut worst = 0.0f64;
         for test_file in scene.test_files() {
             let tracks = Tracks::read(eth_ucy_dir().join(test_file)).unwrap();
-            let s = samples(&tracks, SampleSpec::default());
+            let s = samples(&tracks, SampleSpec::default()).expect("spec");
             for chunk in s.chunks(512) {
                 let obs: Vec<Vec<[f64; 2]>> = chunk.iter().map(|x| x.observed.clone()).collect();
                 let a = faer.predict_batch(&obs, 12).unwrap();

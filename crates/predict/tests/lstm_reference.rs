@@ -20,7 +20,7 @@ fn shipped_models_reproduce_the_documented_ade_fde() {
         let mut all = Vec::new();
         for f in scene.test_files() {
             let tracks = Tracks::read(eth_ucy_dir().join(f)).unwrap();
-            all.extend(samples(&tracks, SampleSpec::default()));
+            all.extend(samples(&tracks, SampleSpec::default()).expect("spec"));
         }
         let e = evaluate(&all, &LstmPredictor::shipped(scene)).unwrap();
         eprintln!(

@@ -695,9 +695,10 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
     }
     let gate = match raw.gate {
         Some(g) if g.enabled => {
-            if g.warmup == 0 || g.warmup > MAX_GATE_WINDOW {
+            // a test batch of one score has no two values to compare (1 became 2 silently)
+            if g.warmup < 2 || g.warmup > MAX_GATE_WINDOW {
                 return Err(err(format!(
-                    "gate.warmup = {}: must be in 1..={MAX_GATE_WINDOW} (docs/limits.md)",
+                    "gate.warmup = {}: must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)",
                     g.warmup
                 )));
             }
@@ -726,7 +727,7 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             }
             Some(GateSpec {
                 horizon: g.horizon,
-                warmup: g.warmup.max(2),
+                warmup: g.warmup,
                 level: g.level,
                 block,
                 permutations: g.permutations,

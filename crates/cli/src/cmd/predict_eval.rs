@@ -57,7 +57,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let predictor = name
         .build(&args.tracks)
         .map_err(|e| predictor_error(e, Some(&args.predictor), &args.tracks))?;
-    let s = samples(&tracks, spec);
+    let s = samples(&tracks, spec)?;
     if s.is_empty() {
         return Err(CliError::input(format!(
             "{}: no pedestrian has {} observed and {} future positions",
