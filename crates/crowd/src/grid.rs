@@ -163,11 +163,12 @@ impl SceneGrid {
         let reach = out(start[0], b.min[0], b.max[0]).hypot(out(start[1], b.min[1], b.max[1]))
             + 2.0 * self.cell;
         let k = (reach / self.cell).ceil() as i64 + 1;
-        for y in s.1 as i64 - k..=s.1 as i64 + k {
-            for x in s.0 as i64 - k..=s.0 as i64 + k {
-                if x < 0 || y < 0 || x as usize >= cells.width() || y as usize >= cells.height() {
-                    continue;
-                }
+        // only the grid's own cells: a start far outside must not visit (2k + 1)^2 cells
+        let (w, h) = (cells.width() as i64, cells.height() as i64);
+        let (x0, x1) = ((s.0 as i64 - k).max(0), (s.0 as i64 + k).min(w - 1));
+        let (y0, y1) = ((s.1 as i64 - k).max(0), (s.1 as i64 + k).min(h - 1));
+        for y in y0..=y1 {
+            for x in x0..=x1 {
                 let c = self.centre((x as usize, y as usize));
                 if (c[0] - start[0]).hypot(c[1] - start[1]) <= reach {
                     cells.set_passable(x, y, true);
@@ -518,6 +519,31 @@ mod tests {
         );
         assert!((DEFAULT_CELL * 2f64.sqrt() - MAX_SPEED * STEP_SECONDS).abs() < 1e-12);
         assert_eq!(rows_for(0.9), Some(9));
+    }
+
+    #[test]
+    fn a_start_far_outside_the_area_opens_the_grid_without_visiting_its_distance_squared() {
+        // 1e5 m outside: (2k + 1)^2 with k = reach / cell is about 8e11 cells to visit
+        let g = SceneGrid::new(&area(), DEFAULT_CELL, [1.0, 3.0], [9.0, 3.0]).expect("grid");
+        let far = [1.0e5, 3.0];
+        let s = g.nearest(far);
+        let t = std::time::Instant::now();
+        let cells = g.usable_from(far, s);
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+        // the cells within the distance to the area plus two cells open, beyond the area's
+        let count = |c: &Grid| {
+            (0..c.height())
+                .flat_map(|y| (0..c.width()).map(move |x| (x, y)))
+                .filter(|&(x, y)| c.is_passable(x as i64, y as i64))
+                .count()
+        };
+        assert!(cells.is_passable(s.0 as i64, s.1 as i64));
+        assert!(
+            count(&cells) > count(g.grid()),
+            "{} {}",
+            count(&cells),
+            count(g.grid())
+        );
     }
 
     #[test]

@@ -91,6 +91,11 @@ pub fn space_time_astar(
             continue;
         }
         node.closed = true;
+        if field.over_budget() {
+            // the field refused a cell: the query is over its field budget
+            result.exhausted = true;
+            return result;
+        }
         let (cell, t, j, s) = (node.cell as usize, node.t, node.j, node.s);
         result.expanded += 1;
         if cell == goal && t.max(1) >= stay {

@@ -42,6 +42,39 @@ pub enum DiscreteError {
         /// The budget that was reached.
         max_states: usize,
     },
+    /// The lazy confidence field's obstacle index would hold more than
+    /// [`crate::MAX_INDEX_ENTRIES`] entries: one per time block, obstacle and map bucket that
+    /// the obstacle's inflated disc may reach in the block (`docs/limits.md`). They are counted
+    /// before anything is allocated.
+    #[error(
+        "the confidence field's obstacle index would hold {entries} entries (time blocks x \
+         obstacles x the map buckets each may reach), more than the cap of {max_entries} \
+         (MAX_INDEX_ENTRIES, see docs/limits.md): fewer or smaller obstacles, a smaller robot \
+         radius or a shorter horizon need fewer"
+    )]
+    IndexBudget {
+        /// The entries the index would hold.
+        entries: u64,
+        /// The cap, [`crate::MAX_INDEX_ENTRIES`].
+        max_entries: u64,
+    },
+    /// The lazy confidence field evaluated its budget of obstacle clearances for the cells the
+    /// searches touched ([`crate::FIELD_EVALUATIONS_PER_STATE`] x `max_states`, see
+    /// [`crate::PlanLimits`] and `docs/limits.md`) without a plan found or proved not to exist.
+    #[error(
+        "{planner}: the confidence field evaluated {max_evaluations} obstacle clearances (the \
+         field budget, FIELD_EVALUATIONS_PER_STATE x the max_states budget of {max_states}) \
+         without finding a plan or proving that none exists; raise max_states (see \
+         docs/limits.md)"
+    )]
+    FieldBudget {
+        /// The planner's name (`st-astar`, `cp-sipp`).
+        planner: &'static str,
+        /// The state budget the field budget was derived from.
+        max_states: usize,
+        /// The field budget that was reached.
+        max_evaluations: u64,
+    },
     /// An I/O failure reading a file.
     #[error("{file}: {source}")]
     Io {

@@ -23,15 +23,28 @@
 //! a fraction of a cell per step, so a cell keeps its code for several steps), giving per cell a
 //! short time-sorted list of runs `[t_a, t_b] -> code`; every time outside a run has the free code.
 //!
+//! ## The lazy field's index, tail and budget
+//! [`FieldMode::Lazy`] lists each obstacle per block of times and bucket of cells it may reach,
+//! and computes a cell on first use from the lists of its bucket. From the *tail* on (the time
+//! past the last change of the score radii and the end of the longest path) every position and
+//! radius stays, so every cell keeps its code: a cell evaluates the times up to the tail, and its
+//! code there lasts to the horizon (a parked obstacle over `H = 10^6` costs a cell one time,
+//! not `10^6`); the index holds the blocks up to the tail only. The index is counted before it
+//! is allocated and refused past [`MAX_INDEX_ENTRIES`] ([`ConfidenceField::try_build_with`]).
+//! The clearances the cells evaluate count against a budget set by [`crate::plan_with_limits`]
+//! ([`crate::FIELD_EVALUATIONS_PER_STATE`] x `max_states`).
+//!
 //! ## Safe intervals
 //! The safe intervals of `(v, l)` are the maximal runs of `t in 1..=T` with `code(v, t) <= l`: the
 //! complement of the runs whose code exceeds `l`. They are nested: the intervals of a lower level
 //! contain those of a higher one. [`IntervalCache`] builds them lazily per cell for all levels.
 
+use crate::error::{DiscreteError, Result};
 use crate::grid::Grid;
 use crate::problem::{Problem, obstacle_clearance};
 use cpnav_conformal::Quantile;
 use std::cell::{Cell, OnceCell};
+use std::convert::Infallible;
 use std::time::Instant;
 
 /// The code of a `(cell, t)` that is not admissible at any level the field was built for.
@@ -75,16 +88,54 @@ const BUCKET_MAX: usize = 16;
 /// Time steps per block of the lazy obstacle index.
 const BLOCK: usize = 8;
 
+/// The most entries the lazy field's obstacle index may hold (`docs/limits.md`): one per time
+/// block of 8 steps (more for very long horizons) up to the field's tail, obstacle, and map
+/// bucket of 4 to 16 cells a side that the obstacle's inflated disc may reach in the block; 4
+/// bytes each (256 MiB at the cap). The entries are counted before anything is allocated. The
+/// largest problem [`Problem::validate`] accepts ([`crate::MAX_OBSTACLE_STEPS`]) with discs that
+/// reach 2 x 2 buckets needs 2.5 x 10^7; Berlin_1_256 with 200 small discs over `H = 5000` under
+/// 10^6. Wide discs that move for a long horizon reach past it: 200 discs of radius 300 moving
+/// for all of `H = 5000` on a 1000 x 1000 map need 1.4 x 10^8 (2000 such discs asked for
+/// gigabytes and aborted before this cap). Since the cap is below `2^32`, the index's `u32`
+/// offsets cannot wrap.
+pub const MAX_INDEX_ENTRIES: u64 = 1 << 26;
+
+const _: () = assert!(MAX_INDEX_ENTRIES < u32::MAX as u64);
+
 /// Obstacles by (time block, bucket): obstacle `i` is listed for a block and a bucket when its
-/// inflated disc may reach the bucket at some time of the block.
+/// inflated disc may reach the bucket at some time of the block. Slot `k = block * buckets +
+/// bucket` lists `ids[offsets[k]..offsets[k + 1]]`. The blocks end with the one that holds the
+/// field's tail (the times after it have the codes of its first time).
 #[derive(Debug, Clone)]
 struct ObstacleIndex {
     bucket: usize,
     block: usize,
+    blocks: usize,
     buckets_x: usize,
     buckets: usize,
     offsets: Vec<u32>,
     ids: Vec<u32>,
+}
+
+/// The bucket boxes of the lazy index (see [`ConfidenceField::index_boxes`]).
+#[derive(Debug, Default)]
+struct Boxes {
+    bucket: usize,
+    block: usize,
+    blocks: usize,
+    boxes: Vec<BucketBox>,
+    /// The entries of all the boxes.
+    entries: u64,
+}
+
+/// The buckets `x.0..=x.1` by `y.0..=y.1` that obstacle `obstacle` may reach in time block
+/// `block` (24 bytes: blocks are at most the horizon, buckets at most the map's cells).
+#[derive(Debug)]
+struct BucketBox {
+    block: u32,
+    obstacle: u32,
+    x: (u32, u32),
+    y: (u32, u32),
 }
 
 /// The discrete level of every `(cell, t)`, `1 <= t <= T`, for levels `l_f..=l_max`.
@@ -102,7 +153,16 @@ pub struct ConfidenceField<'a> {
     radii: Vec<Vec<f64>>,
     cells: Vec<OnceCell<Box<[Run]>>>,
     index: Option<ObstacleIndex>,
+    /// From this time on every position and radius is that of this time, so every cell keeps
+    /// its code (the lazy field evaluates one time of this tail, not all of them).
+    tail: usize,
     stamped: Cell<u64>,
+    /// Obstacle clearances evaluated by the lazy field, against `max_evaluations`.
+    evaluations: Cell<u64>,
+    max_evaluations: Cell<u64>,
+    /// Set once the lazy field refused a cell for want of `max_evaluations`: every cell
+    /// computed from then on is [`BLOCKED`], and what a search finds means nothing.
+    over_budget: Cell<bool>,
     runs_total: Cell<u64>,
     lazy_ns: Cell<u64>,
     build_ms: f64,
@@ -118,7 +178,45 @@ impl<'a> ConfidenceField<'a> {
     }
 
     /// Builds the field in the given mode.
+    ///
+    /// In [`FieldMode::Lazy`], an obstacle index that would hold more than
+    /// [`MAX_INDEX_ENTRIES`] entries is built with one bucket for the whole map instead (the
+    /// same codes, at most time blocks x obstacles entries, each cell's first use costing every
+    /// obstacle at every time); [`ConfidenceField::try_build_with`], which [`crate::plan()`] uses,
+    /// refuses such a problem instead.
     pub fn build_with(problem: &'a Problem, max_level: Option<usize>, mode: FieldMode) -> Self {
+        let Ok(field) = Self::build_inner(problem, max_level, mode, |field, _| {
+            Ok::<_, Infallible>(field.one_bucket_boxes())
+        });
+        field
+    }
+
+    /// [`ConfidenceField::build_with`] that refuses a lazy obstacle index over its cap.
+    ///
+    /// # Errors
+    /// [`DiscreteError::IndexBudget`] when the lazy obstacle index would hold more than
+    /// [`MAX_INDEX_ENTRIES`] entries (counted before they are allocated).
+    pub fn try_build_with(
+        problem: &'a Problem,
+        max_level: Option<usize>,
+        mode: FieldMode,
+    ) -> Result<Self> {
+        Self::build_inner(problem, max_level, mode, |_, entries| {
+            Err(DiscreteError::IndexBudget {
+                entries,
+                max_entries: MAX_INDEX_ENTRIES,
+            })
+        })
+    }
+
+    /// The build; `over_cap(field, entries)` gives the index boxes to use instead of a lazy
+    /// index of `entries` entries over [`MAX_INDEX_ENTRIES`], or the error.
+    fn build_inner<E>(
+        problem: &'a Problem,
+        max_level: Option<usize>,
+        mode: FieldMode,
+        over_cap: impl FnOnce(&Self, u64) -> Result<Boxes, E>,
+    ) -> Result<Self, E> {
         let clock = Instant::now();
         let grid = &problem.grid;
         let n = problem.scores.samples();
@@ -132,7 +230,11 @@ impl<'a> ConfidenceField<'a> {
             radii: Vec::new(),
             cells: (0..grid.len()).map(|_| OnceCell::new()).collect(),
             index: None,
+            tail: 1,
             stamped: Cell::new(0),
+            evaluations: Cell::new(0),
+            max_evaluations: Cell::new(u64::MAX),
+            over_budget: Cell::new(false),
             runs_total: Cell::new(0),
             lazy_ns: Cell::new(0),
             build_ms: 0.0,
@@ -157,9 +259,17 @@ impl<'a> ConfidenceField<'a> {
                         .collect()
                 })
                 .collect();
+            field.tail = field.tail_start();
             match mode {
                 FieldMode::Eager => field.stamp_all(),
-                FieldMode::Lazy => field.index = Some(field.build_index()),
+                FieldMode::Lazy => {
+                    let (bucket, block) = field.index_layout(false);
+                    let boxes = match field.index_boxes(bucket, block, MAX_INDEX_ENTRIES) {
+                        Ok(boxes) => boxes,
+                        Err(entries) => over_cap(&field, entries)?,
+                    };
+                    field.index = Some(field.index_from(boxes));
+                }
             }
         } else {
             // nothing is admissible at t >= 1: every cell has no runs and the BLOCKED free code
@@ -168,12 +278,50 @@ impl<'a> ConfidenceField<'a> {
             }
         }
         field.build_ms = clock.elapsed().as_secs_f64() * 1e3;
-        field
+        Ok(field)
     }
 
     /// The radii of the levels `l_f..=l_max` at time `t >= 1`.
     fn radii_at(&self, t: usize) -> &[f64] {
         &self.radii[t.min(self.radii.len()) - 1]
+    }
+
+    /// The first time `>= 1` from which the radii and every obstacle's position stay those of
+    /// that time (so every cell keeps its code): past the last change of the radii and the end
+    /// of the longest path.
+    fn tail_start(&self) -> usize {
+        let radii = (2..=self.radii.len())
+            .rev()
+            .find(|&t| self.radii[t - 1] != self.radii[t - 2])
+            .unwrap_or(1);
+        let paths = self
+            .problem
+            .obstacles
+            .iter()
+            .map(|o| o.path.len().saturating_sub(1))
+            .max()
+            .unwrap_or(0);
+        radii.max(paths).max(1)
+    }
+
+    /// Limits the obstacle clearances the lazy field may evaluate from now on, over all cells
+    /// (`u64::MAX`: no limit, the default). Past it a cell is [`BLOCKED`] at every time and
+    /// [`ConfidenceField::over_budget`] is set.
+    pub(crate) fn set_max_evaluations(&self, max: u64) {
+        self.max_evaluations.set(max);
+    }
+
+    /// Whether the lazy field refused a cell for want of its evaluation budget: the codes
+    /// handed out since then are not the field's.
+    pub(crate) fn over_budget(&self) -> bool {
+        self.over_budget.get()
+    }
+
+    /// Obstacle clearances (one obstacle at one `(cell, t)`) the lazy field evaluated so far:
+    /// what its budget counts (`FIELD_EVALUATIONS_PER_STATE x max_states` in [`crate::plan()`]; 0
+    /// when eager).
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations.get()
     }
 
     /// Eager build: stamp the cells near every obstacle at every time (see the module docs).
@@ -227,12 +375,12 @@ impl<'a> ConfidenceField<'a> {
         self.runs_total.set(runs.len() as u64);
     }
 
-    /// Lazy build: list each obstacle in the buckets its inflated disc may reach during each
-    /// time block (one-cell margin, so the lists are conservative under rounding).
-    fn build_index(&self) -> ObstacleIndex {
+    /// The bucket side and block length of the lazy obstacle index: buckets after the
+    /// largest inflated obstacle reach (`one_bucket`: one bucket for the whole map), blocks of
+    /// [`BLOCK`] steps, longer for very long horizons so that the index has ~4M slots at most.
+    fn index_layout(&self, one_bucket: bool) -> (usize, usize) {
         let problem = self.problem;
         let grid = &problem.grid;
-        let horizon = problem.horizon;
         let max_reach = self.radii.iter().map(|r| r[0]).fold(0.0, f64::max)
             + problem.robot_radius
             + problem
@@ -240,24 +388,55 @@ impl<'a> ConfidenceField<'a> {
                 .iter()
                 .map(|o| o.radius)
                 .fold(0.0, f64::max);
-        let bucket = (max_reach.ceil() as usize).clamp(BUCKET_MIN, BUCKET_MAX);
-        let buckets_x = grid.width().div_ceil(bucket);
-        let buckets_y = grid.height().div_ceil(bucket);
-        let buckets = buckets_x * buckets_y;
-        // longer blocks for very long horizons keep the index within ~4M slots
-        let block = BLOCK.max((horizon.saturating_mul(buckets)).div_ceil(1 << 22));
-        let blocks = horizon.div_ceil(block);
-        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        let bucket = if one_bucket {
+            grid.width().max(grid.height()).max(1)
+        } else {
+            (max_reach.ceil() as usize).clamp(BUCKET_MIN, BUCKET_MAX)
+        };
+        let buckets = grid.width().div_ceil(bucket) * grid.height().div_ceil(bucket);
+        let block = BLOCK.max((problem.horizon.saturating_mul(buckets)).div_ceil(1 << 22));
+        (bucket, block)
+    }
+
+    /// The boxes of an index with one bucket for the whole map: at most time blocks x
+    /// obstacles entries, within [`MAX_INDEX_ENTRIES`] for a valid problem (obstacle-steps / 8 +
+    /// obstacles); failing that, with one block too (at most one entry per obstacle).
+    fn one_bucket_boxes(&self) -> Boxes {
+        let (bucket, block) = self.index_layout(true);
+        self.index_boxes(bucket, block, MAX_INDEX_ENTRIES)
+            .or_else(|_| self.index_boxes(bucket, usize::MAX, u64::MAX))
+            // not reached: without a cap there is no error
+            .unwrap_or_default()
+    }
+
+    /// The bucket box of every (time block, obstacle) whose inflated disc may reach the map in
+    /// the block (one-cell margin, so the lists are conservative under rounding), for buckets
+    /// of `bucket` cells a side (at most the map's longer side) and blocks of `block` steps (at
+    /// most the horizon). `Err(entries)` when they hold more than `max_entries` entries: they
+    /// are counted as they are found, and none is allocated.
+    fn index_boxes(&self, bucket: usize, block: usize, max_entries: u64) -> Result<Boxes, u64> {
+        let problem = self.problem;
+        let grid = &problem.grid;
+        let horizon = problem.horizon;
+        let bucket = bucket.clamp(1, grid.width().max(grid.height()).max(1));
+        let block = block.clamp(1, horizon.max(1));
+        // the blocks up to the one that holds the tail's first time: a cell is never looked
+        // up past it
+        let blocks = horizon.div_ceil(block).min(self.tail.div_ceil(block));
+        let mut boxes: Vec<BucketBox> = Vec::new();
+        let mut entries = 0u64;
         for b in 0..blocks {
             let (t0, t1) = (1 + b * block, ((b + 1) * block).min(horizon));
-            let reach = (t0..=t1)
+            // the radii hold after the last column, and so the reach after the tail
+            let reach = (t0..=t1.min(t0.max(self.tail)))
                 .map(|t| self.radii_at(t)[0])
                 .fold(f64::NEG_INFINITY, f64::max)
                 + problem.robot_radius
                 + 1.0;
             for (i, o) in problem.obstacles.iter().enumerate() {
                 let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-                for t in t0..=t1 {
+                // the position is held after the path's end
+                for t in t0..=t1.min(t0.max(o.path.len().saturating_sub(1))) {
                     let p = o.position(t);
                     for a in 0..2 {
                         lo[a] = lo[a].min(p[a]);
@@ -270,37 +449,83 @@ impl<'a> ConfidenceField<'a> {
                     let z = (hi + m).floor().min(cells as f64 - 1.0);
                     (a <= z).then_some((a as usize / bucket, z as usize / bucket))
                 };
-                let (Some((bx0, bx1)), Some((by0, by1))) = (
+                let (Some(x), Some(y)) = (
                     range(lo[0], hi[0], grid.width()),
                     range(lo[1], hi[1], grid.height()),
                 ) else {
                     continue;
                 };
-                for by in by0..=by1 {
-                    for bx in bx0..=bx1 {
-                        pairs.push(((b * buckets + by * buckets_x + bx) as u32, i as u32));
-                    }
+                entries = entries.saturating_add(((x.1 - x.0 + 1) * (y.1 - y.0 + 1)) as u64);
+                if entries > max_entries {
+                    // count the rest for the error, keeping nothing
+                    boxes = Vec::new();
+                    continue;
                 }
+                boxes.push(BucketBox {
+                    block: b as u32,
+                    obstacle: i as u32,
+                    x: (x.0 as u32, x.1 as u32),
+                    y: (y.0 as u32, y.1 as u32),
+                });
             }
         }
+        if entries > max_entries {
+            return Err(entries);
+        }
+        Ok(Boxes {
+            bucket,
+            block,
+            blocks,
+            boxes,
+            entries,
+        })
+    }
+
+    /// The index of `boxes`: each obstacle listed in the slots of its boxes (a counting sort
+    /// by slot).
+    fn index_from(&self, found: Boxes) -> ObstacleIndex {
+        let grid = &self.problem.grid;
+        let Boxes {
+            bucket,
+            block,
+            blocks,
+            boxes,
+            entries,
+        } = found;
+        let bucket = bucket.max(1);
+        let buckets_x = grid.width().div_ceil(bucket);
+        let buckets = buckets_x * grid.height().div_ceil(bucket);
         let slots = blocks * buckets;
+        // the entries are at most MAX_INDEX_ENTRIES < 2^32 (a valid problem's fallback layout
+        // stays under it too), so the u32 offsets do not wrap
         let mut offsets = vec![0u32; slots + 1];
-        for &(k, _) in &pairs {
-            offsets[k as usize + 1] += 1;
+        let slots_of = |bx: &BucketBox| {
+            let (x, y, base) = (bx.x, bx.y, bx.block as usize * buckets);
+            (y.0..=y.1).flat_map(move |by| {
+                (x.0..=x.1).map(move |bx| base + by as usize * buckets_x + bx as usize)
+            })
+        };
+        for bx in &boxes {
+            for k in slots_of(bx) {
+                offsets[k + 1] += 1;
+            }
         }
         for i in 0..slots {
             offsets[i + 1] += offsets[i];
         }
         let mut fill = offsets.clone();
-        let mut ids = vec![0u32; pairs.len()];
-        for (k, i) in pairs {
-            let s = &mut fill[k as usize];
-            ids[*s as usize] = i;
-            *s += 1;
+        let mut ids = vec![0u32; usize::try_from(entries).unwrap_or(usize::MAX)];
+        for bx in &boxes {
+            for k in slots_of(bx) {
+                let s = &mut fill[k];
+                ids[*s as usize] = bx.obstacle;
+                *s += 1;
+            }
         }
         ObstacleIndex {
             bucket,
-            block,
+            block: block.max(1),
+            blocks,
             buckets_x,
             buckets,
             offsets,
@@ -308,7 +533,9 @@ impl<'a> ConfidenceField<'a> {
         }
     }
 
-    /// Lazy evaluation of one cell's runs from the obstacle index.
+    /// Lazy evaluation of one cell's runs from the obstacle index: the times of the blocks that
+    /// list obstacles near the cell's bucket, up to the tail (one time of the tail stands for
+    /// all of them), each against the obstacles listed, within the evaluation budget.
     fn compute_cell(&self, cell: usize) -> Box<[Run]> {
         let Some(index) = &self.index else {
             return Box::new([]);
@@ -316,25 +543,48 @@ impl<'a> ConfidenceField<'a> {
         if !self.passable(cell) {
             return Box::new([]);
         }
+        let horizon = self.problem.horizon;
+        let refused = || -> Box<[Run]> {
+            self.over_budget.set(true);
+            Box::new([Run {
+                start: 1,
+                end: horizon as u32,
+                code: BLOCKED,
+            }])
+        };
+        if self.over_budget.get() {
+            return refused();
+        }
         let clock = Instant::now();
         let problem = self.problem;
         let (x, y) = problem.grid.coords(cell);
         let bucket = (y / index.bucket) * index.buckets_x + x / index.bucket;
         let free = self.free_code as usize;
         let robot = problem.robot_radius;
+        let tail = self.tail;
         let mut runs: Vec<Run> = Vec::new();
         let mut stamped = 0u64;
-        let horizon = problem.horizon;
+        let mut evaluations = self.evaluations.get();
         let block = index.block;
-        for b in 0..horizon.div_ceil(block) {
+        // the last block holds the tail's first time (or the horizon): its code is that of
+        // every later time, so a run at it lasts to the horizon
+        for b in 0..index.blocks {
             let slot = b * index.buckets + bucket;
             let ids = &index.ids[index.offsets[slot] as usize..index.offsets[slot + 1] as usize];
             if ids.is_empty() {
                 continue;
             }
             let (t0, t1) = (1 + b * block, ((b + 1) * block).min(horizon));
-            stamped += (t1 + 1 - t0) as u64;
-            for t in t0..=t1 {
+            let last = t1.min(tail);
+            let cost = (last + 1 - t0) as u64 * ids.len() as u64;
+            if evaluations.saturating_add(cost) > self.max_evaluations.get() {
+                self.evaluations.set(evaluations);
+                self.stamped.set(self.stamped.get() + stamped);
+                return refused();
+            }
+            evaluations += cost;
+            stamped += (last + 1 - t0) as u64;
+            for t in t0..=last {
                 let mut m = f64::INFINITY;
                 for &i in ids {
                     let o = &problem.obstacles[i as usize];
@@ -362,7 +612,17 @@ impl<'a> ConfidenceField<'a> {
                     }),
                 }
             }
+            if last >= tail {
+                // a run at the tail's first time lasts to the horizon
+                if let Some(run) = runs.last_mut()
+                    && run.end == last as u32
+                {
+                    run.end = horizon as u32;
+                }
+                break;
+            }
         }
+        self.evaluations.set(evaluations);
         self.stamped.set(self.stamped.get() + stamped);
         self.runs_total
             .set(self.runs_total.get() + runs.len() as u64);
@@ -414,7 +674,7 @@ impl<'a> ConfidenceField<'a> {
     }
 
     /// How many `(cell, t)` pairs were evaluated so far: cells near an obstacle (eager), or
-    /// the times of the touched cells that have an obstacle nearby (lazy).
+    /// the times up to the tail of the touched cells that have an obstacle nearby (lazy).
     pub fn stamped(&self) -> u64 {
         self.stamped.get()
     }
@@ -655,5 +915,115 @@ impl IntervalCache {
         let iv = self.get(field, cell, level);
         let i = iv.partition_point(|r| r.end < t);
         iv.get(i).copied().filter(|r| r.start <= t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Connectivity;
+    use crate::problem::{DiscObstacle, GoalMode, MinConfidence};
+    use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
+
+    fn problem(horizon: usize, obstacles: Vec<DiscObstacle>) -> Problem {
+        let rows: Vec<Vec<f64>> = (1..=9)
+            .map(|j| vec![0.1 * j as f64, 0.2 * j as f64])
+            .collect();
+        Problem {
+            grid: Grid::open(40, 30).unwrap(),
+            connectivity: Connectivity::Eight,
+            start: (0, 0),
+            goal: (39, 29),
+            robot_radius: 0.25,
+            horizon,
+            scores: CalibratedScores::new(&ScoreTable::from_rows(&rows).unwrap()),
+            levels: ConfidenceLevels::new(&[0.9, 0.8, 0.5]).unwrap(),
+            min_confidence: MinConfidence::Auto,
+            gamma: 0.0,
+            goal_mode: GoalMode::Arrive,
+            obstacles,
+            form: ConfidenceForm::FiniteSample,
+        }
+    }
+
+    fn moving(n: usize, len: usize) -> Vec<DiscObstacle> {
+        (0..n)
+            .map(|i| DiscObstacle {
+                radius: 0.3 + 0.2 * (i % 4) as f64,
+                path: (0..len)
+                    .map(|t| {
+                        let a = 0.05 * (t + 7 * i) as f64;
+                        [20.0 + (i as f64 + 3.0) * a.cos(), 15.0 + 9.0 * a.sin()]
+                    })
+                    .collect(),
+            })
+            .collect()
+    }
+
+    /// The index that `build_with` falls back to past [`MAX_INDEX_ENTRIES`] (one bucket for the
+    /// map; one block too) gives the runs of the usual index.
+    #[test]
+    fn the_one_bucket_index_gives_the_same_runs() {
+        let p = problem(90, moving(6, 70));
+        let usual = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+        let (bucket, block) = usual.index_layout(true);
+        for boxes in [
+            usual.one_bucket_boxes(),
+            usual.index_boxes(bucket, usize::MAX, u64::MAX).unwrap(),
+        ] {
+            let mut one = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+            one.index = Some(one.index_from(boxes));
+            assert_eq!(one.index.as_ref().unwrap().buckets, 1);
+            for cell in 0..p.grid.len() {
+                assert_eq!(usual.runs(cell), one.runs(cell), "cell {cell}");
+            }
+        }
+        assert!(block >= BLOCK);
+    }
+
+    /// Over its cap the index boxes are counted, not kept; the entries are the sum of the
+    /// boxes' buckets either way.
+    #[test]
+    fn the_index_entries_are_counted_before_they_are_allocated() {
+        let p = problem(90, moving(6, 70));
+        let field = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+        let (bucket, block) = field.index_layout(false);
+        let all = field.index_boxes(bucket, block, u64::MAX).unwrap();
+        let index = field.index_from(field.index_boxes(bucket, block, u64::MAX).unwrap());
+        assert_eq!(index.ids.len() as u64, all.entries);
+        assert_eq!(*index.offsets.last().unwrap() as u64, all.entries);
+        assert_eq!(
+            field.index_boxes(bucket, block, all.entries - 1).err(),
+            Some(all.entries)
+        );
+        assert!(field.index_boxes(bucket, block, all.entries).is_ok());
+    }
+
+    /// The evaluation budget: a cell that would pass it is refused ([`BLOCKED`] at every time)
+    /// and every later one too; under it the cell is computed as without a budget.
+    #[test]
+    fn the_evaluation_budget_refuses_cells_past_it() {
+        let p = problem(90, moving(6, 91));
+        let free = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+        // where obstacle 0 starts
+        let cell = 15 * 40 + 23;
+        let runs = free.runs(cell).to_vec();
+        let cost = free.evaluations();
+        assert!(cost > 0 && !runs.is_empty());
+        let enough = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+        enough.set_max_evaluations(cost);
+        assert_eq!(enough.runs(cell), &runs[..]);
+        assert!(!enough.over_budget());
+        let short = ConfidenceField::build_with(&p, Some(2), FieldMode::Lazy);
+        short.set_max_evaluations(cost - 1);
+        let blocked = [Run {
+            start: 1,
+            end: 90,
+            code: BLOCKED,
+        }];
+        assert_eq!(short.runs(cell), &blocked[..]);
+        assert!(short.over_budget());
+        assert_eq!(short.runs(0), &blocked[..]);
+        assert!(short.evaluations() < cost);
     }
 }

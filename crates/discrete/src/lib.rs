@@ -75,14 +75,17 @@ mod static_search;
 
 pub use astar::space_time_astar;
 pub use error::{DiscreteError, Result};
-pub use field::{BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, Run};
+pub use field::{
+    BLOCKED, ConfidenceField, FieldMode, Interval, IntervalCache, MAX_INDEX_ENTRIES, Run,
+};
 pub use grid::{
     Connectivity, Grid, MAX_MAP_CELLS, ScenEntry, is_map_char, is_passable_char, parse_scen,
     read_scen,
 };
-pub use obstacle_csv::{parse_obstacles_csv, read_obstacles_csv};
+pub use obstacle_csv::{MAX_OBSTACLES_CSV_BYTES, parse_obstacles_csv, read_obstacles_csv};
 pub use plan::{
-    DEFAULT_MAX_STATES, PlanLimits, PlanOutput, Planner, plan, plan_with, plan_with_limits,
+    DEFAULT_MAX_STATES, FIELD_EVALUATIONS_PER_STATE, PlanLimits, PlanOutput, Planner, plan,
+    plan_with, plan_with_limits,
 };
 pub use problem::{
     DiscObstacle, GoalMode, MAX_HORIZON, MAX_OBSTACLE_STEPS, MinConfidence, PathReport, Problem,

@@ -36,14 +36,27 @@
 //! them in file order. The result and the first error are those of one chunk, since a cut only
 //! splits a segment in two and the merge checks the second half like any other segment. A quoted
 //! field may hold a line end, so if a chunk sees a `"` the rows are parsed again as one chunk.
-//! The line of an error is counted only when there is one (for a file, by reading it again).
+//! The line of an error is counted only when there is one (for a file, by streaming it again).
+//!
+//! ## Caps
+//! Every line is held to the line cap of [`cpnav_conformal::input`]: a line longer than
+//! `cpnav_conformal::input::MAX_LINE_BYTES` (1 MiB) is a [`DiscreteError::Io`] naming the file,
+//! whose source is a [`LineTooLong`] with the file's line, as with
+//! [`cpnav_conformal::input::LineLimit`]. (The check is made per read rather than per byte:
+//! `LineLimit`'s loop over every byte cost 3.8 ms on a 5 MB file the parse reads in about 10.)
+//! The file may hold at most
+//! [`MAX_OBSTACLES_CSV_BYTES`] (1 GiB): a longer one is refused from its length before any read,
+//! and a file whose length is not known in advance (`/dev/zero`, a pipe) fails once that many
+//! bytes came through. So `/dev/zero` or a huge file without a line end is an error, never an
+//! allocation failure.
 
 use crate::error::{DiscreteError, Result};
 use crate::placement::Spread;
 use crate::problem::DiscObstacle;
+use cpnav_conformal::input::{LineTooLong, MAX_LINE_BYTES};
 use cpnav_conformal::{parse_csv_integer, parse_csv_number};
 use rustc_hash::FxHashMap;
-use std::io::{Read, Seek, SeekFrom};
+use std::io::{self, Read, Seek, SeekFrom};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -54,14 +67,24 @@ const HEADER: [&str; 5] = ["id", "radius", "t", "x", "y"];
 /// many threads as there are cores (so input under 2 chunks is parsed by the caller alone).
 pub(crate) const CSV_CHUNK_BYTES: u64 = 1 << 18;
 
+/// The largest obstacles CSV accepted, in bytes (1 GiB, `docs/limits.md`): the largest problem
+/// [`Problem::validate`](crate::Problem::validate) accepts, [`crate::MAX_OBSTACLE_STEPS`] rows,
+/// written with short rows of about 21 bytes. The parsed paths take 16 bytes a row. (The
+/// whole-file cap [`cpnav_conformal::input::MAX_FILE_BYTES`], 64 MiB, would refuse 500 obstacles
+/// over `H = 5000`, the kind of scenario the CSV form is for.)
+pub const MAX_OBSTACLES_CSV_BYTES: u64 = 1 << 30;
+
 /// Reads an obstacles CSV file (format in the module docs) into obstacles, in order of first
 /// appearance of their ids. The file is streamed, in parallel parts when it is large.
 ///
 /// # Errors
-/// [`DiscreteError::Io`] if the file cannot be read; [`DiscreteError::Parse`] naming the file,
-/// line and column of the first fault: a bad header, a row without 5 values, a non-integer `id`
-/// or `t`, a `t` out of order or with a gap for its id, a value that is not a number or not
-/// finite, a negative radius, or a radius that differs from the id's first one.
+/// [`DiscreteError::Io`] naming the file if it cannot be read, is longer than
+/// [`MAX_OBSTACLES_CSV_BYTES`] ([`io::ErrorKind::InvalidData`]) or has a line longer than
+/// `cpnav_conformal::input::MAX_LINE_BYTES` (`InvalidData` whose source is a [`LineTooLong`]
+/// naming the line); [`DiscreteError::Parse`] naming the file, line and column of the first
+/// fault: a bad header, a row without 5 values, a non-integer `id` or `t`, a `t` out of order or
+/// with a gap for its id, a value that is not a number or not finite, a negative radius, or a
+/// radius that differs from the id's first one.
 pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
     let path = path.as_ref();
     CsvJob::open(Source::File(path), path, CSV_CHUNK_BYTES)?.run_with_helpers()
@@ -100,8 +123,14 @@ pub(crate) enum Source<'a> {
 }
 
 impl<'a> Source<'a> {
-    /// A reader of bytes `from..to` (`None`: to the end).
-    fn open(self, from: u64, to: Option<u64>) -> std::io::Result<Box<dyn Read + Send + 'a>> {
+    /// A reader of bytes `from..to` (`None`: to the end) that fails once it passed byte
+    /// `max_bytes` of the source (the size cap, for a file whose length was not known).
+    fn open(
+        self,
+        from: u64,
+        to: Option<u64>,
+        max_bytes: u64,
+    ) -> io::Result<Box<dyn Read + Send + 'a>> {
         match self {
             Source::Bytes(data) => {
                 let end = data.len() as u64;
@@ -121,10 +150,12 @@ impl<'a> Source<'a> {
                 }
                 let mut file = std::fs::File::open(path)?;
                 file.seek(SeekFrom::Start(from))?;
-                Ok(match to {
-                    Some(to) => Box::new(file.take(to.saturating_sub(from))),
-                    None => Box::new(file),
-                })
+                let to = to.map_or(u64::MAX, |to| to.saturating_sub(from));
+                Ok(Box::new(SizeCap {
+                    inner: file.take(to),
+                    left: max_bytes.saturating_sub(from),
+                    max_bytes,
+                }))
             }
         }
     }
@@ -138,8 +169,8 @@ impl<'a> Source<'a> {
     }
 
     /// The first byte after the first line end at or after `at`, if there is one.
-    fn line_start_after(self, at: u64) -> std::io::Result<Option<u64>> {
-        let mut reader = self.open(at, None)?;
+    fn line_start_after(self, at: u64, max_bytes: u64) -> io::Result<Option<u64>> {
+        let mut reader = self.open(at, None, max_bytes)?;
         let mut buf = vec![0; 1 << 12];
         let mut pos = at;
         loop {
@@ -154,15 +185,134 @@ impl<'a> Source<'a> {
         }
     }
 
-    /// The line of the record read from byte `offset` on (0 if the file cannot be read again).
-    fn line_of(self, offset: u64) -> usize {
-        let offset = usize::try_from(offset).unwrap_or(usize::MAX);
-        match self {
-            Source::Bytes(data) => record_line(data, offset),
-            // an error only: read the file again to count its lines
-            Source::File(path) => std::fs::read(path).map_or(0, |data| record_line(&data, offset)),
+    /// The 1-based line of byte `offset` (see [`line_at`]), streaming the first `max_bytes`
+    /// bytes of the source again (an error only: the text is never held whole).
+    fn line_at(self, offset: u64, skip: bool, max_bytes: u64) -> io::Result<u64> {
+        line_at(self.open(0, Some(max_bytes), max_bytes)?, offset, skip)
+    }
+}
+
+/// A reader that fails once more than `left` bytes would come through it: the size cap of
+/// [`MAX_OBSTACLES_CSV_BYTES`] for a file whose length is not known in advance (`/dev/zero`,
+/// a pipe; a regular file is refused from its length before it is read).
+struct SizeCap<R> {
+    inner: R,
+    left: u64,
+    max_bytes: u64,
+}
+
+impl<R: Read> Read for SizeCap<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        // one byte more than is allowed tells a source at the cap from a longer one
+        let want =
+            usize::try_from(self.left.saturating_add(1)).map_or(buf.len(), |w| w.min(buf.len()));
+        let n = self.inner.read(&mut buf[..want])?;
+        if n as u64 > self.left {
+            return Err(too_big(self.max_bytes));
+        }
+        self.left -= n as u64;
+        Ok(n)
+    }
+}
+
+/// The line-length cap of [`cpnav_conformal::input::LineLimit`] (a line of more than `max`
+/// bytes without its line end fails the read), checked per read rather than per byte: only the
+/// line that runs across reads can grow long unless a read is longer than `max`, so the first
+/// and last line ends of each read, usually a row's length from its ends, are all it needs.
+/// The error holds a [`LongLine`] at the line's first byte.
+struct LineCap<R> {
+    inner: R,
+    max: u64,
+    /// The source offset of the next byte.
+    pos: u64,
+    /// The source offset of the current line's first byte.
+    line_start: u64,
+}
+
+impl<R: Read> LineCap<R> {
+    /// Reads `inner`, which starts at a line start at source offset `from`.
+    fn new(inner: R, from: u64) -> Self {
+        LineCap {
+            inner,
+            max: MAX_LINE_BYTES as u64,
+            pos: from,
+            line_start: from,
         }
     }
+
+    /// The error of the line that starts at `start`.
+    fn too_long(&mut self, start: u64) -> io::Error {
+        self.line_start = start;
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            LongLine {
+                start,
+                max: self.max,
+            },
+        )
+    }
+}
+
+impl<R: Read> Read for LineCap<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let got = &buf[..n];
+        let start = self.pos;
+        if let Some(first) = got.iter().position(|&b| b == b'\n') {
+            if start + first as u64 - self.line_start > self.max {
+                return Err(self.too_long(self.line_start));
+            }
+            let last = got.iter().rposition(|&b| b == b'\n').unwrap_or(first);
+            if n as u64 > self.max && last > first {
+                // lines wholly inside this read
+                let mut at = first + 1;
+                for line in got[first + 1..last].split(|&b| b == b'\n') {
+                    if line.len() as u64 > self.max {
+                        return Err(self.too_long(start + at as u64));
+                    }
+                    at += line.len() + 1;
+                }
+            }
+            self.line_start = start + last as u64 + 1;
+        }
+        self.pos = start + n as u64;
+        if self.pos - self.line_start > self.max {
+            return Err(self.too_long(self.line_start));
+        }
+        Ok(n)
+    }
+}
+
+/// The error inside the I/O error of a [`LineCap`]: the line that starts at source offset
+/// `start` is longer than `max` bytes ([`CsvJob::fail`] makes it a [`LineTooLong`] naming
+/// the line).
+#[derive(Debug)]
+struct LongLine {
+    start: u64,
+    max: u64,
+}
+
+impl std::fmt::Display for LongLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the line at byte {} is longer than {} bytes (the line-length cap, see docs/limits.md)",
+            self.start, self.max
+        )
+    }
+}
+
+impl std::error::Error for LongLine {}
+
+/// The error of a source longer than `max_bytes`.
+fn too_big(max_bytes: u64) -> io::Error {
+    io::Error::new(
+        io::ErrorKind::InvalidData,
+        format!(
+            "longer than {max_bytes} bytes (the obstacles CSV size cap MAX_OBSTACLES_CSV_BYTES, see \
+             docs/limits.md)"
+        ),
+    )
 }
 
 /// A reader that notes whether a `"` went through it (a quoted field may hold a line end, so
@@ -173,18 +323,48 @@ struct QuoteWatch<R> {
 }
 
 impl<R: Read> Read for QuoteWatch<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         let n = self.inner.read(buf)?;
         self.quoted |= buf[..n].contains(&b'"');
         Ok(n)
     }
 }
 
-/// A fault at the record read from byte `offset` on (see [`record_line`]).
+/// A fault at the record read from byte `offset` on (see [`line_at`]); or, with `read`, a
+/// failure of the reader of the part that starts at byte `offset`: the size cap, the
+/// line-length cap ([`LongLine`]) or another I/O error.
 struct Fault {
     offset: u64,
     column: usize,
     message: String,
+    read: Option<io::Error>,
+}
+
+impl Fault {
+    /// A fault of the text.
+    fn text(offset: u64, column: usize, message: String) -> Self {
+        Fault {
+            offset,
+            column,
+            message,
+            read: None,
+        }
+    }
+
+    /// The fault of a `csv` reader error in the part that starts at byte `base`.
+    fn reader(e: csv::Error, base: u64) -> Self {
+        let offset = base + e.position().map_or(0, csv::Position::byte);
+        let message = e.to_string();
+        match e.into_kind() {
+            csv::ErrorKind::Io(io) => Fault {
+                offset: base,
+                column: 0,
+                message,
+                read: Some(io),
+            },
+            _ => Fault::text(offset, 0, message),
+        }
+    }
 }
 
 /// A run of consecutive rows of one id: `t = t0, t0 + 1, ...`. In a file grouped by id a
@@ -211,6 +391,8 @@ pub(crate) struct Part {
 pub(crate) struct CsvJob<'a> {
     source: Source<'a>,
     label: &'a Path,
+    /// The size cap ([`MAX_OBSTACLES_CSV_BYTES`]; smaller in tests).
+    max_bytes: u64,
     /// Chunk `k` is bytes `bounds[k]..bounds[k + 1]`; `bounds[0]` is the first byte after the
     /// header.
     bounds: Vec<u64>,
@@ -224,15 +406,31 @@ impl<'a> CsvJob<'a> {
     /// Reads the header and cuts the rows into chunks of about `chunk_bytes`.
     ///
     /// # Errors
-    /// The header's fault ([`DiscreteError::Parse`]) or an I/O error ([`DiscreteError::Io`]).
+    /// The header's fault ([`DiscreteError::Parse`]), a source over the size cap or with a line
+    /// over the line cap, or another I/O error ([`DiscreteError::Io`]).
     pub(crate) fn open(source: Source<'a>, label: &'a Path, chunk_bytes: u64) -> Result<Self> {
+        Self::open_capped(source, label, chunk_bytes, MAX_OBSTACLES_CSV_BYTES)
+    }
+
+    /// [`CsvJob::open`] with a size cap of `max_bytes`.
+    fn open_capped(
+        source: Source<'a>,
+        label: &'a Path,
+        chunk_bytes: u64,
+        max_bytes: u64,
+    ) -> Result<Self> {
         let mut job = Self {
             source,
             label,
+            max_bytes,
             bounds: Vec::new(),
             next: AtomicUsize::new(0),
         };
-        let mut rdr = csv_reader(source.open(0, None).map_err(|e| job.io(e))?);
+        // a regular file (or text in memory) over the cap is refused before it is read
+        if source.len().map_err(|e| job.io(e))? > max_bytes {
+            return Err(job.io(too_big(max_bytes)));
+        }
+        let mut rdr = csv_reader(job.lines(0, None).map_err(|e| job.io(e))?);
         read_header(&mut rdr).map_err(|f| job.fail(f))?;
         let body = rdr.position().byte();
         drop(rdr);
@@ -240,7 +438,10 @@ impl<'a> CsvJob<'a> {
         job.bounds.push(body);
         let mut aim = body.saturating_add(chunk_bytes.max(1));
         while aim < len {
-            match source.line_start_after(aim).map_err(|e| job.io(e))? {
+            match source
+                .line_start_after(aim, max_bytes)
+                .map_err(|e| job.io(e))?
+            {
                 Some(cut) if cut < len => {
                     job.bounds.push(cut);
                     aim = cut.saturating_add(chunk_bytes.max(1));
@@ -270,10 +471,19 @@ impl<'a> CsvJob<'a> {
         }
     }
 
+    /// A reader of the lines of bytes `from..to` (`None`: to the end; `from` a line start),
+    /// under the size cap and the line-length cap.
+    fn lines(&self, from: u64, to: Option<u64>) -> io::Result<LineCap<Box<dyn Read + Send + 'a>>> {
+        Ok(LineCap::new(
+            self.source.open(from, to, self.max_bytes)?,
+            from,
+        ))
+    }
+
     /// Parses bytes `from..to`, noting quotes.
     fn parse_chunk(&self, from: u64, to: u64) -> Option<Part> {
         let watch = QuoteWatch {
-            inner: self.source.open(from, Some(to)).ok()?,
+            inner: self.lines(from, Some(to)).ok()?,
             quoted: false,
         };
         let mut rdr = csv_reader(watch);
@@ -297,7 +507,7 @@ impl<'a> CsvJob<'a> {
             chunks.into_iter().filter_map(|c| c.1).collect()
         } else {
             // a quote (a quoted field may hold a line end), or a chunk that could not be opened
-            let mut rdr = csv_reader(self.source.open(0, None).map_err(|e| self.io(e))?);
+            let mut rdr = csv_reader(self.lines(0, None).map_err(|e| self.io(e))?);
             read_header(&mut rdr).map_err(|f| self.fail(f))?;
             vec![parse_rows(&mut rdr, 0)]
         };
@@ -344,7 +554,7 @@ impl<'a> CsvJob<'a> {
         self.finish(chunks)
     }
 
-    fn io(&self, source: std::io::Error) -> DiscreteError {
+    fn io(&self, source: io::Error) -> DiscreteError {
         DiscreteError::Io {
             file: self.label.to_path_buf(),
             source,
@@ -352,9 +562,34 @@ impl<'a> CsvJob<'a> {
     }
 
     fn fail(&self, f: Fault) -> DiscreteError {
+        if let Some(e) = f.read {
+            let long = e
+                .get_ref()
+                .and_then(|inner| inner.downcast_ref::<LongLine>())
+                .map(|long| (long.start, long.max));
+            let source = match long {
+                Some((start, max)) => io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    LineTooLong {
+                        // 0 if the source cannot be read again
+                        line: self
+                            .source
+                            .line_at(start, false, self.max_bytes)
+                            .unwrap_or(0),
+                        max: usize::try_from(max).unwrap_or(usize::MAX),
+                    },
+                ),
+                None => e,
+            };
+            return self.io(source);
+        }
         DiscreteError::Parse {
             file: self.label.to_path_buf(),
-            line: self.source.line_of(f.offset),
+            // 0 if the source cannot be read again
+            line: self
+                .source
+                .line_at(f.offset, true, self.max_bytes)
+                .map_or(0, |line| usize::try_from(line).unwrap_or(usize::MAX)),
             column: f.column,
             message: f.message,
         }
@@ -374,17 +609,15 @@ fn csv_reader<R: Read>(reader: R) -> csv::Reader<R> {
 /// Reads and checks the header row.
 fn read_header<R: Read>(rdr: &mut csv::Reader<R>) -> Result<(), Fault> {
     let mut record = csv::ByteRecord::new();
-    let read = rdr.read_byte_record(&mut record).map_err(|e| Fault {
-        offset: e.position().map_or(0, csv::Position::byte),
-        column: 0,
-        message: e.to_string(),
-    })?;
+    let read = rdr
+        .read_byte_record(&mut record)
+        .map_err(|e| Fault::reader(e, 0))?;
     if !read {
-        return Err(Fault {
-            offset: rdr.position().byte(),
-            column: 0,
-            message: format!("no header row (expected `{}`)", HEADER.join(",")),
-        });
+        return Err(Fault::text(
+            rdr.position().byte(),
+            0,
+            format!("no header row (expected `{}`)", HEADER.join(",")),
+        ));
     }
     let header_ok = record.len() == HEADER.len()
         && record
@@ -398,15 +631,15 @@ fn read_header<R: Read>(rdr: &mut csv::Reader<R>) -> Result<(), Fault> {
         .iter()
         .map(|f| String::from_utf8_lossy(f.trim_ascii()).into_owned())
         .collect();
-    Err(Fault {
-        offset: offset_of(&record),
-        column: 0,
-        message: format!(
+    Err(Fault::text(
+        offset_of(&record),
+        0,
+        format!(
             "header `{}`, expected `{}`",
             got.join(","),
             HEADER.join(",")
         ),
-    })
+    ))
 }
 
 /// Where the reader stood before `record`.
@@ -426,11 +659,7 @@ fn parse_rows<R: Read>(rdr: &mut csv::Reader<R>, base: u64) -> Part {
             Ok(true) => {}
             Ok(false) => break,
             Err(e) => {
-                part.fault = Some(Fault {
-                    offset: base + e.position().map_or(0, csv::Position::byte),
-                    column: 0,
-                    message: e.to_string(),
-                });
+                part.fault = Some(Fault::reader(e, base));
                 break;
             }
         }
@@ -445,11 +674,7 @@ fn parse_rows<R: Read>(rdr: &mut csv::Reader<R>, base: u64) -> Part {
 
 /// Checks one row and appends it to the part's current segment or a new one.
 fn add_row(part: &mut Part, record: &csv::ByteRecord, offset: u64) -> Result<(), Fault> {
-    let fault = |column: usize, message: String| Fault {
-        offset,
-        column,
-        message,
-    };
+    let fault = |column: usize, message: String| Fault::text(offset, column, message);
     if record.len() != HEADER.len() {
         return Err(fault(
             0,
@@ -525,11 +750,11 @@ fn number_fault(offset: u64, texts: [&[u8]; 3], numbers: [Option<f64>; 3]) -> Fa
         })
         .unwrap_or((0, "is not a finite number"));
     let c = columns[i];
-    Fault {
+    Fault::text(
         offset,
-        column: c,
-        message: format!("{} ({}) {what}", show(texts[i]), HEADER[c - 1]),
-    }
+        c,
+        format!("{} ({}) {what}", show(texts[i]), HEADER[c - 1]),
+    )
 }
 
 /// Appends the segments, in file order, to their ids' paths; the first fault in file order.
@@ -547,11 +772,7 @@ fn merge(parts: Vec<Part>) -> Result<Vec<DiscObstacle>, Fault> {
             });
             let o = &mut obstacles[i];
             let expected = o.path.len() as u64;
-            let fault = |column, message| Fault {
-                offset: s.offset,
-                column,
-                message,
-            };
+            let fault = |column, message| Fault::text(s.offset, column, message);
             if s.t0 != expected {
                 return Err(fault(3, t_message(s.id, s.t0, expected)));
             }
@@ -588,24 +809,54 @@ fn radius_message(id: i64, radius: f64, first: f64) -> String {
     format!("radius {radius} of id {id} differs from its radius {first} at t = 0")
 }
 
-/// The 1-based line of the record read from byte `offset` on. The `csv` reader gives each
-/// record the position where it started looking, before any comment or blank lines it then
-/// skipped, so skip those here (only on an error: the cost is a scan of the text so far).
-fn record_line(data: &[u8], offset: usize) -> usize {
-    let mut at = offset.min(data.len());
+/// The 1-based line of byte `offset` of the text `reader` streams (the last line if the text
+/// is shorter). With `skip`, the line of the record read from byte `offset` on: the `csv`
+/// reader gives each record the position where it started looking, before any comment or blank
+/// lines it then skipped, so skip those here. Only on an error: the cost is a scan of the text
+/// so far, in blocks, never holding it whole.
+fn line_at(mut reader: impl Read, offset: u64, skip: bool) -> io::Result<u64> {
+    #[derive(PartialEq)]
+    enum State {
+        Before,
+        Blank,
+        Comment,
+    }
+    let mut state = State::Before;
+    let mut buf = vec![0u8; 1 << 16];
+    let (mut pos, mut line) = (0u64, 1u64);
     loop {
-        match data.get(at) {
-            Some(b'\r' | b'\n') => at += 1,
-            Some(b'#') => {
-                at = data[at..]
-                    .iter()
-                    .position(|&b| b == b'\n')
-                    .map_or(data.len(), |p| at + p + 1);
+        let n = match reader.read(&mut buf) {
+            Ok(0) => return Ok(line),
+            Ok(n) => n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        for &b in &buf[..n] {
+            if state == State::Before && pos >= offset {
+                if !skip {
+                    return Ok(line);
+                }
+                state = State::Blank;
             }
-            _ => break,
+            match state {
+                State::Before => {}
+                State::Blank => match b {
+                    b'\r' | b'\n' => {}
+                    b'#' => state = State::Comment,
+                    _ => return Ok(line),
+                },
+                State::Comment => {
+                    if b == b'\n' {
+                        state = State::Blank;
+                    }
+                }
+            }
+            if b == b'\n' {
+                line += 1;
+            }
+            pos += 1;
         }
     }
-    1 + data[..at].iter().filter(|&&b| b == b'\n').count()
 }
 
 /// `field.trim_ascii()`, quicker for the usual field without spaces (every ASCII space is
@@ -895,5 +1146,195 @@ mod tests {
             read("id,radius,t,x,y\n\"1\",0.5,0,\"1\",1\n").unwrap()[0].path,
             vec![[1.0, 1.0]]
         );
+    }
+
+    /// The line of the [`LineTooLong`] inside `e`, which must be an I/O error naming `label`.
+    fn too_long_line(e: &DiscreteError, label: &str) -> u64 {
+        let DiscreteError::Io { file, source } = e else {
+            panic!("not an I/O error: {e}");
+        };
+        assert_eq!(file, Path::new(label), "{e}");
+        assert_eq!(source.kind(), io::ErrorKind::InvalidData, "{e}");
+        let long = LineTooLong::of(source).unwrap_or_else(|| panic!("not the line cap: {e}"));
+        assert_eq!(long.max, cpnav_conformal::input::MAX_LINE_BYTES);
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{label}: line {} is longer than", long.line)),
+            "{e}"
+        );
+        long.line
+    }
+
+    /// A line over the 1 MiB cap is an I/O error naming the file and the line, in memory and
+    /// from a file, whatever the chunks (the long line in a later chunk than the first), and a
+    /// fault before it is still the one reported.
+    #[test]
+    fn a_line_over_the_cap_names_the_file_and_the_line() {
+        let long = "9".repeat(cpnav_conformal::input::MAX_LINE_BYTES + 1);
+        let mut text = String::from("# c\nid,radius,t,x,y\n");
+        for t in 0..50 {
+            text += &format!("1,0.5,{t},1,1\n# c\n");
+        }
+        // line 3 + 2 * 50 = 103
+        text += &format!("1,0.5,50,1,{long}\n1,0.5,51,1,1\n");
+        let file = std::env::temp_dir().join(format!("cpnav-long-{}.csv", std::process::id()));
+        std::fs::write(&file, &text).unwrap();
+        let label = file.to_str().unwrap();
+        for (chunk_bytes, threads) in [(u64::MAX, 1), (100, 1), (100, 2), (1000, 3)] {
+            let e = parse_with(
+                Source::Bytes(text.as_bytes()),
+                Path::new("paths.csv"),
+                chunk_bytes,
+                threads,
+            )
+            .unwrap_err();
+            assert_eq!(
+                too_long_line(&e, "paths.csv"),
+                103,
+                "{chunk_bytes}, {threads}"
+            );
+            let e = parse_with(Source::File(&file), &file, chunk_bytes, threads).unwrap_err();
+            assert_eq!(too_long_line(&e, label), 103, "{chunk_bytes}, {threads}");
+        }
+        let e = read_obstacles_csv(&file).unwrap_err();
+        assert_eq!(too_long_line(&e, label), 103);
+        // the header line, and a line without a line end
+        let e = read(&format!("id,radius,t,{long}")).unwrap_err();
+        assert_eq!(too_long_line(&e, "paths.csv"), 1);
+        // an earlier fault is the first in file order
+        let bad = text.replace("1,0.5,7,1,1", "1,0.5,7,x,1");
+        std::fs::write(&file, &bad).unwrap();
+        let e = read_obstacles_csv(&file).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("{label}: line 17, column 4:")),
+            "{e}"
+        );
+        let _ = std::fs::remove_file(&file);
+    }
+
+    /// `/dev/zero` is one endless line: the line cap ends it (it aborted on an allocation of
+    /// 2 GiB before), and under a smaller size cap the size cap does.
+    #[test]
+    fn dev_zero_is_an_error_not_an_allocation_failure() {
+        let zero = Path::new("/dev/zero");
+        if !zero.exists() {
+            return;
+        }
+        let e = read_obstacles_csv(zero).unwrap_err();
+        assert_eq!(too_long_line(&e, "/dev/zero"), 1);
+        let e = CsvJob::open_capped(Source::File(zero), zero, CSV_CHUNK_BYTES, 1000)
+            .err()
+            .expect("over the size cap");
+        let DiscreteError::Io { source, .. } = &e else {
+            panic!("not an I/O error: {e}");
+        };
+        assert_eq!(source.kind(), io::ErrorKind::InvalidData, "{e}");
+        assert_eq!(
+            e.to_string(),
+            "/dev/zero: longer than 1000 bytes (the obstacles CSV size cap MAX_OBSTACLES_CSV_BYTES, \
+             see docs/limits.md)"
+        );
+    }
+
+    /// A file (or text) over the size cap is refused from its length, before it is read: a
+    /// sparse file of [`MAX_OBSTACLES_CSV_BYTES`] + 1 bytes takes no time.
+    #[test]
+    fn a_file_over_the_size_cap_is_refused_before_it_is_read() {
+        let file = std::env::temp_dir().join(format!("cpnav-big-{}.csv", std::process::id()));
+        let f = std::fs::File::create(&file).unwrap();
+        f.set_len(MAX_OBSTACLES_CSV_BYTES + 1).unwrap();
+        drop(f);
+        let e = read_obstacles_csv(&file).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, DiscreteError::Io { .. }), "{msg}");
+        assert!(
+            msg.starts_with(&format!(
+                "{}: longer than {MAX_OBSTACLES_CSV_BYTES} bytes",
+                file.display()
+            )),
+            "{msg}"
+        );
+        let _ = std::fs::remove_file(&file);
+        // at the cap is fine, one byte more is not (in memory and from a file)
+        let text = "id,radius,t,x,y\n1,0.5,0,1,1\n";
+        let n = text.len() as u64;
+        let label = Path::new("paths.csv");
+        assert!(CsvJob::open_capped(Source::Bytes(text.as_bytes()), label, 4, n).is_ok());
+        let e = CsvJob::open_capped(Source::Bytes(text.as_bytes()), label, 4, n - 1)
+            .err()
+            .expect("over the cap");
+        assert!(e.to_string().contains("longer than"), "{e}");
+    }
+
+    /// The size cap of a source whose length is not known: exactly `max` bytes pass.
+    #[test]
+    fn the_size_cap_passes_exactly_max_bytes() {
+        for max in [0u64, 1, 5, 9] {
+            let mut capped = SizeCap {
+                inner: &b"012345678"[..],
+                left: max,
+                max_bytes: max,
+            };
+            let mut out = Vec::new();
+            let r = capped.read_to_end(&mut out);
+            assert_eq!(r.is_ok(), max >= 9, "{max}");
+            assert!(out.len() as u64 <= max);
+        }
+    }
+
+    /// The per-read line cap finds the first line over `max` bytes (its first byte), whatever
+    /// the sizes of the reads: within one read, across reads, or still running at the end.
+    #[test]
+    fn the_line_cap_finds_the_first_long_line() {
+        struct Pieces<'a>(&'a [u8], usize);
+        impl Read for Pieces<'_> {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                let n = self.1.min(buf.len()).min(self.0.len());
+                buf[..n].copy_from_slice(&self.0[..n]);
+                self.0 = &self.0[n..];
+                Ok(n)
+            }
+        }
+        let cases = [
+            ("abc\nde\n", None),
+            ("abcd\n", None),
+            ("abcd", None),
+            ("abcd\r\n", Some(0)),
+            ("abcde\n", Some(0)),
+            ("ab\nabcde", Some(3)),
+            ("ab\nabcd\nx\nabcdef\nab", Some(10)),
+            ("\n\n\nabcdefgh", Some(3)),
+            ("a\nb\nc\nd\ne\nf\nabcd\nabcde\n", Some(17)),
+        ];
+        for piece in [1, 2, 3, 5, 7, 64] {
+            for (text, want) in cases {
+                let mut cap = LineCap {
+                    inner: Pieces(text.as_bytes(), piece),
+                    max: 4,
+                    pos: 100,
+                    line_start: 100,
+                };
+                let mut out = Vec::new();
+                let got = cap.read_to_end(&mut out).err().map(|e| {
+                    let long = e.get_ref().and_then(|i| i.downcast_ref::<LongLine>());
+                    long.expect("a long line").start - 100
+                });
+                assert_eq!(got, want, "{text:?} in reads of {piece}");
+            }
+        }
+    }
+
+    /// The line of a fault is counted by streaming the text, as the old whole-text count did.
+    #[test]
+    fn lines_are_counted_by_streaming() {
+        let text = b"a\n\n# c\r\n\nb\n# d";
+        let at = |offset, skip| line_at(&text[..], offset, skip).unwrap();
+        assert_eq!(at(0, true), 1);
+        assert_eq!(at(2, true), 5);
+        assert_eq!(at(2, false), 2);
+        assert_eq!(at(9, true), 5);
+        assert_eq!(at(11, true), 6);
+        assert_eq!(at(100, true), 6);
+        assert_eq!(at(100, false), 6);
     }
 }

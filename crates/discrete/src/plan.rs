@@ -69,11 +69,24 @@ impl std::str::FromStr for Planner {
 /// reaches it.
 pub const DEFAULT_MAX_STATES: usize = 4_000_000;
 
+/// The lazy confidence field's budget per state of the state budget (`docs/limits.md`): one
+/// query may evaluate at most `FIELD_EVALUATIONS_PER_STATE x max_states` obstacle clearances
+/// (one obstacle at one `(cell, t)`) for the cells its searches touch, 5.12 x 10^8 under the
+/// default budget: a few seconds, about what storing the default 4 million states takes. A
+/// touched cell near an obstacle costs up to `H` times the obstacles listed near it (up to the
+/// time from which the paths and scores no longer change), which the states alone do not bound:
+/// a 64 x 64 map with one disc swaying for `H = 10^5` steps evaluates 1.5 x 10^8 for 1255
+/// expanded states. Real queries evaluate far fewer: Berlin_1_256 with 20 discs moving for all
+/// of `H = 5000` evaluates 2.4 x 10^6 (st-astar, 6000 states).
+pub const FIELD_EVALUATIONS_PER_STATE: u64 = 128;
+
 /// Resource budgets of one planning query.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PlanLimits {
     /// The most search states one search may store; past it the query is a
-    /// [`crate::DiscreteError::Budget`] error. At most `u32::MAX - 1`.
+    /// [`crate::DiscreteError::Budget`] error. At most `u32::MAX - 1`. The lazy field of the
+    /// query may evaluate [`FIELD_EVALUATIONS_PER_STATE`] times as many obstacle clearances;
+    /// past that the query is a [`crate::DiscreteError::FieldBudget`] error.
     pub max_states: usize,
 }
 
@@ -196,8 +209,12 @@ struct PlanJson {
 ///
 /// # Errors
 /// [`crate::DiscreteError::Invalid`] if the problem is invalid ([`Problem::validate`]);
-/// [`crate::DiscreteError::Budget`] if a search stores [`DEFAULT_MAX_STATES`] states without
-/// deciding. No plan is not an error: `report` is `None`.
+/// [`crate::DiscreteError::IndexBudget`] if the lazy field's obstacle index would hold more
+/// than [`crate::MAX_INDEX_ENTRIES`] entries; [`crate::DiscreteError::Budget`] if a search
+/// stores [`DEFAULT_MAX_STATES`] states without deciding;
+/// [`crate::DiscreteError::FieldBudget`] if the lazy field evaluates
+/// [`FIELD_EVALUATIONS_PER_STATE`] x [`DEFAULT_MAX_STATES`] obstacle clearances without the
+/// query deciding. No plan is not an error: `report` is `None`.
 ///
 /// # Example
 /// ```
@@ -256,7 +273,9 @@ pub fn plan_with_limits(
         MinConfidence::Value(_) => problem.fixed_max_level_index(),
         MinConfidence::Auto => Some(levels.len() - 1),
     };
-    let field = ConfidenceField::build_with(problem, field_levels, mode);
+    let field = ConfidenceField::try_build_with(problem, field_levels, mode)?;
+    let max_evaluations = FIELD_EVALUATIONS_PER_STATE.saturating_mul(max_states as u64);
+    field.set_max_evaluations(max_evaluations);
     let clock = Instant::now();
     let bfs = bfs_steps(&problem.grid, problem.goal_cell(), problem.connectivity);
     let search = |max_level: Option<usize>| match planner {
@@ -271,6 +290,14 @@ pub fn plan_with_limits(
         expanded += r.expanded;
         generated += r.generated;
         searches += 1;
+        // what a search found after the field refused a cell means nothing
+        if field.over_budget() {
+            return Err(crate::DiscreteError::FieldBudget {
+                planner: planner.name(),
+                max_states,
+                max_evaluations,
+            });
+        }
         if r.exhausted {
             return Err(crate::DiscreteError::Budget {
                 planner: planner.name(),

@@ -235,12 +235,51 @@ impl Problem {
         }
         let d0 = self.clearance(self.start.0, self.start.1, 0);
         if d0.is_nan() || d0 < 0.0 {
-            return bad(
-                "robot.start",
-                format!("the start collides with an obstacle at t = 0 (clearance {d0})"),
-            );
+            return bad("robot.start", self.start_collision(d0));
         }
         Ok(())
+    }
+
+    /// Why the start collides at `t = 0` (clearance `d0 < 0`): inside the nearest obstacle, or
+    /// outside every obstacle and too near the nearest for the robot radius alone.
+    fn start_collision(&self, d0: f64) -> String {
+        let (x, y) = self.start;
+        let nearest = self
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| (i, obstacle_clearance(x, y, o.position(0), o.radius)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, gap)) = nearest else {
+            return format!(
+                "the start collides with an obstacle at t = 0 (clearance {})",
+                show_number(d0)
+            );
+        };
+        let o = &self.obstacles[i];
+        let p = o.position(0);
+        let obstacle = format!(
+            "obstacles[{i}] (centre [{}, {}], radius {})",
+            show_number(p[0]),
+            show_number(p[1]),
+            show_number(o.radius)
+        );
+        if gap >= 0.0 {
+            format!(
+                "the start collides at t = 0 because of the robot radius alone: [{x}, {y}] is \
+                 outside every obstacle, {} from the edge of the nearest, {obstacle}, less than \
+                 robot.radius = {} (clearance {})",
+                show_number(gap),
+                show_number(self.robot_radius),
+                show_number(d0)
+            )
+        } else {
+            format!(
+                "the start collides with {obstacle} at t = 0: [{x}, {y}] is inside it (clearance \
+                 {})",
+                show_number(d0)
+            )
+        }
     }
 
     /// The cell index of the start.
@@ -394,7 +433,55 @@ impl Problem {
     }
 }
 
+/// `x` for a message, compactly: at most 3 decimals (trailing zeros dropped), or 4 significant
+/// digits in scientific form when `|x|` is below `10^-3` or from `10^9` on (`1e300`, not 301
+/// digits).
+pub(crate) fn show_number(x: f64) -> String {
+    let trim = |s: &str| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s.to_string()
+        }
+    };
+    if x == 0.0 {
+        "0".to_string()
+    } else if !x.is_finite() || (1e-3..1e9).contains(&x.abs()) {
+        trim(&format!("{x:.3}"))
+    } else {
+        let s = format!("{x:.3e}");
+        match s.split_once('e') {
+            Some((mantissa, exponent)) => format!("{}e{exponent}", trim(mantissa)),
+            None => s,
+        }
+    }
+}
+
 /// The largest index `l` (levels are highest first) with `levels[l] >= c`.
 pub(crate) fn max_index_at_least(levels: &ConfidenceLevels, c: f64) -> Option<usize> {
     levels.as_slice().iter().rposition(|&l| l >= c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_in_messages_are_compact() {
+        for (x, want) in [
+            (0.0, "0"),
+            (-0.0, "0"),
+            (0.5, "0.5"),
+            (4.242_640_687, "4.243"),
+            (-2.0, "-2"),
+            (1234567.0, "1234567"),
+            (1e300, "1e300"),
+            (-1e300, "-1e300"),
+            (-1.234_56e-5, "-1.235e-5"),
+            (f64::INFINITY, "inf"),
+            (f64::NAN, "NaN"),
+        ] {
+            assert_eq!(show_number(x), want, "{x}");
+        }
+    }
 }

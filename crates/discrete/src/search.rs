@@ -14,8 +14,9 @@ pub struct SearchResult {
     pub expanded: u64,
     /// Successor states generated (before duplicate detection).
     pub generated: u64,
-    /// The search stopped because it stored its budget of states, before finding a plan or
-    /// proving that none exists (`path` is then `None` and means nothing).
+    /// The search stopped because it stored its budget of states, or because its lazy field
+    /// ran out of its evaluation budget (set by [`crate::plan_with_limits`]), before finding a
+    /// plan or proving that none exists (`path` is then `None` and means nothing).
     pub exhausted: bool,
 }
 

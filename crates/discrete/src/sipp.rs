@@ -106,6 +106,11 @@ pub fn cp_sipp(
             continue;
         }
         node.closed = true;
+        if field.over_budget() {
+            // the field refused a cell: the query is over its field budget
+            result.exhausted = true;
+            return result;
+        }
         let (cell, level, iv, g) = (
             node.cell as usize,
             node.level as usize,

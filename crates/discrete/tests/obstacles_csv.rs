@@ -342,3 +342,48 @@ fn a_bad_map_is_reported_before_a_bad_obstacles_csv() {
     assert!(e.to_string().contains("map.connectivity"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The audit's `zero.toml` and `noline.toml`: `obstacles_csv = "/dev/zero"` aborted on an
+/// allocation of 2 GiB, and so did a large file without a line end. Both are now the line cap's
+/// I/O error naming the CSV and its line, as is a long line further down.
+#[test]
+fn an_endless_or_too_long_line_names_the_csv_and_the_line() {
+    use cpnav_conformal::input::{LineTooLong, MAX_LINE_BYTES};
+    let dir = temp_dir("long");
+    let mut cases = vec![(
+        dir.join("noline.csv"),
+        "a".repeat(3 * MAX_LINE_BYTES).into_bytes(),
+        1,
+    )];
+    let mut rows = String::from("id,radius,t,x,y\n");
+    for t in 0..20_000 {
+        writeln!(rows, "0,0.5,{t},5,5").unwrap();
+    }
+    // line 20_002, past the first chunks
+    let long = format!("{rows}0,0.5,20000,5,{}\n", "5".repeat(MAX_LINE_BYTES));
+    cases.push((dir.join("late.csv"), long.into_bytes(), 20_002));
+    if Path::new("/dev/zero").exists() {
+        cases.push((PathBuf::from("/dev/zero"), Vec::new(), 1));
+    }
+    for (csv, bytes, line) in cases {
+        if !bytes.is_empty() {
+            std::fs::write(&csv, bytes).unwrap();
+        }
+        let scenario = format!("obstacles_csv = {:?}\n{HEAD}", csv.display().to_string());
+        let e = load(&write(&dir, "s.toml", &scenario)).unwrap_err();
+        let DiscreteError::Io { file, source } = &e else {
+            panic!("not an I/O error: {e}");
+        };
+        assert_eq!(file, &csv);
+        let long = LineTooLong::of(source).unwrap_or_else(|| panic!("not the line cap: {e}"));
+        assert_eq!(long.line, line, "{e}");
+        assert!(
+            e.to_string().starts_with(&format!(
+                "{}: line {line} is longer than {MAX_LINE_BYTES} bytes",
+                csv.display()
+            )),
+            "{e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
