@@ -111,8 +111,15 @@ impl RateBand {
     /// above (a collision rate under a union bound), over `trials` trials.
     ///
     /// # Errors
-    /// As [`RateBand::binomial`].
+    /// As [`RateBand::binomial`]; a NaN bound (`f64::min` would read it as 1).
     pub fn at_most(bound: f64, trials: usize, z: f64) -> Result<Self> {
+        if bound.is_nan() {
+            return Err(ConformalError::BadParameter {
+                name: "bound",
+                value: bound,
+                reason: "must be a number",
+            });
+        }
         let b = Self::binomial(bound.min(1.0), bound.min(1.0), trials, z)?;
         Ok(Self {
             expected: bound,
@@ -188,8 +195,16 @@ impl RateBand {
     /// for every sequence, such as ACP's time-average identity).
     ///
     /// # Errors
-    /// [`ConformalError::BadParameter`] for a negative or non-finite half width.
+    /// [`ConformalError::BadParameter`] for a negative or non-finite half width, or a
+    /// non-finite centre.
     pub fn deterministic(center: f64, half_width: f64) -> Result<Self> {
+        if !center.is_finite() {
+            return Err(ConformalError::BadParameter {
+                name: "center",
+                value: center,
+                reason: "must be finite",
+            });
+        }
         if !(half_width.is_finite() && half_width >= 0.0) {
             return Err(ConformalError::BadParameter {
                 name: "half_width",
@@ -314,5 +329,9 @@ mod tests {
         let b = RateBand::deterministic(0.1, 0.02).unwrap();
         assert!(b.contains(0.12) && b.excludes(0.1201));
         assert!(RateBand::deterministic(0.1, -1.0).is_err());
+        // a NaN centre or bound made a band that contains nothing and excludes nothing
+        assert!(RateBand::deterministic(f64::NAN, 0.02).is_err());
+        assert!(RateBand::at_most(f64::NAN, 100, 3.0).is_err());
+        assert!(RateBand::at_most(0.05, 100, 3.0).is_ok());
     }
 }

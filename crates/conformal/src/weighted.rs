@@ -69,7 +69,15 @@ pub fn weighted_quantile(
             "weight {w} is not finite and >= 0"
         )));
     }
-    let total: f64 = weights.iter().sum::<f64>() + test_weight;
+    // the quantile depends on the weights' ratios only: weights whose sum overflows (each
+    // finite) are divided by the largest first, which gave the largest score before
+    let largest = weights.iter().copied().fold(test_weight, f64::max);
+    let scale = if (weights.iter().sum::<f64>() + test_weight).is_finite() {
+        1.0
+    } else {
+        largest
+    };
+    let total: f64 = weights.iter().map(|w| w / scale).sum::<f64>() + test_weight / scale;
     if total <= 0.0 {
         return Err(ConformalError::BadWeights("all weights are zero".into()));
     }
@@ -78,7 +86,7 @@ pub fn weighted_quantile(
     let target = miscoverage.confidence() * total * (1.0 - SLACK);
     let mut cumulative = 0.0;
     for &i in &order {
-        cumulative += weights[i];
+        cumulative += weights[i] / scale;
         if cumulative >= target {
             return Ok(Quantile::Finite(scores[i]));
         }
@@ -100,4 +108,20 @@ pub fn recency_weights(n: usize, decay: f64) -> Result<Vec<f64>> {
         });
     }
     Ok((0..n).map(|j| decay.powi((n - 1 - j) as i32)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_whose_sum_overflows_give_the_quantile_of_their_ratios() {
+        let a = Miscoverage::new(0.5).unwrap();
+        let scores = [1.0, 2.0, 3.0, 4.0];
+        let small = weighted_quantile(&scores, &[1.0, 1.0, 1.0, 1.0], 1.0, a).unwrap();
+        // each weight finite, their sum not: the same ratios, the same quantile
+        let huge = weighted_quantile(&scores, &[f64::MAX; 4], f64::MAX, a).unwrap();
+        assert_eq!(small, huge);
+        assert_eq!(small, Quantile::Finite(3.0));
+    }
 }

@@ -121,10 +121,15 @@ impl SceneGrid {
         for a in 0..2 {
             let n = hi[a] - lo[a] + 1.0;
             if !(n >= 1.0 && n <= MAX_SIDE as f64) {
+                // the area or the cell may be at fault: name both
+                let (w, h) = (bounds.max[0] - bounds.min[0], bounds.max[1] - bounds.min[1]);
                 return Err(CrowdError::bad(
                     "cell",
                     cell,
-                    format!("gives {n} cells across the scene (at most {MAX_SIDE})"),
+                    format!(
+                        "gives {n} cells across the scene's area of {w:.1} x {h:.1} m (at most \
+                         {MAX_SIDE}): a larger cell, or tracks that span less"
+                    ),
                 ));
             }
             size[a] = n as usize;

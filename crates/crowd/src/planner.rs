@@ -127,6 +127,69 @@ impl Default for PlannerOptions {
     }
 }
 
+impl PlannerOptions {
+    /// Checks the options a caller may have set by hand (the fields are public): what the
+    /// planners would otherwise meet as a NaN or a zero (a NaN `goal_bias` reached `rand`, a
+    /// NaN bonus made ACP-MPC take the first sequence).
+    ///
+    /// # Errors
+    /// [`CrowdError::BadParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(CrowdError::bad(name, v, "must be finite and > 0"))
+            }
+        };
+        if self.iterations == 0 {
+            return Err(CrowdError::bad("iterations", 0, "must be >= 1"));
+        }
+        positive("rrt.step", self.rrt.step)?;
+        positive("cell", self.cell)?;
+        if !(0.0..=1.0).contains(&self.rrt.goal_bias) {
+            return Err(CrowdError::bad(
+                "rrt.goal_bias",
+                self.rrt.goal_bias,
+                "must be in [0, 1]",
+            ));
+        }
+        if !(self.rrt.commit.is_finite() && self.rrt.commit >= 0.0) {
+            return Err(CrowdError::bad(
+                "rrt.commit",
+                self.rrt.commit,
+                "must be finite and >= 0",
+            ));
+        }
+        if !(1..=HORIZON).contains(&self.certify) {
+            return Err(CrowdError::bad(
+                "certify",
+                self.certify,
+                format!("must be in 1..={HORIZON}"),
+            ));
+        }
+        let m = &self.mpc;
+        if !(1..=HORIZON).contains(&m.first_steps) {
+            return Err(CrowdError::bad(
+                "mpc.first_steps",
+                m.first_steps,
+                format!("must be in 1..={HORIZON}"),
+            ));
+        }
+        if m.depth == 0 {
+            return Err(CrowdError::bad("mpc.depth", 0, "must be >= 1"));
+        }
+        if !m.certified_bonus.is_finite() {
+            return Err(CrowdError::bad(
+                "mpc.certified_bonus",
+                m.certified_bonus,
+                "must be finite",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One planned crowd step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrowdPlan {

@@ -454,6 +454,7 @@ pub fn run_crowd(
             ),
         ));
     }
+    settings.options.validate()?;
     let a = settings.miscoverage;
     // the warm-up's predictions are the calibration: split, PID, the gate and ACP on the
     // calibrated base need enough of them for a finite radius

@@ -358,3 +358,46 @@ fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
     assert!(margins >= 30, "{margins}");
     report
 }
+
+/// A change to hand-set settings.
+type Setter = Box<dyn Fn(&mut CrowdSettings)>;
+
+/// An audit of the library: the planner options are public fields that no constructor
+/// checks. A NaN goal bias reached `rand` (a panic) and a NaN bonus made ACP-MPC take the
+/// first sequence; each is now refused by `run_crowd`, naming the field.
+#[test]
+fn hand_set_planner_options_are_checked_before_the_run() {
+    let spec = SceneSpec::of(Scene::Hotel);
+    let crowd = Crowd::load(spec).expect("HOTEL");
+    let a = Miscoverage::new(0.1).expect("a");
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let base = CrowdSettings::new(CrowdPlanner::AcpMpc, a, "cv");
+    let cases: [(&str, Setter); 6] = [
+        (
+            "rrt.goal_bias",
+            Box::new(|s| s.options.rrt.goal_bias = f64::NAN),
+        ),
+        ("rrt.step", Box::new(|s| s.options.rrt.step = 0.0)),
+        (
+            "mpc.certified_bonus",
+            Box::new(|s| s.options.mpc.certified_bonus = f64::NAN),
+        ),
+        (
+            "mpc.first_steps",
+            Box::new(|s| s.options.mpc.first_steps = 0),
+        ),
+        ("certify", Box::new(|s| s.options.certify = 13)),
+        ("iterations", Box::new(|s| s.options.iterations = 0)),
+    ];
+    for (field, set) in cases {
+        let mut settings = base.clone();
+        set(&mut settings);
+        let e = run_crowd(&crowd, 100, source, &settings)
+            .expect_err("refused")
+            .to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+}
