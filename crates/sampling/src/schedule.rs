@@ -63,7 +63,31 @@ impl ConfidenceSchedule {
         if t.is_nan() {
             return self.start.max(self.end);
         }
-        let s = (t / self.horizon).clamp(0.0, 1.0);
+        // a literal with `horizon <= 0` (the fields are public) is a step at `t = 0`, not NaN
+        let s = if self.horizon > 0.0 {
+            (t / self.horizon).clamp(0.0, 1.0)
+        } else if t > 0.0 {
+            1.0
+        } else {
+            0.0
+        };
         self.end + (self.start - self.end) * (1.0 - s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_literal_with_no_horizon_is_a_step_not_nan() {
+        let s = ConfidenceSchedule {
+            start: 0.95,
+            end: 0.75,
+            horizon: 0.0,
+        };
+        assert_eq!((s.at(0.0), s.at(1.0), s.at(f64::NAN)), (0.95, 0.75, 0.95));
+        let ok = ConfidenceSchedule::new(0.95, 0.75, 4.0).unwrap();
+        assert!((ok.at(2.0) - 0.85).abs() < 1e-12);
     }
 }
