@@ -43,6 +43,84 @@ fn sh(program: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<()> {
     Ok(())
 }
 
+/// Runs `cargo ARGS --message-format=json-render-diagnostics` (a build) and returns the
+/// workspace's library crates it compiled rather than found fresh, as package names.
+fn compiled_workspace_libraries(args: &[&str]) -> Result<Vec<String>> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut full = args.to_vec();
+    full.extend(["--locked", "--message-format=json-render-diagnostics"]);
+    eprintln!("$ cargo {}", full.join(" "));
+    let out = Command::new(cargo)
+        .args(&full)
+        .current_dir(crate::results::workspace_root())
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .context("cannot start cargo")?;
+    if !out.status.success() {
+        bail!("cargo {} failed ({})", full.join(" "), out.status);
+    }
+    Ok(compiled_libraries(&String::from_utf8_lossy(&out.stdout)))
+}
+
+/// The `path+file` library targets that cargo's JSON messages report as compiled, not fresh
+/// (not their test harnesses, which only a test build compiles).
+fn compiled_libraries(messages: &str) -> Vec<String> {
+    let mut compiled: Vec<String> = messages
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|m| m["reason"] == "compiler-artifact" && m["fresh"] == false)
+        .filter(|m| m["profile"]["test"] == false)
+        .filter_map(|m| {
+            let id = m["package_id"].as_str()?;
+            let kinds = m["target"]["kind"].as_array()?;
+            let lib = kinds.iter().any(|k| k == "lib" || k == "rlib");
+            let name = m["target"]["name"].as_str()?.replace('_', "-");
+            (id.starts_with("path+file:") && lib).then_some(name)
+        })
+        .collect();
+    compiled.sort();
+    compiled.dedup();
+    compiled
+}
+
+/// Fails when a build compiled workspace libraries that an earlier build had compiled: a
+/// shared dependency has other features in the two selections, and everything above it
+/// (faer, nalgebra, every cpnav crate) is built twice. crates/workspace-hack lists the features
+/// that keep the builds one.
+fn built_once(what: &str, again: &[String]) -> Result<()> {
+    if again.is_empty() {
+        return Ok(());
+    }
+    bail!(
+        "{what} compiled {} a second time: a shared dependency has other features there than \
+         in `cargo test --workspace`; add them to crates/workspace-hack/Cargo.toml (compare \
+         `cargo tree -e features`)",
+        again.join(", ")
+    )
+}
+
+/// The workspace libraries xtask depends on (built by `cargo run -p xtask` before this task).
+fn xtask_workspace_libraries() -> Result<Vec<String>> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args(["tree", "--locked", "-p", "xtask", "-e", "normal,build"])
+        .args(["--prefix", "none", "-f", "{p}"])
+        .current_dir(crate::results::workspace_root())
+        .output()
+        .context("cannot start cargo")?;
+    if !out.status.success() {
+        bail!("cargo tree -p xtask failed ({})", out.status);
+    }
+    let mut libs: Vec<String> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.contains(" (/") && !l.starts_with("xtask "))
+        .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
+        .collect();
+    libs.sort();
+    libs.dedup();
+    Ok(libs)
+}
+
 /// The Python bindings: build the wheel with maturin, install it in a venv, pytest.
 /// The shipped LSTM weights are in `cpnav-predict`'s package (it compiles them in), within
 /// crates.io's 10 MB limit.
@@ -109,7 +187,20 @@ fn python() -> Result<()> {
         ],
         &[],
     )?;
-    // the same dev profile as the tests, so the wheel reuses their build of the crates
+    // the same dev profile as the tests, so the wheel reuses their build of the crates (checked
+    // first: the wheel's dependencies must have the test build's features)
+    let compiled = compiled_workspace_libraries(&[
+        "build",
+        "-p",
+        "cpnav-python",
+        "--features",
+        "extension-module",
+    ])?;
+    let again: Vec<String> = compiled
+        .into_iter()
+        .filter(|c| c != "cpnav-python")
+        .collect();
+    built_once("the Python wheel's build", &again)?;
     sh(
         &venv.join("bin/maturin"),
         &[
@@ -187,6 +278,11 @@ pub fn run(args: Args) -> Result<()> {
     )?;
     // `--workspace` includes xtask: its tests (results writer, shards merged = unsharded)
     step("tests (the README's command)");
+    // built first to check that the tests reuse the libraries `cargo run -p xtask` built
+    let compiled = compiled_workspace_libraries(&["test", "--workspace", "--no-run"])?;
+    let xtask = xtask_workspace_libraries()?;
+    let again: Vec<String> = compiled.into_iter().filter(|c| xtask.contains(c)).collect();
+    built_once("`cargo test --workspace`", &again)?;
     cargo_env(&["test", "--workspace", "--locked"], &[])?;
     step("LSTM: faer inference against burn's forward pass (feature train, the only burn build)");
     cargo_env(
@@ -209,6 +305,11 @@ pub fn run(args: Args) -> Result<()> {
         &[
             "package",
             "--workspace",
+            // never published, and they depend on crates/workspace-hack, a path without a package
+            "--exclude",
+            "cpnav-python",
+            "--exclude",
+            "xtask",
             "--no-verify",
             "--locked",
             "--quiet",
@@ -228,4 +329,66 @@ pub fn run(args: Args) -> Result<()> {
     }
     step("done");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn artifact(id: &str, name: &str, kind: &str, test: bool, fresh: bool) -> String {
+        serde_json::json!({
+            "reason": "compiler-artifact",
+            "package_id": id,
+            "target": {"name": name, "kind": [kind]},
+            "profile": {"test": test},
+            "fresh": fresh,
+        })
+        .to_string()
+    }
+
+    #[test]
+    fn compiled_libraries_are_the_workspace_libs_built_not_fresh() {
+        let ws = "path+file:///w/crates/conformal#cpnav-conformal@0.1.0";
+        let messages = [
+            artifact(ws, "cpnav_conformal", "lib", false, false),
+            artifact(ws, "cpnav_conformal", "lib", true, false),
+            artifact(ws, "cpnav_conformal", "lib", false, false),
+            artifact(
+                "path+file:///w/crates/viz#0.1.0",
+                "cpnav_viz",
+                "lib",
+                false,
+                true,
+            ),
+            artifact(
+                "path+file:///w/crates/cli#cpnav@0.1.0",
+                "cpnav",
+                "bin",
+                false,
+                false,
+            ),
+            artifact(
+                "registry+https://github.com/rust-lang/crates.io-index#faer@0.24.4",
+                "faer",
+                "lib",
+                false,
+                false,
+            ),
+            r#"{"reason":"build-finished","success":true}"#.to_owned(),
+            "not json".to_owned(),
+        ]
+        .join("\n");
+        assert_eq!(compiled_libraries(&messages), ["cpnav-conformal"]);
+    }
+
+    #[test]
+    fn built_once_names_what_was_built_again() {
+        assert!(built_once("x", &[]).is_ok());
+        let err = built_once("the wheel", &["cpnav-predict".into()]).unwrap_err();
+        assert!(
+            err.to_string().contains("cpnav-predict a second time"),
+            "{err}"
+        );
+        assert!(err.to_string().contains("crates/workspace-hack"), "{err}");
+    }
 }
