@@ -6,27 +6,14 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
+use crate::{cargo, cargo_command, cargo_env};
+
 /// Options of `cargo xtask ci`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Skip the Python bindings step (it needs python3 with venv and pip access).
     #[arg(long)]
     no_python: bool,
-}
-
-fn cargo_env(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    eprintln!("$ cargo {}", args.join(" "));
-    let status = Command::new(cargo)
-        .args(args)
-        .envs(env.iter().copied())
-        .current_dir(crate::results::workspace_root())
-        .status()
-        .context("cannot start cargo")?;
-    if !status.success() {
-        bail!("cargo {} failed ({status})", args.join(" "));
-    }
-    Ok(())
 }
 
 fn sh(program: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<()> {
@@ -46,13 +33,11 @@ fn sh(program: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<()> {
 /// Runs `cargo ARGS --message-format=json-render-diagnostics` (a build) and returns the
 /// workspace's library crates it compiled rather than found fresh, as package names.
 fn compiled_workspace_libraries(args: &[&str]) -> Result<Vec<String>> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut full = args.to_vec();
     full.extend(["--locked", "--message-format=json-render-diagnostics"]);
     eprintln!("$ cargo {}", full.join(" "));
-    let out = Command::new(cargo)
+    let out = cargo_command()
         .args(&full)
-        .current_dir(crate::results::workspace_root())
         .stderr(std::process::Stdio::inherit())
         .output()
         .context("cannot start cargo")?;
@@ -83,6 +68,21 @@ fn compiled_libraries(messages: &str) -> Vec<String> {
     compiled
 }
 
+/// The path (workspace) packages that cargo's human-readable output reports as compiled
+/// (`Compiling NAME vX.Y.Z (/path)` lines), for builds whose JSON messages another tool reads
+/// (maturin).
+fn compiled_path_crates(log: &str) -> Vec<String> {
+    let mut compiled: Vec<String> = log
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("Compiling "))
+        .filter(|rest| rest.contains(" (/"))
+        .filter_map(|rest| rest.split_whitespace().next().map(str::to_owned))
+        .collect();
+    compiled.sort();
+    compiled.dedup();
+    compiled
+}
+
 /// Fails when a build compiled workspace libraries that an earlier build had compiled: a
 /// shared dependency has other features in the two selections, and everything above it
 /// (faer, nalgebra, every cpnav crate) is built twice. crates/workspace-hack lists the features
@@ -101,11 +101,9 @@ fn built_once(what: &str, again: &[String]) -> Result<()> {
 
 /// The workspace libraries xtask depends on (built by `cargo run -p xtask` before this task).
 fn xtask_workspace_libraries() -> Result<Vec<String>> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
+    let out = cargo_command()
         .args(["tree", "--locked", "-p", "xtask", "-e", "normal,build"])
         .args(["--prefix", "none", "-f", "{p}"])
-        .current_dir(crate::results::workspace_root())
         .output()
         .context("cannot start cargo")?;
     if !out.status.success() {
@@ -125,10 +123,8 @@ fn xtask_workspace_libraries() -> Result<Vec<String>> {
 /// The shipped LSTM weights are in `cpnav-predict`'s package (it compiles them in), within
 /// crates.io's 10 MB limit.
 fn packaged_models() -> Result<()> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
+    let out = cargo_command()
         .args(["package", "--list", "--locked", "-p", "cpnav-predict"])
-        .current_dir(crate::results::workspace_root())
         .output()
         .context("cannot start cargo")?;
     if !out.status.success() {
@@ -187,34 +183,38 @@ fn python() -> Result<()> {
         ],
         &[],
     )?;
-    // the same dev profile as the tests, so the wheel reuses their build of the crates (checked
-    // first: the wheel's dependencies must have the test build's features)
-    let compiled = compiled_workspace_libraries(&[
+    // the same dev profile as the tests, so the wheel reuses their build of the crates;
+    // checked on maturin's own build (its cargo output names what it compiled): the wheel's
+    // dependencies must have the test build's features
+    let maturin = venv.join("bin/maturin");
+    let args = [
         "build",
-        "-p",
-        "cpnav-python",
-        "--features",
-        "extension-module",
-    ])?;
-    let again: Vec<String> = compiled
+        "--locked",
+        "--profile",
+        "dev",
+        "-m",
+        "crates/python/Cargo.toml",
+        "--out",
+        &wheels.display().to_string(),
+    ];
+    eprintln!("$ {} {}", maturin.display(), args.join(" "));
+    let out = Command::new(&maturin)
+        .args(args)
+        .env("CARGO_TERM_COLOR", "never")
+        .current_dir(&root)
+        .stdout(std::process::Stdio::inherit())
+        .output()
+        .with_context(|| format!("cannot start {}", maturin.display()))?;
+    let log = String::from_utf8_lossy(&out.stderr);
+    eprint!("{log}");
+    if !out.status.success() {
+        bail!("maturin build failed ({})", out.status);
+    }
+    let again: Vec<String> = compiled_path_crates(&log)
         .into_iter()
         .filter(|c| c != "cpnav-python")
         .collect();
     built_once("the Python wheel's build", &again)?;
-    sh(
-        &venv.join("bin/maturin"),
-        &[
-            "build",
-            "--locked",
-            "--profile",
-            "dev",
-            "-m",
-            "crates/python/Cargo.toml",
-            "--out",
-            &wheels.display().to_string(),
-        ],
-        &[],
-    )?;
     let wheel = std::fs::read_dir(&wheels)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
@@ -257,20 +257,17 @@ pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let step = |name: &str| eprintln!("\n=== {name} ({:.0} s)", start.elapsed().as_secs_f64());
     step("rustfmt");
-    cargo_env(&["fmt", "--all", "--check"], &[])?;
+    cargo(&["fmt", "--all", "--check"])?;
     step("clippy");
-    cargo_env(
-        &[
-            "clippy",
-            "--workspace",
-            "--all-targets",
-            "--locked",
-            "--",
-            "-D",
-            "warnings",
-        ],
-        &[],
-    )?;
+    cargo(&[
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--locked",
+        "--",
+        "-D",
+        "warnings",
+    ])?;
     step("rustdoc (warnings denied: broken intra-doc links, bad code blocks)");
     cargo_env(
         &["doc", "--workspace", "--no-deps", "--locked"],
@@ -283,39 +280,36 @@ pub fn run(args: Args) -> Result<()> {
     let xtask = xtask_workspace_libraries()?;
     let again: Vec<String> = compiled.into_iter().filter(|c| xtask.contains(c)).collect();
     built_once("`cargo test --workspace`", &again)?;
-    cargo_env(&["test", "--workspace", "--locked"], &[])?;
+    cargo(&["test", "--workspace", "--locked"])?;
     step("LSTM: faer inference against burn's forward pass (feature train, the only burn build)");
-    cargo_env(
-        &[
-            "test",
-            "-p",
-            "cpnav-predict",
-            "--features",
-            "train",
-            "--locked",
-            "--test",
-            "lstm_equivalence",
-        ],
-        &[],
-    )?;
+    cargo(&[
+        "test",
+        // its own profile: the build shares nothing with the others (burn's features)
+        "--profile",
+        "equivalence",
+        "-p",
+        "cpnav-predict",
+        "--features",
+        "train",
+        "--locked",
+        "--test",
+        "lstm_equivalence",
+    ])?;
     step("packaging: every crate packages (crates others depend on), shipped models included");
     // `--no-verify`: the packaged crates are the workspace's own sources, which the steps above
     // built and tested; verifying would build all of them a second time
-    cargo_env(
-        &[
-            "package",
-            "--workspace",
-            // never published, and they depend on crates/workspace-hack, a path without a package
-            "--exclude",
-            "cpnav-python",
-            "--exclude",
-            "xtask",
-            "--no-verify",
-            "--locked",
-            "--quiet",
-        ],
-        &[],
-    )?;
+    cargo(&[
+        "package",
+        "--workspace",
+        // never published, and they depend on crates/workspace-hack, a path without a package
+        "--exclude",
+        "cpnav-python",
+        "--exclude",
+        "xtask",
+        "--no-verify",
+        "--locked",
+        "--quiet",
+    ])?;
     packaged_models()?;
     step("coverage regression, quick suite (cargo xtask coverage --quick)");
     crate::coverage::run(crate::coverage::Args {
@@ -379,6 +373,19 @@ mod tests {
         ]
         .join("\n");
         assert_eq!(compiled_libraries(&messages), ["cpnav-conformal"]);
+    }
+
+    #[test]
+    fn compiled_path_crates_reads_cargos_compiling_lines() {
+        let log = "\u{1f4e1} Using build options features from pyproject.toml
+   Compiling pyo3-ffi v0.30.1
+   Compiling cpnav-predict v0.1.0 (/w/crates/predict)
+   Compiling cpnav-python v0.1.0 (/w/crates/python)
+   Compiling cpnav-predict v0.1.0 (/w/crates/predict)
+    Finished `dev` profile [optimized + debuginfo] target(s) in 14.20s
+";
+        assert_eq!(compiled_path_crates(log), ["cpnav-predict", "cpnav-python"]);
+        assert!(compiled_path_crates("    Finished `dev` profile").is_empty());
     }
 
     #[test]

@@ -67,13 +67,24 @@ enum Task {
     Crowd(crowd::Args),
 }
 
+/// The `cargo` that runs this task (`$CARGO`, else `cargo` on the path), in the workspace root.
+pub(crate) fn cargo_command() -> Command {
+    let mut cargo = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    cargo.current_dir(results::workspace_root());
+    cargo
+}
+
 /// Runs `cargo` with `args` in the workspace root, failing on a non-zero exit.
 pub(crate) fn cargo(args: &[&str]) -> Result<()> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    cargo_env(args, &[])
+}
+
+/// [`cargo`] with extra environment variables.
+pub(crate) fn cargo_env(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
     eprintln!("$ cargo {}", args.join(" "));
-    let status = Command::new(cargo)
+    let status = cargo_command()
         .args(args)
-        .current_dir(results::workspace_root())
+        .envs(env.iter().copied())
         .status()
         .context("cannot start cargo")?;
     if !status.success() {

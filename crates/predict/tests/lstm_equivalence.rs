@@ -1,6 +1,7 @@
 //! The faer LSTM returns what burn's own forward pass returns: every shipped weight file, on
 //! every sample of its held-out scene, to 1e-5 m (feature `train`, which builds burn:
-//! `cargo test -p cpnav-predict --features train --test lstm_equivalence`).
+//! `cargo test --profile equivalence -p cpnav-predict --features train --test lstm_equivalence`;
+//! the workspace's `equivalence` profile halves the compile time of burn's dependencies).
 #![cfg(feature = "train")]
 
 use cpnav_predict::lstm::{BurnLstm, LstmPredictor};
