@@ -281,12 +281,11 @@ impl EcpMpc {
     /// The state at miscoverage `target` over `horizon` steps.
     ///
     /// # Errors
-    /// A zero horizon, a step outside `(0, 1]`, a window outside `1..=10000`, a segment outside
-    /// `1..=horizon` or one that makes more than 9^4 candidates.
+    /// A horizon outside `1..=`[`MAX_HORIZONS`](cpnav_conformal::online::MAX_HORIZONS), a step
+    /// outside `(0, 1]`, a window outside `1..=10000`, a segment outside `1..=horizon` or one
+    /// that makes more than 9^4 candidates.
     pub fn new(settings: EcpSettings, target: Miscoverage, horizon: usize) -> Result<Self> {
-        if horizon == 0 {
-            return Err(CrowdError::bad("horizon", 0, "must be >= 1"));
-        }
+        crate::egocentric::check_horizon(horizon)?;
         if !(settings.step > 0.0 && settings.step <= 1.0) {
             return Err(CrowdError::bad(
                 "ecp-step",
@@ -645,6 +644,10 @@ mod tests {
         let ok = EcpSettings::default();
         assert!(EcpMpc::new(ok, a, 12).is_ok());
         assert!(EcpMpc::new(ok, a, 0).is_err());
+        let cap = cpnav_conformal::online::MAX_HORIZONS;
+        for h in [cap + 1, 1 << 40, usize::MAX] {
+            assert!(EcpMpc::new(ok, a, h).is_err(), "horizon {h}");
+        }
         for bad in [
             EcpSettings { step: 0.0, ..ok },
             EcpSettings {

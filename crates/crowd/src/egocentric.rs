@@ -40,7 +40,7 @@ use crate::conformal::{
 };
 use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
-use cpnav_conformal::online::{AcpBase, AcpRegion, AcpSettings, OnlineRegion};
+use cpnav_conformal::online::{AcpBase, AcpRegion, AcpSettings, MAX_HORIZONS, OnlineRegion};
 use cpnav_conformal::{Miscoverage, Point2};
 use std::collections::VecDeque;
 
@@ -112,6 +112,19 @@ struct Pending {
     chosen: Option<Chosen>,
 }
 
+/// Refuses a horizon outside `1..=`[`MAX_HORIZONS`] (the online layer's cap): the per-horizon
+/// state is allocated up front.
+pub(crate) fn check_horizon(horizon: usize) -> Result<()> {
+    if !(1..=MAX_HORIZONS).contains(&horizon) {
+        return Err(CrowdError::bad(
+            "horizon",
+            horizon,
+            format!("must be in 1..={MAX_HORIZONS}"),
+        ));
+    }
+    Ok(())
+}
+
 /// The egocentric conformal state of one run (module docs).
 #[derive(Debug)]
 pub struct EgocentricConformal {
@@ -136,16 +149,15 @@ impl EgocentricConformal {
     /// `1..=horizon` at miscoverage `target` (`acp.base` is ignored: the quantile is the base).
     ///
     /// # Errors
-    /// Bad ACP settings, a zero horizon, a window outside `1..=`[`MAX_EGOCENTRIC_WINDOW`].
+    /// Bad ACP settings, a horizon outside `1..=`[`MAX_HORIZONS`], a window outside
+    /// `1..=`[`MAX_EGOCENTRIC_WINDOW`].
     pub fn new(
         acp: AcpSettings,
         target: Miscoverage,
         horizon: usize,
         window: usize,
     ) -> Result<Self> {
-        if horizon == 0 {
-            return Err(CrowdError::bad("horizon", 0, "must be >= 1"));
-        }
+        check_horizon(horizon)?;
         if !(1..=MAX_EGOCENTRIC_WINDOW).contains(&window) {
             return Err(CrowdError::bad(
                 "score-window",
@@ -424,5 +436,15 @@ mod tests {
             EgocentricConformal::new(acp_settings(0.3), a, 12, MAX_EGOCENTRIC_WINDOW + 1).is_err()
         );
         assert!(EgocentricConformal::new(acp_settings(0.3), a, 0, 50).is_err());
+    }
+
+    #[test]
+    fn a_horizon_over_the_cap_is_refused_before_allocating() {
+        let a = Miscoverage::new(0.1).expect("a");
+        for h in [MAX_HORIZONS + 1, 1 << 40, usize::MAX] {
+            let e = EgocentricConformal::new(acp_settings(0.3), a, h, 50).expect_err("cap");
+            assert!(e.to_string().contains("horizon"), "{e}");
+        }
+        assert!(EgocentricConformal::new(acp_settings(0.3), a, MAX_HORIZONS, 1).is_ok());
     }
 }
