@@ -1,7 +1,7 @@
 //! `cargo xtask bench`: runs the criterion benches of the workspace and writes one summary
 //! table (`results/bench/table.md`, `metrics.json`) from criterion's `estimates.json` files.
 
-use crate::results::Results;
+use crate::results::{Results, target_dir};
 use anyhow::{Result, bail};
 use serde_json::{Value, json};
 use std::fmt::Write;
@@ -44,12 +44,6 @@ pub struct Estimate {
     pub mean_ci_ns: [f64; 2],
     /// Median, ns.
     pub median_ns: f64,
-}
-
-fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| crate::results::workspace_root().join("target"))
 }
 
 /// Every `new/estimates.json` (with its `benchmark.json`) under `dir`, sorted by id.

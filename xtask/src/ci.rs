@@ -17,17 +17,8 @@ pub struct Args {
 }
 
 fn sh(program: &Path, args: &[&str], env: &[(&str, &str)]) -> Result<()> {
-    eprintln!("$ {} {}", program.display(), args.join(" "));
-    let status = Command::new(program)
-        .args(args)
-        .envs(env.iter().copied())
-        .current_dir(crate::results::workspace_root())
-        .status()
-        .with_context(|| format!("cannot start {}", program.display()))?;
-    if !status.success() {
-        bail!("{} {} failed ({status})", program.display(), args.join(" "));
-    }
-    Ok(())
+    let shown = program.display().to_string();
+    crate::run_checked(Command::new(program), &shown, args, env)
 }
 
 /// Runs `cargo ARGS --message-format=json-render-diagnostics` (a build) and returns the
@@ -141,9 +132,7 @@ fn packaged_models() -> Result<()> {
     if models != 5 {
         bail!("cpnav-predict's package holds {models} shipped models, expected 5:\n{list}");
     }
-    let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
-    let krate = crate::results::workspace_root()
-        .join(target)
+    let krate = crate::results::target_dir()
         .join("package")
         .join(format!("cpnav-predict-{}.crate", env!("CARGO_PKG_VERSION")));
     let size = std::fs::metadata(&krate)
@@ -160,9 +149,8 @@ fn packaged_models() -> Result<()> {
 }
 
 fn python() -> Result<()> {
-    let target = std::env::var("CARGO_TARGET_DIR").unwrap_or_else(|_| "target".into());
     let root = crate::results::workspace_root();
-    let target = root.join(target);
+    let target = crate::results::target_dir();
     let venv = target.join("python-ci");
     let wheels = target.join("python-ci-wheels");
     sh(

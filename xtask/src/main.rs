@@ -81,14 +81,26 @@ pub(crate) fn cargo(args: &[&str]) -> Result<()> {
 
 /// [`cargo`] with extra environment variables.
 pub(crate) fn cargo_env(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
-    eprintln!("$ cargo {}", args.join(" "));
-    let status = cargo_command()
+    run_checked(cargo_command(), "cargo", args, env)
+}
+
+/// Runs `command` (shown as `shown`) with `args` and `env` in the workspace root, echoing the
+/// command line first and failing on a non-zero exit.
+pub(crate) fn run_checked(
+    mut command: Command,
+    shown: &str,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> Result<()> {
+    eprintln!("$ {shown} {}", args.join(" "));
+    let status = command
         .args(args)
         .envs(env.iter().copied())
+        .current_dir(results::workspace_root())
         .status()
-        .context("cannot start cargo")?;
+        .with_context(|| format!("cannot start {shown}"))?;
     if !status.success() {
-        bail!("cargo {} failed ({status})", args.join(" "));
+        bail!("{shown} {} failed ({status})", args.join(" "));
     }
     Ok(())
 }

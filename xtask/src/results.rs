@@ -28,6 +28,12 @@ pub fn workspace_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
+/// Cargo's target directory: `$CARGO_TARGET_DIR` (relative to the workspace root, where
+/// xtask runs cargo) or `target`.
+pub fn target_dir() -> PathBuf {
+    workspace_root().join(std::env::var_os("CARGO_TARGET_DIR").unwrap_or_else(|| "target".into()))
+}
+
 /// A path the user typed: absolute as is, relative to the current directory otherwise.
 pub fn user_path(path: &Path) -> PathBuf {
     if path.is_absolute() {

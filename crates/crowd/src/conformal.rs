@@ -41,7 +41,7 @@ use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
 use cpnav_conformal::Miscoverage;
 use cpnav_conformal::Point2;
-use cpnav_conformal::online::{AcpBase, Method, OnlineConformal};
+use cpnav_conformal::online::{AcpBase, MAX_HORIZONS, Method, OnlineConformal};
 use std::collections::VecDeque;
 
 /// `R_t(h)`: the largest error at horizon `h` over the predicted pedestrians present now
@@ -202,6 +202,20 @@ pub struct CrowdConformal {
     /// The known scores per horizon, sorted (for the external ACP base).
     known: Vec<Vec<f64>>,
     external: bool,
+}
+
+/// Refuses a horizon outside `1..=`[`MAX_HORIZONS`] (the online layer's cap), for the states
+/// beside [`CrowdConformal`] that allocate their per-horizon state up front (egocentric,
+/// ECP-MPC).
+pub(crate) fn check_horizon(horizon: usize) -> Result<()> {
+    if !(1..=MAX_HORIZONS).contains(&horizon) {
+        return Err(CrowdError::bad(
+            "horizon",
+            horizon,
+            format!("must be in 1..={MAX_HORIZONS}"),
+        ));
+    }
+    Ok(())
 }
 
 impl CrowdConformal {

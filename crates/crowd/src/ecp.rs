@@ -285,7 +285,7 @@ impl EcpMpc {
     /// outside `(0, 1]`, a window outside `1..=10000`, a segment outside `1..=horizon` or one
     /// that makes more than 9^4 candidates.
     pub fn new(settings: EcpSettings, target: Miscoverage, horizon: usize) -> Result<Self> {
-        crate::egocentric::check_horizon(horizon)?;
+        crate::conformal::check_horizon(horizon)?;
         if !(settings.step > 0.0 && settings.step <= 1.0) {
             return Err(CrowdError::bad(
                 "ecp-step",

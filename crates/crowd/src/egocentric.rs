@@ -36,11 +36,12 @@
 //! ```
 
 use crate::conformal::{
-    MiscoverageReport, PRIOR_SCORE_PER_STEP, RegionTally, Scored, due, matched, retire,
+    MiscoverageReport, PRIOR_SCORE_PER_STEP, RegionTally, Scored, check_horizon, due, matched,
+    retire,
 };
 use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
-use cpnav_conformal::online::{AcpBase, AcpRegion, AcpSettings, MAX_HORIZONS, OnlineRegion};
+use cpnav_conformal::online::{AcpBase, AcpRegion, AcpSettings, OnlineRegion};
 use cpnav_conformal::{Miscoverage, Point2};
 use std::collections::VecDeque;
 
@@ -112,19 +113,6 @@ struct Pending {
     chosen: Option<Chosen>,
 }
 
-/// Refuses a horizon outside `1..=`[`MAX_HORIZONS`] (the online layer's cap): the per-horizon
-/// state is allocated up front.
-pub(crate) fn check_horizon(horizon: usize) -> Result<()> {
-    if !(1..=MAX_HORIZONS).contains(&horizon) {
-        return Err(CrowdError::bad(
-            "horizon",
-            horizon,
-            format!("must be in 1..={MAX_HORIZONS}"),
-        ));
-    }
-    Ok(())
-}
-
 /// The egocentric conformal state of one run (module docs).
 #[derive(Debug)]
 pub struct EgocentricConformal {
@@ -149,7 +137,8 @@ impl EgocentricConformal {
     /// `1..=horizon` at miscoverage `target` (`acp.base` is ignored: the quantile is the base).
     ///
     /// # Errors
-    /// Bad ACP settings, a horizon outside `1..=`[`MAX_HORIZONS`], a window outside
+    /// Bad ACP settings, a horizon outside
+    /// `1..=`[`MAX_HORIZONS`](cpnav_conformal::online::MAX_HORIZONS), a window outside
     /// `1..=`[`MAX_EGOCENTRIC_WINDOW`].
     pub fn new(
         acp: AcpSettings,
@@ -440,6 +429,7 @@ mod tests {
 
     #[test]
     fn a_horizon_over_the_cap_is_refused_before_allocating() {
+        use cpnav_conformal::online::MAX_HORIZONS;
         let a = Miscoverage::new(0.1).expect("a");
         for h in [MAX_HORIZONS + 1, 1 << 40, usize::MAX] {
             let e = EgocentricConformal::new(acp_settings(0.3), a, h, 50).expect_err("cap");
