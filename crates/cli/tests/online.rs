@@ -100,7 +100,7 @@ fn adaptive_methods_track_the_target_where_split_drifts() {
 #[test]
 fn the_gate_switches_on_drifting_hotel_and_reports_where() {
     let tracks = dataset("eth-ucy/biwi_hotel.txt");
-    let j = json(&[
+    let args = [
         "online",
         "--tracks",
         tracks.to_str().unwrap(),
@@ -117,7 +117,8 @@ fn the_gate_switches_on_drifting_hotel_and_reports_where() {
         "--seed",
         "3",
         "--json",
-    ]);
+    ];
+    let j = json(&args);
     // with blocks of 1 (the plain permutation test) the first batch of 50 rejects; the
     // automatic block length of HOTEL's strongly dependent scores (25) keeps split
     let sw = j["switched_at"]
@@ -126,25 +127,7 @@ fn the_gate_switches_on_drifting_hotel_and_reports_where() {
     assert!(sw > 222, "{sw}");
     assert!(j["gate"]["tests"].as_u64().unwrap() >= 1);
     // same seed, same bytes
-    let again = json(&[
-        "online",
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--predictor",
-        "cv",
-        "--miscoverage",
-        "0.1",
-        "--method",
-        "gate",
-        "--warmup",
-        "222",
-        "--block",
-        "1",
-        "--seed",
-        "3",
-        "--json",
-    ]);
-    assert_eq!(j, again);
+    assert_eq!(j, json(&args));
 }
 
 #[test]

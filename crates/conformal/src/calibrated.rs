@@ -151,10 +151,24 @@ pub struct QuantileTable {
 }
 
 impl QuantileTable {
-    /// The quantile at row `level` and horizon `t` (1-based, clamped to `1..=K`).
-    pub fn get(&self, level: usize, t: usize) -> Quantile {
-        let row = &self.values[level];
-        row[t.clamp(1, row.len()) - 1]
+    /// The quantile at row `level` and horizon `t` (1-based, clamped to `1..=K` as
+    /// [`CalibratedScores::column`] does); `None` for a row that does not exist or has no
+    /// horizons (possible only in a table built by hand: the fields are public).
+    ///
+    /// # Example
+    /// ```
+    /// use cpnav_conformal::{CalibratedScores, Miscoverage, Quantile, ScoreTable};
+    /// let table = ScoreTable::from_rows(&[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])?;
+    /// let q = CalibratedScores::new(&table).quantile_table(&[Miscoverage::new(0.5)?])?;
+    /// assert_eq!(q.get(0, 2), Some(Quantile::Finite(4.0)));
+    /// assert_eq!(q.get(0, 9), Some(Quantile::Finite(4.0))); // horizon clamped to K = 2
+    /// assert_eq!(q.get(1, 1), None); // one row only
+    /// # Ok::<(), cpnav_conformal::ConformalError>(())
+    /// ```
+    pub fn get(&self, level: usize, t: usize) -> Option<Quantile> {
+        let row = self.values.get(level)?;
+        let last = row.len().checked_sub(1)?;
+        row.get(t.saturating_sub(1).min(last)).copied()
     }
 
     /// Number of horizons.
@@ -198,5 +212,34 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "{len}");
         }
+    }
+
+    #[test]
+    fn quantile_table_get_is_none_outside_a_hand_built_table() {
+        use crate::{Miscoverage, Quantile, QuantileTable};
+        let a = Miscoverage::new(0.1).expect("a");
+        let empty_row = QuantileTable {
+            samples: 3,
+            miscoverages: vec![a],
+            values: vec![vec![]],
+        };
+        assert_eq!(empty_row.get(0, 0), None);
+        assert_eq!(empty_row.get(0, 1), None);
+        assert_eq!(empty_row.horizons(), 0);
+        let no_rows = QuantileTable {
+            samples: 3,
+            miscoverages: vec![],
+            values: vec![],
+        };
+        assert_eq!(no_rows.get(0, 1), None);
+        let one = QuantileTable {
+            samples: 3,
+            miscoverages: vec![a],
+            values: vec![vec![Quantile::Finite(1.0), Quantile::Infinite]],
+        };
+        assert_eq!(one.get(0, 0), Some(Quantile::Finite(1.0)));
+        assert_eq!(one.get(0, 2), Some(Quantile::Infinite));
+        assert_eq!(one.get(0, usize::MAX), Some(Quantile::Infinite));
+        assert_eq!(one.get(usize::MAX, 1), None);
     }
 }

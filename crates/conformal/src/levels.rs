@@ -117,6 +117,10 @@ impl ConfidenceLevels {
     }
 
     /// Level `i` (0 is the highest).
+    ///
+    /// # Panics
+    /// For `i >= len()`, as slice indexing does; [`ConfidenceLevels::as_slice`] gives `get`
+    /// with an `Option`.
     pub fn get(&self, i: usize) -> f64 {
         self.levels[i]
     }

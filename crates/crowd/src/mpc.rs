@@ -44,9 +44,11 @@
 //! same inputs give the same command.
 
 use crate::crowd::Forecast;
+use crate::error::{CrowdError, Result};
 use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
 use crate::robot::{Command, RobotModel, integrate_unicycle};
 use cpnav_conformal::Point2;
+use cpnav_conformal::online::MAX_HORIZONS;
 use cpnav_sampling::{Bounds, Fallback, Guarantee, scaled_radius};
 use std::cell::Cell;
 
@@ -238,7 +240,11 @@ fn sequences(pose: Pose, model: RobotModel, horizon: usize, first_steps: usize) 
 }
 
 /// Plans one ACP-MPC step from `pose` (module docs): `issued[h - 1]` is the conformal radius
-/// of horizon `h`, `fallback` the degraded-operation policy.
+/// of horizon `h`, `fallback` the degraded-operation policy. With no radii (`issued` empty)
+/// the robot stands still, [`Guarantee::Stuck`].
+///
+/// # Errors
+/// As [`plan_mpc_step_with`]: more than [`MAX_HORIZONS`] radii.
 ///
 /// # Example
 /// ```
@@ -249,14 +255,14 @@ fn sequences(pose: Pose, model: RobotModel, horizon: usize, first_steps: usize) 
 /// let area = Bounds::new([-10.0, -10.0], [10.0, 10.0])?;
 /// let pose = Pose { x: 0.0, y: 0.0, heading: 0.0 };
 /// let plan = plan_mpc_step(pose, RobotModel::Unicycle, [6.0, 0.0], &[ped], &[0.3; 12], &area,
-///     &cpnav_sampling::DEFAULT_FALLBACK, &MpcSettings::default());
+///     &cpnav_sampling::DEFAULT_FALLBACK, &MpcSettings::default())?;
 /// assert_eq!(plan.guarantee, Guarantee::Full);
 /// assert!(plan.certified >= 6);
 /// // every certified position keeps 0.4 + 1/sqrt 2 + 0.3 from the pedestrian
 /// for x in &plan.positions[1..=plan.certified] {
 ///     assert!((x[0] - 3.0).hypot(x[1]) >= 0.4 + std::f64::consts::FRAC_1_SQRT_2 + 0.3);
 /// }
-/// # Ok::<(), cpnav_sampling::SamplingError>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[expect(
     clippy::too_many_arguments,
@@ -271,7 +277,7 @@ pub fn plan_mpc_step(
     area: &Bounds,
     fallback: &[Fallback],
     settings: &MpcSettings,
-) -> MpcPlan {
+) -> Result<MpcPlan> {
     plan_mpc_step_with(
         pose,
         model,
@@ -288,7 +294,13 @@ pub fn plan_mpc_step(
 /// [`plan_mpc_step`] over `horizon` steps with a radius that may depend on the position:
 /// `radius(h, x)` is the conformal radius of horizon `h` at position `x` (e.g.
 /// [`EgocentricConformal::radius`](crate::EgocentricConformal::radius)). It is asked only for
-/// the positions the choice needs, once each.
+/// the positions the choice needs, once each. A `horizon` of 0 stands still,
+/// [`Guarantee::Stuck`].
+///
+/// # Errors
+/// [`CrowdError::BadParameter`] naming `horizon` for a horizon over [`MAX_HORIZONS`] (the
+/// online layer's cap; the candidates hold `horizon` poses each, so `usize::MAX` aborted on
+/// allocation).
 #[expect(
     clippy::too_many_arguments,
     reason = "one step's inputs: pose, robot, goal, forecasts, horizon, radius, area, policy, settings"
@@ -303,7 +315,14 @@ pub fn plan_mpc_step_with(
     area: &Bounds,
     fallback: &[Fallback],
     settings: &MpcSettings,
-) -> MpcPlan {
+) -> Result<MpcPlan> {
+    if horizon > MAX_HORIZONS {
+        return Err(CrowdError::bad(
+            "horizon",
+            horizon,
+            format!("must be at most {MAX_HORIZONS}"),
+        ));
+    }
     let h = horizon;
     let seqs = sequences(pose, model, h, settings.first_steps);
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
@@ -398,10 +417,10 @@ pub fn plan_mpc_step_with(
         plan
     };
     if h == 0 {
-        return stand(Guarantee::Stuck);
+        return Ok(stand(Guarantee::Stuck));
     }
     if let Some((k, c)) = choose(1.0) {
-        return out(k, Guarantee::Full, 1.0, c);
+        return Ok(out(k, Guarantee::Full, 1.0, c));
     }
     for rung in fallback {
         match *rung {
@@ -409,7 +428,7 @@ pub fn plan_mpc_step_with(
             Fallback::Wait => {}
             Fallback::Shrink { scale } => {
                 if let Some((k, c)) = choose(scale) {
-                    return out(k, Guarantee::Degraded { scale }, scale, c);
+                    return Ok(out(k, Guarantee::Degraded { scale }, scale, c));
                 }
             }
             Fallback::Escape => {
@@ -434,12 +453,12 @@ pub fn plan_mpc_step_with(
                         pick = (c, k);
                     }
                 }
-                return out(pick.1, Guarantee::Escape, 0.0, 0);
+                return Ok(out(pick.1, Guarantee::Escape, 0.0, 0));
             }
         }
     }
     // stuck: stand still
-    stand(Guarantee::Stuck)
+    Ok(stand(Guarantee::Stuck))
 }
 
 #[cfg(test)]
@@ -479,6 +498,7 @@ mod tests {
             fallback,
             &MpcSettings::default(),
         )
+        .expect("plan")
     }
 
     const ORIGIN: Pose = Pose {
@@ -654,7 +674,8 @@ mod tests {
                 &area(),
                 &cpnav_sampling::DEFAULT_FALLBACK,
                 &MpcSettings::default(),
-            );
+            )
+            .expect("plan");
             assert_eq!(p.guarantee, Guarantee::Full, "{model:?}");
             assert!(p.certified >= 6, "{model:?}: {}", p.certified);
             for h in 1..=p.certified {
@@ -671,6 +692,35 @@ mod tests {
     }
 
     #[test]
+    fn horizons_over_the_cap_are_refused_and_zero_stands_still() {
+        let plan = |h: usize| {
+            plan_mpc_step_with(
+                ORIGIN,
+                RobotModel::Unicycle,
+                [6.0, 0.0],
+                &[],
+                h,
+                &|_: usize, _: Point2| 0.3,
+                &area(),
+                &cpnav_sampling::DEFAULT_FALLBACK,
+                &MpcSettings::default(),
+            )
+        };
+        for h in [MAX_HORIZONS + 1, 1 << 40, usize::MAX] {
+            let e = plan(h).unwrap_err();
+            assert!(
+                matches!(&e, CrowdError::BadParameter { name, .. } if name == "horizon"),
+                "{h}: {e}"
+            );
+        }
+        let still = plan(0).expect("plan");
+        assert_eq!(still.guarantee, Guarantee::Stuck);
+        assert_eq!(still.positions, vec![[0.0, 0.0]]);
+        assert!(still.issued.is_empty() && still.used.is_empty());
+        assert_eq!(plan(12).expect("plan").guarantee, Guarantee::Full);
+    }
+
+    #[test]
     fn positions_outside_the_area_are_never_certified() {
         // the goal lies outside the area: the robot stops at the edge
         let small = Bounds::new([-1.0, -1.0], [1.0, 1.0]).expect("area");
@@ -683,7 +733,8 @@ mod tests {
             &small,
             &[],
             &MpcSettings::default(),
-        );
+        )
+        .expect("plan");
         for x in &p.positions[1..=p.certified] {
             assert!(small.contains(*x));
         }
@@ -706,7 +757,8 @@ mod tests {
             &area(),
             &cpnav_sampling::DEFAULT_FALLBACK,
             &MpcSettings::default(),
-        );
+        )
+        .expect("plan");
         assert_eq!(p.guarantee, Guarantee::Full);
         assert!(p.certified >= 6, "{}", p.certified);
         for h in 1..=12 {
@@ -740,7 +792,8 @@ mod tests {
             &area(),
             &cpnav_sampling::DEFAULT_FALLBACK,
             &MpcSettings::default(),
-        );
+        )
+        .expect("plan");
         assert_eq!(a, b);
     }
 }

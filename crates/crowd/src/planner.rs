@@ -457,7 +457,7 @@ impl StepPlanner {
             &self.area,
             &self.fallback,
             &self.mpc,
-        );
+        )?;
         Ok((
             CrowdPlan {
                 positions: m.positions,

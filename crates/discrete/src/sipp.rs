@@ -50,6 +50,10 @@ const ROOT: u32 = u32::MAX;
 ///
 /// `bfs` is [`crate::bfs_steps`] from the goal. The problem must be valid. The search stores
 /// at most `max_states` states; past that it stops with [`SearchResult::exhausted`] set.
+///
+/// # Panics
+/// If `bfs` or `field` belongs to another grid (`bfs` shorter than the grid's cells), or the
+/// problem is invalid; [`crate::plan()`] validates and builds both itself.
 pub fn cp_sipp(
     problem: &Problem,
     field: &ConfidenceField<'_>,

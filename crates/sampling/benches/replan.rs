@@ -16,7 +16,7 @@ fn replan(c: &mut Criterion) {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
     let scenario = load_scenario(&path).expect("scenario");
     let h = scenario.planner.horizon;
-    let truth = simulate_obstacles(&scenario, 1, scenario.max_steps);
+    let truth = simulate_obstacles(&scenario, 1, scenario.max_steps).expect("truth");
     let mut layer = ConformalLayer::new(
         &scenario.calibration,
         &scenario.schedule,

@@ -289,6 +289,9 @@ fn simulate_samples(
             "replayed obstacles have no motion model: give conformal.scores instead",
         ));
     }
+    for (i, o) in obstacles.iter().enumerate() {
+        o.validate(&format!("obstacles[{i}]"))?;
+    }
     let nominal: Vec<MovingObstacle> = obstacles.iter().map(MovingObstacle::nominal).collect();
     let mut rows = Vec::with_capacity(samples);
     let scripted = nominal
@@ -315,7 +318,7 @@ fn simulate_samples(
         let mut row = vec![0.0_f64; horizon];
         let mut pasts = Vec::new();
         for o in &nominal {
-            let tr = o.simulate(history, s as usize + horizon, Some(bounds), &mut rng);
+            let tr = o.simulate_valid(history, s as usize + horizon, Some(bounds), &mut rng)?;
             let past = tr.history_until(s);
             if grouping.is_some() {
                 pasts.push(past.to_vec());

@@ -110,7 +110,8 @@ pub use rrt::{
     escape_step, motion_avoids_predictions, motion_is_kinematic, motion_is_valid, plan,
 };
 pub use scenario::{
-    MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, load_scenario, parse_scenario,
+    MAX_CELLS, MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, MAX_POSTHOC_RETRIES,
+    MAX_TIME_LIMIT_MS, load_scenario, parse_scenario,
 };
 pub use schedule::ConfidenceSchedule;
 pub use summary::{GuaranteeMeans, PerHorizon, RunDigest, RunSummary, StreamDigest, StreamSummary};

@@ -188,14 +188,42 @@ impl MovingObstacle {
 
     /// Simulates the true trajectory for `t = -history ..= steps`, reflecting noisy motions
     /// at `bounds` when given.
+    ///
+    /// # Errors
+    /// [`SamplingError::BadParameter`] for an obstacle that [`MovingObstacle::validate`]
+    /// refuses (its keys prefixed `obstacle`: an empty path or track, a bad radius, ...), or
+    /// for `history + steps` over [`MAX_CELLS`](crate::MAX_CELLS) positions (key `steps`).
     pub fn simulate(
         &self,
         history: usize,
         steps: usize,
         bounds: Option<&Bounds>,
         rng: &mut ChaCha8Rng,
-    ) -> TrueTrajectory {
-        let total = history + steps + 1;
+    ) -> Result<TrueTrajectory> {
+        self.validate("obstacle")?;
+        self.simulate_valid(history, steps, bounds, rng)
+    }
+
+    /// [`MovingObstacle::simulate`] for an obstacle already validated (the calibration loop
+    /// validates once, not once a sample); only the length is checked.
+    pub(crate) fn simulate_valid(
+        &self,
+        history: usize,
+        steps: usize,
+        bounds: Option<&Bounds>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<TrueTrajectory> {
+        let total = history.saturating_add(steps).saturating_add(1);
+        if total > crate::MAX_CELLS {
+            return Err(SamplingError::bad(
+                "steps",
+                format!("{history} + {steps}"),
+                format!(
+                    "history + steps must be below {} (one position per step)",
+                    crate::MAX_CELLS
+                ),
+            ));
+        }
         let positions = match &self.motion {
             ObstacleMotion::Scripted { path } => (0..total)
                 .map(|k| path[k.saturating_sub(history).min(path.len() - 1)])
@@ -255,7 +283,7 @@ impl MovingObstacle {
                 out
             }
         };
-        TrueTrajectory { history, positions }
+        Ok(TrueTrajectory { history, positions })
     }
 }
 
@@ -331,4 +359,56 @@ pub fn replay_track(
         t += 1;
     }
     Ok((positions, history_len))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scripted(path: Vec<Point2>) -> MovingObstacle {
+        MovingObstacle {
+            radius: 0.5,
+            motion: ObstacleMotion::Scripted { path },
+        }
+    }
+
+    #[test]
+    fn simulate_refuses_what_validate_refuses_and_huge_runs() {
+        let mut rng = crate::rng_from_seed(0);
+        let key = |e: SamplingError| match e {
+            SamplingError::BadParameter { name, .. } => name,
+            other => panic!("{other}"),
+        };
+        // an empty path indexed path[len - 1] and panicked
+        let e = scripted(vec![]).simulate(2, 5, None, &mut rng).unwrap_err();
+        assert_eq!(key(e), "obstacle.path");
+        let mut bad_radius = scripted(vec![[0.0, 0.0]]);
+        bad_radius.radius = f64::NAN;
+        let e = bad_radius.simulate(2, 5, None, &mut rng).unwrap_err();
+        assert_eq!(key(e), "obstacle.radius");
+        let empty_track = MovingObstacle {
+            radius: 0.5,
+            motion: ObstacleMotion::Replay {
+                positions: vec![],
+                history_len: 0,
+                source: None,
+            },
+        };
+        let e = empty_track.simulate(2, 5, None, &mut rng).unwrap_err();
+        assert_eq!(key(e), "obstacle.positions");
+        // usize::MAX steps aborted on allocation (and overflowed history + steps + 1)
+        for (history, steps) in [(0, crate::MAX_CELLS), (2, usize::MAX), (usize::MAX, 1)] {
+            let e = scripted(vec![[0.0, 0.0]])
+                .simulate(history, steps, None, &mut rng)
+                .unwrap_err();
+            assert_eq!(key(e), "steps");
+        }
+        let ok = scripted(vec![[0.0, 0.0], [1.0, 0.0]])
+            .simulate(1, 3, None, &mut rng)
+            .expect("valid");
+        assert_eq!(
+            ok.positions,
+            vec![[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0]]
+        );
+    }
 }

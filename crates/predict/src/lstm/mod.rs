@@ -74,6 +74,31 @@ impl Default for Architecture {
     }
 }
 
+/// The largest hidden or embedding size a network may have: what
+/// [`LstmPredictor::untrained`], `train` (feature `train`) and a model file
+/// ([`LstmPredictor::from_bytes`]) accept. With both at 4096 the weights take about 1 GiB
+/// (two LSTMs of `4 H (E + H)` weights each); the shipped models use 64 and 32.
+pub const MAX_LAYER_SIZE: usize = 4096;
+
+impl Architecture {
+    /// Checks that both sizes are in `1..=MAX_LAYER_SIZE`.
+    ///
+    /// # Errors
+    /// [`PredictError::Parameter`] naming `hidden` or `embed`.
+    pub fn check(&self) -> Result<()> {
+        for (name, value) in [("hidden", self.hidden), ("embed", self.embed)] {
+            if !(1..=MAX_LAYER_SIZE).contains(&value) {
+                return Err(PredictError::parameter(
+                    name,
+                    value,
+                    format!("must be in 1..={MAX_LAYER_SIZE}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// What a model file says about itself (the safetensors metadata).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct ModelInfo {
@@ -376,12 +401,17 @@ const SHIPPED: [(Scene, &[u8]); 5] = [
 impl LstmPredictor {
     /// An untrained network (weights from `seed`, as training starts): it predicts almost
     /// constant velocity.
-    pub fn untrained(architecture: Architecture, seed: u64) -> Self {
-        LstmPredictor {
+    ///
+    /// # Errors
+    /// [`PredictError::Parameter`] for a size outside `1..=MAX_LAYER_SIZE`
+    /// ([`Architecture::check`]).
+    pub fn untrained(architecture: Architecture, seed: u64) -> Result<Self> {
+        architecture.check()?;
+        Ok(LstmPredictor {
             net: Network::init(architecture, seed),
             info: ModelInfo::default(),
             parallel: true,
-        }
+        })
     }
 
     /// The shipped model trained on every scene but `held_out` (3000 Adam steps, seed 1; see
@@ -518,8 +548,12 @@ impl LstmPredictor {
         let get = |k: &str| -> Result<usize> {
             meta.get(k)
                 .and_then(|v| v.parse::<usize>().ok())
-                .filter(|&v| (1..=4096).contains(&v))
-                .ok_or_else(|| err(format!("metadata {k} missing or not in 1..=4096")))
+                .filter(|&v| (1..=MAX_LAYER_SIZE).contains(&v))
+                .ok_or_else(|| {
+                    err(format!(
+                        "metadata {k} missing or not in 1..={MAX_LAYER_SIZE}"
+                    ))
+                })
         };
         let arch = Architecture {
             hidden: get("cpnav.hidden")?,
@@ -731,7 +765,8 @@ mod tests {
                 embed: 4,
             },
             1,
-        );
+        )
+        .unwrap();
         let obs = walk([0.3, -0.2], 8);
         let a = m.predict(&obs, 12).unwrap();
         let b = ConstantVelocity.predict(&obs, 12).unwrap();
@@ -739,6 +774,33 @@ mod tests {
             assert!((p[0] - q[0]).hypot(p[1] - q[1]) < 0.05, "{p:?} {q:?}");
         }
         assert!(m.predict(&obs[..1], 12).is_err());
+    }
+
+    #[test]
+    fn untrained_refuses_sizes_outside_the_cap_naming_them() {
+        for (hidden, embed, name) in [
+            (0, 4, "hidden"),
+            (8, 0, "embed"),
+            (MAX_LAYER_SIZE + 1, 4, "hidden"),
+            (8, usize::MAX, "embed"),
+            (usize::MAX, usize::MAX, "hidden"),
+        ] {
+            let e = LstmPredictor::untrained(Architecture { hidden, embed }, 0).unwrap_err();
+            assert!(
+                matches!(&e, PredictError::Parameter { name: n, .. } if *n == name),
+                "{hidden} {embed}: {e}"
+            );
+        }
+        assert!(
+            LstmPredictor::untrained(
+                Architecture {
+                    hidden: 1,
+                    embed: 1
+                },
+                0
+            )
+            .is_ok()
+        );
     }
 
     #[test]
@@ -796,7 +858,8 @@ mod tests {
                 embed: 2,
             },
             0,
-        );
+        )
+        .unwrap();
         m.set_info("note", "x");
         let t = m.net.tensors();
         let raw: Vec<(String, Vec<usize>, Vec<u8>)> = t
@@ -823,7 +886,8 @@ mod tests {
                 embed: 2,
             },
             0,
-        );
+        )
+        .unwrap();
         net.net.head.bias[0] = f32::NAN;
         let e = LstmPredictor::from_bytes(&net.to_bytes().unwrap(), "m").unwrap_err();
         assert!(e.to_string().contains("non-finite"), "{e}");
@@ -839,7 +903,8 @@ mod tests {
                 embed: 8,
             },
             3,
-        );
+        )
+        .unwrap();
         m.set_info("observe", "8");
         let file = dir.join("m.safetensors");
         m.save(&file).unwrap();

@@ -214,7 +214,8 @@ fn batch_data(samples: &[&Sample], rotations: &[f64]) -> (Vec<f32>, Vec<f32>) {
 ///
 /// # Errors
 /// [`PredictError::Options`] for no samples, fewer than 2 observed positions, uneven samples, a
-/// zero batch or step count, or a loss that becomes non-finite.
+/// zero batch or step count, or a loss that becomes non-finite; [`PredictError::Parameter`]
+/// for a hidden or embedding size outside `1..=MAX_LAYER_SIZE` ([`Architecture::check`]).
 pub fn train(
     samples: &[Sample],
     config: &TrainConfig,
@@ -237,15 +238,10 @@ pub fn train(
             "training samples have different lengths".into(),
         ));
     }
-    if config.batch == 0
-        || config.steps == 0
-        || config.architecture.hidden == 0
-        || config.architecture.embed == 0
-    {
-        return Err(PredictError::Options(
-            "batch, steps, hidden and embed must be >= 1".into(),
-        ));
+    if config.batch == 0 || config.steps == 0 {
+        return Err(PredictError::Options("batch and steps must be >= 1".into()));
     }
+    config.architecture.check()?;
     let device = Device::flex().autodiff();
     let init = Network::init(config.architecture, config.seed);
     let mut model = Seq2Seq::from_network(&init, &device);

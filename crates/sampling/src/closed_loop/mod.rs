@@ -73,9 +73,17 @@ impl Default for RunOptions {
 }
 
 /// Simulates the true obstacle trajectories of a run of `steps` steps.
-pub fn simulate_obstacles(scenario: &Scenario, seed: u64, steps: usize) -> Vec<TrueTrajectory> {
+///
+/// # Errors
+/// As [`MovingObstacle::simulate`](crate::MovingObstacle::simulate), for an obstacle of a
+/// scenario built by hand (a parsed one is valid) or a `steps` too large.
+pub fn simulate_obstacles(
+    scenario: &Scenario,
+    seed: u64,
+    steps: usize,
+) -> Result<Vec<TrueTrajectory>> {
     let mut rng = rng_for(seed, STREAM_TRUTH);
-    let steps = steps + scenario.planner.horizon + 2;
+    let steps = steps.saturating_add(scenario.planner.horizon + 2);
     scenario
         .obstacles
         .iter()
@@ -189,7 +197,7 @@ pub fn run_closed_loop(
             "the robot at its start leaves the bounds or touches a static obstacle",
         ));
     }
-    let truth = simulate_obstacles(scenario, seed, scenario.max_steps);
+    let truth = simulate_obstacles(scenario, seed, scenario.max_steps)?;
     let predictor = ScenarioPredictor::new(scenario)?;
     let mut layer = layer_for(scenario, kind, seed)?;
     let mut rng = rng_for(seed, STREAM_PLANNER);
@@ -302,7 +310,7 @@ pub fn run_conformal_stream(
     seed: u64,
     steps: usize,
 ) -> Result<(crate::conformal::MiscoverageReport, GateReport)> {
-    let truth = simulate_obstacles(scenario, seed, steps);
+    let truth = simulate_obstacles(scenario, seed, steps)?;
     let predictor = ScenarioPredictor::new(scenario)?;
     let mut layer = layer_for(scenario, PlannerKind::AcpRrt, seed)?;
     for t in 0..steps as i64 {
