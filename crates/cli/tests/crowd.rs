@@ -75,7 +75,12 @@ fn hotel_acp_mpc_from_200(args: &[&str]) -> serde_json::Value {
 
 /// `cpnav crowd --scene hotel --planner PLANNER --start-index START --json ARGS`, parsed.
 fn hotel_run(planner: &str, start: &str, args: &[&str]) -> serde_json::Value {
-    let out = cpnav()
+    serde_json::from_slice(&hotel_output(planner, start, args).stdout).unwrap()
+}
+
+/// The same command's output, after checking that it succeeded.
+fn hotel_output(planner: &str, start: &str, args: &[&str]) -> std::process::Output {
+    cpnav()
         .args([
             "crowd",
             "--scene",
@@ -88,8 +93,9 @@ fn hotel_run(planner: &str, start: &str, args: &[&str]) -> serde_json::Value {
         ])
         .args(args)
         .assert()
-        .success();
-    serde_json::from_slice(&out.get_output().stdout).unwrap()
+        .success()
+        .get_output()
+        .clone()
 }
 
 #[test]
@@ -203,6 +209,24 @@ fn the_same_seed_gives_the_same_bytes() {
 }
 
 #[test]
+fn predictions_made_for_another_scene_warn_as_every_command_does() {
+    // the bundled ETH predictions share frames with HOTEL but cover 3% of its positions
+    let trajectron = dataset("trajectron/biwi_eth.csv");
+    let args = ["--max-steps", "16", "--no-log", "--predictions"];
+    let out = hotel_output(
+        "acp-mpc",
+        "100",
+        &[&args[..], &[trajectron.to_str().unwrap()]].concat(),
+    );
+    let err = String::from_utf8(out.stderr).unwrap();
+    let warnings: Vec<&str> = err.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].starts_with("cpnav: warning: "), "{err}");
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["steps"], 16);
+}
+
+#[test]
 fn bad_input_exits_2_with_one_line() {
     let trajectron = dataset("trajectron/biwi_eth.csv");
     let trajectron = trajectron.to_str().unwrap();
@@ -215,7 +239,20 @@ fn bad_input_exits_2_with_one_line() {
             .collect()
     };
     let plain = |args: &[&str]| -> Vec<String> { args.iter().map(|s| s.to_string()).collect() };
+    // predictions at no frame of ETH's tracks
+    let dir = tempfile::tempdir().expect("tmp");
+    let elsewhere = dir.path().join("elsewhere.csv");
+    std::fs::write(&elsewhere, "frame,ped,horizon,x,y\n5,1,1,0,0\n").expect("write");
+    let elsewhere = elsewhere.to_str().unwrap();
     let cases: Vec<Vec<String>> = vec![
+        plain(&[
+            "--scene",
+            "eth",
+            "--planner",
+            "acp-mpc",
+            "--predictions",
+            elsewhere,
+        ]),
         plain(&["--scene", "mars", "--planner", "rrt", "--predictor", "cv"]),
         eth("astar", &[]),
         plain(&[

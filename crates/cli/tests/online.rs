@@ -212,3 +212,42 @@ fn bad_options_exit_2_naming_the_option() {
         assert_eq!(err.trim().lines().count(), 1, "{err}");
     }
 }
+
+#[test]
+fn a_gate_past_the_tests_that_can_reject_warns_once_on_stderr() {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let run = |window: &str| {
+        let out = cpnav()
+            .args(["online", "--tracks"])
+            .arg(&tracks)
+            .args([
+                "--predictor",
+                "cv",
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "gate",
+            ])
+            .args(["--warmup", "222", "--gate-window", window, "--json"])
+            .assert()
+            .success();
+        let o = out.get_output();
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (j, String::from_utf8(o.stderr.clone()).unwrap())
+    };
+    // 22 batches of 10: at level 0.05 / 2^k with 999 permutations only the first 5 can reject
+    let (j, err) = run("10");
+    assert_eq!(j["switched_at"], serde_json::Value::Null);
+    assert_eq!(j["gate"]["tests"], 22);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].starts_with("cpnav online: warning: the gate ran 22 tests"),
+        "{err}"
+    );
+    assert!(lines[0].contains("first 5"), "{err}");
+    // 4 batches of 50: every one could have rejected, no warning
+    let (j, err) = run("50");
+    assert_eq!(j["gate"]["tests"], 4);
+    assert!(err.is_empty(), "{err}");
+}

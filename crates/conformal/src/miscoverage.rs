@@ -95,6 +95,21 @@ impl Miscoverage {
         (n1 * keep).div_ceil(den) as usize
     }
 
+    /// The rank `ceil(m (1 - a))` of the empirical `1 - a` quantile of `m` values (no `+ 1`:
+    /// the best constant radius in hindsight), in exact integer arithmetic; at most `m`.
+    ///
+    /// ```
+    /// use cpnav_conformal::Miscoverage;
+    /// // 10 (1 - 0.7) = 3 exactly, where the float product is 3.0000000000000004
+    /// assert_eq!(Miscoverage::new(0.7)?.empirical_rank(10), 3);
+    /// assert_eq!(Miscoverage::new(0.1)?.empirical_rank(127), 115);
+    /// # Ok::<(), cpnav_conformal::ConformalError>(())
+    /// ```
+    pub fn empirical_rank(self, m: usize) -> usize {
+        let keep = (self.den - self.num) as u128;
+        ((m as u128 * keep).div_ceil(self.den as u128)) as usize
+    }
+
     /// The smallest calibration size `n` for which the quantile is finite (`rank(n) <= n`).
     pub fn min_samples(self) -> usize {
         // rank(n) <= n  <=>  (n+1)(den-num) <= n den  <=>  n >= (den-num)/num

@@ -267,7 +267,10 @@ impl Crowd {
                 Some(p) => out.push(p),
                 None => break,
             }
-            f -= FRAMES_PER_STEP;
+            match f.checked_sub(FRAMES_PER_STEP) {
+                Some(g) => f = g,
+                None => break,
+            }
         }
         out.reverse();
         out
@@ -277,13 +280,20 @@ impl Crowd {
     /// module docs), in the tracks' order.
     ///
     /// # Errors
-    /// A predictor's failure.
+    /// A predictor's failure; a `horizon` outside `1..=MAX_STEPS` or a model's `observe`
+    /// above it ([`cpnav_predict::MAX_STEPS`], named `horizon` and `observe`).
     pub fn forecast(
         &self,
         source: PredictionSource<'_>,
         frame: i64,
         horizon: usize,
     ) -> Result<Vec<Forecast>> {
+        // observe 0 is read as 1 (the latest position)
+        let observe = match source {
+            PredictionSource::Model { observe, .. } => observe.max(1),
+            _ => 1,
+        };
+        cpnav_predict::check_steps(observe, horizon, FRAMES_PER_STEP)?;
         let present = self.pedestrians(frame);
         let mut out: Vec<Option<Forecast>> = vec![None; present.len()];
         let mut batch: Vec<(usize, Vec<Point2>)> = Vec::new();
@@ -383,6 +393,70 @@ mod tests {
         assert_eq!(c.history(1, 90, 8).len(), 8);
         assert_eq!(c.history(2, 40, 8), vec![[0.0, 0.0], [0.0, 0.3]]);
         assert!(c.history(2, 20, 8).is_empty());
+    }
+
+    #[test]
+    fn huge_observe_horizon_and_frame_ids_are_errors_not_panics() {
+        let c = toy();
+        let model = |observe| PredictionSource::Model {
+            predictor: &ConstantVelocity,
+            observe,
+        };
+        // usize::MAX reserved a history of that capacity; a standing pedestrian's path of
+        // usize::MAX positions was allocated before any predictor could refuse it
+        for (source, horizon, name) in [
+            (model(usize::MAX), 12, "observe"),
+            (model(8), usize::MAX, "horizon"),
+            (model(8), 0, "horizon"),
+        ] {
+            let e = c.forecast(source, 30, horizon).unwrap_err();
+            assert!(
+                matches!(&e, CrowdError::Predict(cpnav_predict::PredictError::Parameter { name: n, .. }) if *n == name),
+                "{e}"
+            );
+        }
+        // observe 0 is the latest position alone: a standing forecast
+        let f = c.forecast(model(0), 30, 3).expect("forecast");
+        assert!(f.iter().all(|f| f.kind == ForecastKind::Standing));
+        // a pedestrian at the smallest frame id: its history stops there, no overflow
+        let low = format!("{} 1 0 0\n", i64::MIN + 5);
+        let c = Crowd::new(
+            SCENES[0],
+            Tracks::from_reader(low.as_bytes(), "low").expect("tracks"),
+        )
+        .expect("crowd");
+        assert_eq!(c.history(1, i64::MIN + 5, 8), vec![[0.0, 0.0]]);
+    }
+
+    #[test]
+    fn a_run_whose_frame_ids_overflow_is_refused() {
+        use crate::{CrowdPlanner, CrowdSettings, run_crowd};
+        // one line at a frame id near i64::MAX: the start's frame is in the data, the
+        // run's later frames are not representable
+        let spec = SCENES[0];
+        let frame = 9_223_372_036_854_775_800_i64;
+        let text = format!("{frame} 1 0 0\n");
+        let c = Crowd::new(
+            spec,
+            Tracks::from_reader(text.as_bytes(), "far").expect("tracks"),
+        )
+        .expect("crowd");
+        let start = (frame / 10 - spec.frame_offset) as usize;
+        assert_eq!(spec.checked_frame_at(start, 0), Some(frame));
+        let a = cpnav_conformal::Miscoverage::new(0.1).expect("a");
+        let settings = CrowdSettings::new(CrowdPlanner::AcpMpc, a, "cv");
+        let e = run_crowd(&c, start, c_model(), &settings).unwrap_err();
+        assert!(
+            matches!(&e, CrowdError::BadParameter { name, .. } if name == "start-index"),
+            "{e}"
+        );
+    }
+
+    fn c_model() -> PredictionSource<'static> {
+        PredictionSource::Model {
+            predictor: &ConstantVelocity,
+            observe: 8,
+        }
     }
 
     #[test]

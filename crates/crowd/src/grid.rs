@@ -167,9 +167,10 @@ impl SceneGrid {
         let out = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
         let reach = out(start[0], b.min[0], b.max[0]).hypot(out(start[1], b.min[1], b.max[1]))
             + 2.0 * self.cell;
-        let k = (reach / self.cell).ceil() as i64 + 1;
         // only the grid's own cells: a start far outside must not visit (2k + 1)^2 cells
         let (w, h) = (cells.width() as i64, cells.height() as i64);
+        // a k past the grid's size opens no more cells (and 1e20 m away must not overflow)
+        let k = (reach / self.cell).ceil().min((w + h) as f64) as i64 + 1;
         let (x0, x1) = ((s.0 as i64 - k).max(0), (s.0 as i64 + k).min(w - 1));
         let (y0, y1) = ((s.1 as i64 - k).max(0), (s.1 as i64 + k).min(h - 1));
         for y in y0..=y1 {
@@ -337,7 +338,8 @@ impl Searcher<'_> {
 /// issued radii `issued[h - 1]` (m) at `policy.confidence = 1 - a` (see the module docs).
 ///
 /// # Errors
-/// A confidence outside `(0, 1)`; forecasts shorter than the radii.
+/// A confidence outside `(0, 1)`; forecasts shorter than the radii; a start or goal that is
+/// not finite.
 pub fn plan_sipp_step(
     grid: &SceneGrid,
     start: Point2,
@@ -351,6 +353,11 @@ pub fn plan_sipp_step(
         fallback,
         certify,
     } = *policy;
+    for (name, p) in [("start", start), ("goal", goal)] {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(CrowdError::bad(name, format!("{p:?}"), "must be finite"));
+        }
+    }
     let horizon = issued.len();
     if forecasts.iter().any(|f| f.path.len() < horizon) {
         return Err(CrowdError::bad(
@@ -607,6 +614,26 @@ mod tests {
         assert!(back <= 3, "{:?}", &out.path[..4]);
         for q in &out.path[back..] {
             assert!(a.contains(*q), "{q:?} outside the area");
+        }
+    }
+
+    #[test]
+    fn a_start_far_outside_plans_and_a_non_finite_one_is_an_error() {
+        let g = SceneGrid::new(&area(), DEFAULT_CELL, [1.0, 3.0], [9.0, 3.0]).expect("grid");
+        // 1e20 m away: the opened neighbourhood is the grid's own cells (its size overflowed
+        // an i64 before)
+        let far = plan_sipp_step(&g, [1e20, 3.0], [9.0, 3.0], &[], &[0.5; 12], &policy(&[]));
+        assert!(far.is_ok(), "{far:?}");
+        for (start, goal, name) in [
+            ([f64::INFINITY, 3.0], [9.0, 3.0], "start"),
+            ([1.0, f64::NAN], [9.0, 3.0], "start"),
+            ([1.0, 3.0], [9.0, f64::NEG_INFINITY], "goal"),
+        ] {
+            let e = plan_sipp_step(&g, start, goal, &[], &[0.5; 12], &policy(&[])).unwrap_err();
+            assert!(
+                matches!(&e, CrowdError::BadParameter { name: n, .. } if n == name),
+                "{e}"
+            );
         }
     }
 

@@ -58,7 +58,9 @@ pub struct CrowdStep {
     /// CP-SIPP: the certified horizon `h*` (the largest with a plan). ACP-MPC: the chosen
     /// sequence's certified horizon, which need only reach `min(D, best)` (`D =`
     /// [`MpcSettings::depth`](crate::MpcSettings::depth)), so a step can count below 12 although
-    /// some sequence was certified for all 12.
+    /// some sequence was certified for all 12. Measured at the radii the step kept: on a
+    /// degraded step, at its shrunk radii (the run's `mean_certified_horizon` counts such a
+    /// step as 0, for it keeps the full margin nowhere).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certified_horizon: Option<usize>,
     /// Pedestrians present at `f_k`.
@@ -154,12 +156,14 @@ pub struct CrowdReport {
     pub path_length: f64,
     /// Planning steps by guarantee.
     pub guarantees: GuaranteeCounts,
-    /// CP-SIPP and ACP-MPC (each with its [`CrowdStep::certified_horizon`]): planning steps
-    /// without a plan certified over the whole horizon / planning
-    /// steps.
+    /// CP-SIPP, ACP-MPC and ECP-MPC: planning steps without a plan that keeps the full margin
+    /// over the whole horizon / planning steps (a degraded, escape or stuck step counts as
+    /// certified for 0 steps).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub full_horizon_infeasible_ratio: Option<f64>,
-    /// CP-SIPP and ACP-MPC: the mean [`CrowdStep::certified_horizon`] over the planning steps.
+    /// CP-SIPP, ACP-MPC and ECP-MPC: the mean over the planning steps of the leading steps
+    /// that keep the full margin: [`CrowdStep::certified_horizon`] on a step at the full
+    /// margin ([`is_feasible`]), 0 on a degraded, escape or stuck step.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mean_certified_horizon: Option<f64>,
     /// Method `gate`: the step at whose observation the gate rejected exchangeability.

@@ -418,7 +418,8 @@ fn motion_clearance(
 /// docs).
 ///
 /// # Errors
-/// [`CrowdError::StartPastData`] for a start after the tracks' last frame; bad settings
+/// [`CrowdError::StartPastData`] for a start after the tracks' last frame; a start whose
+/// run would reach frame ids past `i64::MAX` (a tracks file with huge frame ids); bad settings
 /// (method parameters, cell size, a step cap of 0 or above the scene's, a method that the 15-step warm-up leaves
 /// without a finite radius at the target, e.g. `split` at 0.05); a predictor's failure.
 pub fn run_crowd(
@@ -452,6 +453,17 @@ pub fn run_crowd(
                 spec.max_steps,
                 spec.scene.name()
             ),
+        ));
+    }
+    // every frame the run reads, to the forecasts' truth past its last step, is an i64
+    if spec
+        .checked_frame_at(start_index, (cap + HORIZON + 1) as i64)
+        .is_none()
+    {
+        return Err(CrowdError::bad(
+            "start-index",
+            start_index,
+            "the run's frame ids would overflow an i64",
         ));
     }
     settings.options.validate()?;
@@ -627,9 +639,14 @@ pub fn run_crowd(
         settings.planner,
         CrowdPlanner::CpSipp | CrowdPlanner::AcpMpc | CrowdPlanner::EcpMpc
     ) && !planning.is_empty();
+    // the leading steps that keep the full margin: none on a degraded, escape or stuck step
+    // (its certified horizon in the log is measured at the radii it kept)
     let certified: Vec<usize> = planning
         .iter()
-        .filter_map(|s| s.certified_horizon)
+        .filter_map(|s| {
+            let full = s.guarantee.is_some_and(is_feasible);
+            s.certified_horizon.map(|h| if full { h } else { 0 })
+        })
         .collect();
     Ok(CrowdReport {
         scene: spec.scene.name(),

@@ -8,6 +8,7 @@ use cpnav_crowd::{
     Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, realized_until, run_crowd,
 };
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
+use cpnav_sampling::Guarantee;
 use std::collections::BTreeMap;
 
 /// `frame -> [(x, y)]` straight from the whitespace-separated `frame ped x y` file.
@@ -25,6 +26,7 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
     let raw = raw_tracks(spec);
     let a = Miscoverage::new(0.1).expect("a");
     let mut total_collisions = 0;
+    let mut not_full = 0;
     for (planner, start) in [
         (CrowdPlanner::Rrt, 100),
         (CrowdPlanner::AcpRrt, 200),
@@ -105,6 +107,31 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
             realized_until(&report.log, report.steps).is_some(),
             "{planner:?}: scores known within the run"
         );
+        if matches!(planner, CrowdPlanner::CpSipp | CrowdPlanner::AcpMpc) {
+            // the leading steps at the full margin: a step's certified horizon when it kept the
+            // full margin (or stood still checked at it), none on a degraded, escape or stuck
+            // step, whose certified horizon is measured at the radii it kept
+            let planning: Vec<_> = report
+                .log
+                .iter()
+                .filter(|s| s.guarantee.is_some())
+                .collect();
+            let full = |g: Option<Guarantee>| matches!(g, Some(Guarantee::Full | Guarantee::Wait));
+            let kept: Vec<usize> = planning
+                .iter()
+                .map(|s| {
+                    let h = s.certified_horizon.expect("certified horizon");
+                    if full(s.guarantee) { h } else { 0 }
+                })
+                .collect();
+            let mean = kept.iter().sum::<usize>() as f64 / planning.len() as f64;
+            let below = kept.iter().filter(|&&h| h < 12).count() as f64 / planning.len() as f64;
+            let got = report.mean_certified_horizon.expect("reported");
+            assert!((got - mean).abs() < 1e-12, "{planner:?}: {got} {mean}");
+            let got = report.full_horizon_infeasible_ratio.expect("reported");
+            assert!((got - below).abs() < 1e-12, "{planner:?}: {got} {below}");
+            not_full += planning.iter().filter(|s| !full(s.guarantee)).count();
+        }
         if planner == CrowdPlanner::AcpMpc {
             // ACP-MPC executes the step it planned, exactly; a full-margin step's certified
             // positions keep the margin from the forecasts it was planned against
@@ -136,6 +163,8 @@ fn collisions_frames_and_exit_time_match_a_recount_from_the_raw_tracks() {
     }
     // the recount has something to count (the baseline RRT collides on ETH from 100)
     assert!(total_collisions > 0);
+    // and steps off the full margin, which count 0 (5 in these runs)
+    assert!(not_full > 0);
 }
 
 /// The unicycle's pose after `tau` seconds of `(v, w)` from `(x, y, heading)`, written out

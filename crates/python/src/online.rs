@@ -601,5 +601,11 @@ pub fn replay_stream<'py>(
     let report = py
         .detach(|| replay(&times, &rows, warmup, method, a, delay))
         .map_err(|e| method_error(e, method, a))?;
+    // as the command line warns on stderr
+    if let (Method::Gate { gate, .. }, Some(state)) = (method, &report.gate)
+        && let Some(w) = gate.exhausted_warning(state)
+    {
+        errors::warn(py, &w)?;
+    }
     arrays::json(py, &report)
 }

@@ -191,3 +191,15 @@ def test_replay_matches_cpnav_online(cli, datasets, name):
     )
     assert got == want
     assert METHODS[name].name == name
+
+
+def test_a_gate_past_the_tests_that_can_reject_warns_as_the_command_line_does(datasets):
+    cal = cpnav.calibrate(datasets / "eth-ucy" / "biwi_hotel.txt", "cv")
+    # 22 batches of 10; with 999 permutations only the first 5 can reject at 0.05 / 2^k
+    with pytest.warns(UserWarning, match="the gate ran 22 tests .* after the first 5"):
+        out = cpnav.replay(
+            cal["frames"], cal["scores"], cpnav.Method.gate(window=10), 0.1,
+            warmup=222, delay=10,
+        )
+    assert out["switched_at"] is None
+    assert out["gate"]["tests"] == 22

@@ -237,7 +237,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 )));
             }
             if let Some(w) = ext.mismatch_warning(frames, file, &tracks) {
-                eprintln!("cpnav crowd: warning: {w}");
+                eprintln!("cpnav: warning: {w}");
             }
             let label = format!("predictions:{}", file.display());
             (Forecaster::External(ext), label)

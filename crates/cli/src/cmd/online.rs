@@ -197,6 +197,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
             args.source.tracks.display()
         )));
     }
+    let gate = match &method {
+        Method::Gate { gate, .. } => Some(*gate),
+        _ => None,
+    };
     let report: StreamReport = replay(
         &cal.frames,
         &cal.rows,
@@ -205,6 +209,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         miscoverage,
         args.source.frame_step,
     )?;
+    // as `cpnav gate` warns of a test that cannot reject: the gate's later batches cannot
+    if let (Some(g), Some(state)) = (gate, &report.gate)
+        && let Some(w) = g.exhausted_warning(state)
+    {
+        eprintln!("cpnav online: warning: {w}");
+    }
     if args.json {
         return print_json(&report);
     }

@@ -146,6 +146,42 @@ pub struct GateSettings {
     pub seed: u64,
 }
 
+impl GateSettings {
+    /// How many batch tests can reject at all: batch `k` is tested at `level / 2^k` and a
+    /// p-value is never below `1 / (permutations + 1)`, so a gate that has not switched by
+    /// this many tests never will (999 permutations at level 0.05: 5 tests, 250 scores at the
+    /// default window of 50).
+    ///
+    /// ```
+    /// use cpnav_conformal::online::GateSettings;
+    /// assert_eq!(GateSettings::default().tests_that_can_reject(), 5);
+    /// let more = GateSettings { permutations: 9_999, ..GateSettings::default() };
+    /// assert_eq!(more.tests_that_can_reject(), 8);
+    /// ```
+    pub fn tests_that_can_reject(&self) -> usize {
+        let floor = 1.0 / (self.permutations as f64 + 1.0);
+        (1..=64)
+            .take_while(|&k| floor < self.level * 0.5f64.powi(k))
+            .count()
+    }
+
+    /// A warning for a gate in `state` that has not switched and has run past
+    /// [`tests_that_can_reject`](Self::tests_that_can_reject): it never will. `None` otherwise.
+    pub fn exhausted_warning(&self, state: &GateState) -> Option<String> {
+        let useful = self.tests_that_can_reject();
+        (state.switched_at.is_none() && state.tests > useful).then(|| {
+            format!(
+                "the gate ran {} tests and did not switch; batch k is tested at level {} / 2^k \
+                 and a p-value is at least 1/{}, so no test after the first {useful} could \
+                 reject (raise the permutations)",
+                state.tests,
+                self.level,
+                self.permutations + 1
+            )
+        })
+    }
+}
+
 impl Default for GateSettings {
     fn default() -> Self {
         GateSettings {
@@ -219,7 +255,10 @@ impl Method {
     }
 
     /// [`ConformalError::WarmupTooShort`] when `warmup` calibration samples leave the method
-    /// without a finite radius at `miscoverage` (see [`needs_calibration`](Self::needs_calibration));
+    /// without a finite radius at `miscoverage` even once all of them are known (see
+    /// [`needs_calibration`](Self::needs_calibration)); the first issues of a horizon `h`
+    /// still see only the warm-up scores known by then, so with a warm-up near this minimum
+    /// their radius can be infinite;
     /// [`ConformalError::Gate`] when a gate with the automatic block length has fewer than
     /// [`MIN_BLOCK_LENGTH_SCORES`] warm-up scores to estimate it from.
     ///
@@ -975,8 +1014,7 @@ pub fn replay(
             let mut s: Vec<f64> = rows[warmup..].iter().map(|r| r[h]).collect();
             s.sort_by(f64::total_cmp);
             let m = s.len();
-            let rank = ((m as f64) * (1.0 - a)).ceil() as usize;
-            s[rank.clamp(1, m) - 1]
+            s[miscoverage.empirical_rank(m).clamp(1, m) - 1]
         })
         .collect();
     Ok(StreamReport {

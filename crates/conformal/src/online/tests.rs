@@ -369,3 +369,17 @@ fn a_count_of_horizons_beyond_the_cap_is_an_error_not_an_allocation() {
     }
     assert!(OnlineConformal::new(Method::Split, &[a(0.1)], MAX_HORIZONS, 1).is_ok());
 }
+
+#[test]
+fn the_hindsight_radius_uses_the_exact_rank() {
+    // 10 scored samples 1..=10 after a warm-up of 5; at a = 0.7 the rank is
+    // ceil(10 * 0.3) = 3 exactly, where the float product 10 * (1 - 0.7) gives 4
+    let times: Vec<i64> = (0..15).collect();
+    let rows: Vec<Vec<f64>> = (0..15)
+        .map(|j| vec![if j < 5 { 0.5 } else { (j - 4) as f64 }])
+        .collect();
+    let r = replay(&times, &rows, 5, Method::Aci { step: 0.05 }, a(0.7), 1).unwrap();
+    assert_eq!(r.hindsight_radius, vec![3.0]);
+    let r = replay(&times, &rows, 5, Method::Aci { step: 0.05 }, a(0.1), 1).unwrap();
+    assert_eq!(r.hindsight_radius, vec![9.0]);
+}
