@@ -159,7 +159,7 @@ pub struct AdaptiveConformalInference {
     target: f64,
     step: f64,
     working: f64,
-    sorted: Vec<f64>,
+    sorted: crate::sorted::SortedScores,
     steps: usize,
     errors: usize,
 }
@@ -178,8 +178,7 @@ impl AdaptiveConformalInference {
             });
         }
         crate::quantile::check_scores(history, 1)?;
-        let mut sorted = history.to_vec();
-        sorted.sort_by(f64::total_cmp);
+        let sorted = crate::sorted::SortedScores::from_unsorted(history);
         Ok(Self {
             target: miscoverage.value(),
             step,
@@ -206,7 +205,7 @@ impl AdaptiveConformalInference {
         }
         let m = self.sorted.len() as f64;
         let rank = ((m + 1.0) * (1.0 - self.working)).ceil() as usize;
-        crate::quantile::order_statistic(&self.sorted, rank)
+        self.sorted.order_statistic(rank)
     }
 
     /// Observes a score, returns whether it was a miss, updates `a_t` and adds the score to
@@ -225,8 +224,7 @@ impl AdaptiveConformalInference {
         let miss = !self.threshold().covers(score);
         let err = if miss { 1.0 } else { 0.0 };
         self.working += self.step * (self.target - err);
-        let at = self.sorted.partition_point(|&x| x <= score);
-        self.sorted.insert(at, score);
+        self.sorted.insert(score);
         self.steps += 1;
         self.errors += usize::from(miss);
         Ok(miss)

@@ -58,6 +58,7 @@ mod miscoverage;
 pub mod online;
 mod quantile;
 mod scores;
+mod sorted;
 mod weighted;
 
 pub use adaptive::{AdaptiveConformalInference, AdaptiveCp};

@@ -3,7 +3,7 @@
 use super::{AcpBase, AcpSettings, PidSettings, bad};
 use crate::error::Result;
 use crate::miscoverage::Miscoverage;
-use crate::quantile::order_statistic;
+use crate::sorted::SortedScores;
 
 /// One region of one horizon at one target miscoverage: a radius that learns from feedback.
 ///
@@ -29,25 +29,21 @@ pub trait OnlineRegion: std::fmt::Debug + Send {
 
 /// A sorted multiset of scores with the exact conformal quantile.
 #[derive(Debug, Clone, Default, PartialEq)]
-struct Sorted(Vec<f64>);
+struct Sorted(SortedScores);
 
 impl Sorted {
     fn insert(&mut self, x: f64) {
-        let at = self.0.partition_point(|&y| y <= x);
-        self.0.insert(at, x);
+        self.0.insert(x);
     }
 
     /// Removes one copy of `x` (nothing when absent).
     fn remove(&mut self, x: f64) {
-        let at = self.0.partition_point(|&y| y < x);
-        if self.0.get(at) == Some(&x) {
-            self.0.remove(at);
-        }
+        self.0.remove(x);
     }
 
     /// `ceil((n+1)(1-a))`-th smallest, exactly (infinite past `n`; infinite when empty).
     fn quantile(&self, a: Miscoverage) -> f64 {
-        order_statistic(&self.0, a.rank(self.0.len())).to_f64()
+        self.0.order_statistic(a.rank(self.0.len())).to_f64()
     }
 
     /// The same at a working miscoverage that is a float (ACI's `a_t`): infinite for
@@ -61,7 +57,7 @@ impl Sorted {
         }
         let m = self.0.len() as f64;
         let rank = ((m + 1.0) * (1.0 - a)).ceil();
-        order_statistic(&self.0, rank as usize).to_f64()
+        self.0.order_statistic(rank as usize).to_f64()
     }
 }
 
@@ -93,7 +89,7 @@ impl OnlineRegion for SplitRegion {
         self.calibration.insert(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.clone()
+        self.calibration.0.to_vec()
     }
 }
 
@@ -147,7 +143,7 @@ impl OnlineRegion for AciRegion {
         self.calibration += 1;
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.known.0.clone()
+        self.known.0.to_vec()
     }
 }
 
@@ -318,7 +314,7 @@ impl OnlineRegion for AcpRegion {
         self.remember(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.clone()
+        self.calibration.0.to_vec()
     }
     fn as_acp(&self) -> Option<&AcpRegion> {
         Some(self)
@@ -374,7 +370,7 @@ impl PidRegion {
                 let scale = if q.is_finite() {
                     q
                 } else {
-                    self.calibration.0.last().copied().unwrap_or(1.0)
+                    self.calibration.0.last().unwrap_or(1.0)
                 };
                 (q, scale)
             }
@@ -421,13 +417,14 @@ impl OnlineRegion for PidRegion {
         self.calibration.insert(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.clone()
+        self.calibration.0.to_vec()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::quantile::order_statistic;
 
     #[test]
     fn the_windowed_base_is_the_quantile_of_the_latest_scores_sorted_afresh() {
