@@ -157,6 +157,8 @@ impl AdaptiveCp {
 #[derive(Debug, Clone)]
 pub struct AdaptiveConformalInference {
     target: f64,
+    /// The target exactly: while `a_t` is still `a` the threshold takes the exact rank.
+    exact: Miscoverage,
     step: f64,
     working: f64,
     sorted: crate::sorted::SortedScores,
@@ -181,6 +183,7 @@ impl AdaptiveConformalInference {
         let sorted = crate::sorted::SortedScores::from_unsorted(history);
         Ok(Self {
             target: miscoverage.value(),
+            exact: miscoverage,
             step,
             working: miscoverage.value(),
             sorted,
@@ -203,8 +206,13 @@ impl AdaptiveConformalInference {
         if self.working <= 0.0 {
             return Quantile::Infinite;
         }
-        let m = self.sorted.len() as f64;
-        let rank = ((m + 1.0) * (1.0 - self.working)).ceil() as usize;
+        // at a_t = a the split rank exactly (the float product can be one off)
+        let rank = if self.working.to_bits() == self.target.to_bits() {
+            self.exact.rank(self.sorted.len())
+        } else {
+            let m = self.sorted.len() as f64;
+            ((m + 1.0) * (1.0 - self.working)).ceil() as usize
+        };
         self.sorted.order_statistic(rank)
     }
 

@@ -5,7 +5,7 @@
 //! the score scale jumps from 1 to 3 (a distribution shift that breaks exchangeability).
 //! Theorem 2: |mean(e) - a| = O(kappa) + O(T^{-1/2}); we require it within 0.01.
 
-use cpnav_conformal::{AdaptiveConformalInference, AdaptiveCp, Miscoverage};
+use cpnav_conformal::{AdaptiveConformalInference, AdaptiveCp, Miscoverage, Quantile};
 use rand::{SeedableRng, rngs::ChaCha8Rng};
 use rand_distr::{Distribution, Normal};
 
@@ -108,4 +108,13 @@ fn lambda_stays_clamped_and_bad_input_changes_nothing() {
             "{bad:?}"
         );
     }
+}
+
+#[test]
+fn aci_starts_at_the_exact_split_rank() {
+    // 9 scores at a = 0.7: rank ceil(10 x 0.3) = 3, where the float product gives 4
+    let history: Vec<f64> = (1..=9).map(f64::from).collect();
+    let aci = AdaptiveConformalInference::new(Miscoverage::new(0.7).unwrap(), 0.05, &history)
+        .unwrap();
+    assert_eq!(aci.threshold(), Quantile::Finite(3.0));
 }

@@ -98,6 +98,8 @@ impl OnlineRegion for SplitRegion {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AciRegion {
     target: f64,
+    /// The target exactly: while `a_t` is still `a` the radius takes the exact rank.
+    exact: Miscoverage,
     step: f64,
     working: f64,
     known: Sorted,
@@ -115,6 +117,7 @@ impl AciRegion {
         }
         Ok(AciRegion {
             target: target.value(),
+            exact: target,
             step,
             working: target.value(),
             known: Sorted::default(),
@@ -130,7 +133,13 @@ impl AciRegion {
 
 impl OnlineRegion for AciRegion {
     fn radius_with(&self, _base: f64) -> f64 {
-        self.known.quantile_at(self.working)
+        // at a_t = a the split quantile exactly (the float rank can be one off, e.g.
+        // ceil(10 x (1 - 0.7)) = 4), after that the float level ACI moves
+        if self.working.to_bits() == self.target.to_bits() {
+            self.known.quantile(self.exact)
+        } else {
+            self.known.quantile_at(self.working)
+        }
     }
     fn update(&mut self, score: f64, issued: f64) -> Result<()> {
         let err = if score > issued { 1.0 } else { 0.0 };
@@ -425,6 +434,24 @@ impl OnlineRegion for PidRegion {
 mod tests {
     use super::*;
     use crate::quantile::order_statistic;
+
+    #[test]
+    fn aci_starts_at_the_exact_split_quantile() {
+        // 9 scores at a = 0.7: rank ceil(10 x 0.3) = 3, where the float product gives 4
+        let a = Miscoverage::new(0.7).unwrap();
+        let mut aci = AciRegion::new(a, 0.05).unwrap();
+        let mut split = SplitRegion::new(a);
+        for x in 1..=9 {
+            aci.calibrate(f64::from(x));
+            split.calibrate(f64::from(x));
+        }
+        assert_eq!(aci.radius_with(f64::NAN), 3.0);
+        assert_eq!(aci.radius_with(f64::NAN), split.radius_with(f64::NAN));
+        // after a covered score 0.5, a_t = 0.7 + 0.05 x 0.7 = 0.735: rank ceil(11 x 0.265) = 3
+        // of 0.5, 1, 2, ...
+        aci.update(0.5, 3.0).unwrap();
+        assert_eq!(aci.radius_with(f64::NAN), 2.0);
+    }
 
     #[test]
     fn the_windowed_base_is_the_quantile_of_the_latest_scores_sorted_afresh() {
