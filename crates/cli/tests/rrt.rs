@@ -228,3 +228,66 @@ fn bad_input_exits_2_with_one_line_naming_the_fault() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--planner"));
 }
+
+#[test]
+fn the_predictor_flag_also_simulates_the_calibration() {
+    // --predictor linear on the paper scenario (whose calibration is simulated) runs exactly
+    // as the same scenario with `[predictor] name = "linear"`: the radii come from the
+    // replacement's own errors, not from constant velocity's
+    let dir = tempfile::tempdir().expect("tmp");
+    let plain = small_scenario(dir.path(), |t| t);
+    let sub = dir.path().join("linear");
+    std::fs::create_dir(&sub).expect("dir");
+    let named = small_scenario(&sub, |t| t + "\n[predictor]\nname = \"linear\"\n");
+    let run = |path: &Path, extra: &[&str]| {
+        cpnav()
+            .arg("rrt")
+            .arg(path)
+            .args([
+                "--planner",
+                "acp-rrt",
+                "--seed",
+                "2",
+                "--json",
+                "--no-timings",
+            ])
+            .args(extra)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone()
+    };
+    let flag = run(&plain, &["--predictor", "linear"]);
+    assert_eq!(flag, run(&named, &[]));
+    assert_ne!(flag, run(&plain, &[]));
+}
+
+#[test]
+fn a_model_file_in_the_scenario_is_relative_to_the_scenario() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let sub = dir.path().join("with-model");
+    std::fs::create_dir(&sub).expect("dir");
+    let model =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../predict/models/lstm-eth.safetensors");
+    std::fs::copy(&model, sub.join("m.safetensors")).expect("copy the shipped model");
+    let path = small_scenario(&sub, |t| {
+        t + "\n[predictor]\nname = \"lstm:m.safetensors\"\n"
+    });
+    // run from another folder: the model is found beside the scenario
+    let out = cpnav()
+        .current_dir(dir.path())
+        .arg("rrt")
+        .arg(&path)
+        .args(["--planner", "acp-rrt", "--seed", "1", "--json", "--no-log"])
+        .assert()
+        .success()
+        .get_output()
+        .clone();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(
+        v["predictor"].as_str().unwrap().ends_with("m.safetensors"),
+        "{}",
+        v["predictor"]
+    );
+}

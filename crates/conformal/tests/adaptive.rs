@@ -114,7 +114,7 @@ fn lambda_stays_clamped_and_bad_input_changes_nothing() {
 fn aci_starts_at_the_exact_split_rank() {
     // 9 scores at a = 0.7: rank ceil(10 x 0.3) = 3, where the float product gives 4
     let history: Vec<f64> = (1..=9).map(f64::from).collect();
-    let aci = AdaptiveConformalInference::new(Miscoverage::new(0.7).unwrap(), 0.05, &history)
-        .unwrap();
+    let aci =
+        AdaptiveConformalInference::new(Miscoverage::new(0.7).unwrap(), 0.05, &history).unwrap();
     assert_eq!(aci.threshold(), Quantile::Finite(3.0));
 }

@@ -366,18 +366,20 @@ impl ConformalLayer {
     }
 
     /// The gate's state, if the run has a gate. With several groups: their tests summed, the
-    /// earliest switch, and the block length and last test of the first group that has one.
+    /// earliest switch, and the block length and last test of the first group that has run a
+    /// test (both of the same group; block 0 and no test while none has).
     pub fn gate_state(&self) -> Option<cpnav_conformal::online::GateState> {
         let states: Vec<_> = self
             .groups
             .iter()
             .filter_map(|g| g.method.gate_state())
             .collect();
-        let first = *states.first()?;
+        let first = states.first()?;
+        let tested = states.iter().find(|s| s.last.is_some()).unwrap_or(first);
         Some(cpnav_conformal::online::GateState {
             tests: states.iter().map(|s| s.tests).sum(),
-            block: first.block,
-            last: states.iter().find_map(|s| s.last),
+            block: tested.block,
+            last: tested.last,
             switched_at: states.iter().filter_map(|s| s.switched_at).min(),
         })
     }

@@ -111,7 +111,8 @@ pub use rrt::{
 };
 pub use scenario::{
     MAX_CELLS, MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, MAX_POSTHOC_RETRIES,
-    MAX_TIME_LIMIT_MS, load_scenario, parse_scenario,
+    MAX_SIMULATED_POSITIONS, MAX_TIME_LIMIT_MS, load_scenario, load_scenario_with, parse_scenario,
+    parse_scenario_with,
 };
 pub use schedule::ConfidenceSchedule;
 pub use summary::{GuaranteeMeans, PerHorizon, RunDigest, RunSummary, StreamDigest, StreamSummary};

@@ -305,9 +305,12 @@ pub struct ReplaySource {
 }
 
 impl ReplaySource {
-    /// The frame id of step `t`.
-    pub fn frame(&self, t: i64) -> i64 {
-        self.frame_start + self.frame_step * t
+    /// The frame id of step `t`; `None` where it does not fit in an `i64` (a track at the
+    /// edge of the frame ids must not wrap around, or panic in a debug build).
+    pub fn frame(&self, t: i64) -> Option<i64> {
+        self.frame_step
+            .checked_mul(t)
+            .and_then(|d| self.frame_start.checked_add(d))
     }
 
     /// Maps a position of the tracks into the world.
@@ -325,13 +328,22 @@ impl ReplaySource {
 /// pedestrian is present, each mapped by `source`, and how many lie before `frame_start`.
 ///
 /// # Errors
-/// [`SamplingError::Tracks`] for a pedestrian absent at `frame_start`.
+/// [`SamplingError::Tracks`] for a pedestrian absent at `frame_start`;
+/// [`SamplingError::BadParameter`] for a `frame_step` below 1 (0 would replay one frame
+/// forever).
 pub fn replay_track(
     tracks: &cpnav_predict::Tracks,
     file: &Path,
     source: &ReplaySource,
     history: usize,
 ) -> Result<(Vec<Point2>, usize)> {
+    if source.frame_step < 1 {
+        return Err(SamplingError::bad(
+            "frame_step",
+            source.frame_step,
+            "must be >= 1",
+        ));
+    }
     let at = |f: i64| tracks.position(source.ped, f);
     if at(source.frame_start).is_none() {
         return Err(SamplingError::Tracks {
@@ -345,7 +357,7 @@ pub fn replay_track(
     }
     let mut before = Vec::new();
     for k in 1..=history as i64 {
-        match at(source.frame(-k)) {
+        match source.frame(-k).and_then(at) {
             Some(p) => before.push(source.map(p)),
             None => break,
         }
@@ -354,7 +366,7 @@ pub fn replay_track(
     let history_len = before.len();
     let mut positions = before;
     let mut t = 0;
-    while let Some(p) = at(source.frame(t)) {
+    while let Some(p) = source.frame(t).and_then(at) {
         positions.push(source.map(p));
         t += 1;
     }
@@ -364,6 +376,29 @@ pub fn replay_track(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_track_at_the_edge_of_the_frame_ids_replays_without_overflow() {
+        let source = |frame_start: i64, frame_step: i64| ReplaySource {
+            ped: 1,
+            frame_start,
+            frame_step,
+            scale: 1.0,
+            offset: [0.0, 0.0],
+        };
+        for frame in [i64::MAX, i64::MIN, i64::MAX - 3] {
+            let text = format!("{frame} 1 2 3\n");
+            let tracks = cpnav_predict::Tracks::from_reader(text.as_bytes(), "edge").unwrap();
+            let (positions, before) =
+                replay_track(&tracks, Path::new("edge"), &source(frame, 10), 8).unwrap();
+            assert_eq!((positions, before), (vec![[2.0, 3.0]], 0));
+        }
+        let tracks = cpnav_predict::Tracks::from_reader("0 1 2 3\n".as_bytes(), "z").unwrap();
+        let e = replay_track(&tracks, Path::new("z"), &source(0, 0), 8).unwrap_err();
+        assert!(matches!(e, SamplingError::BadParameter { .. }), "{e}");
+        assert_eq!(source(i64::MAX, 10).frame(1), None);
+        assert_eq!(source(5, 10).frame(-1), Some(-5));
+    }
 
     fn scripted(path: Vec<Point2>) -> MovingObstacle {
         MovingObstacle {

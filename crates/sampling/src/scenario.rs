@@ -243,6 +243,22 @@ struct RawObstacle {
 /// [`SamplingError::Scenario`] for TOML syntax, unknown or missing keys and bad values (the
 /// message names the key); errors reading referenced files.
 pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
+    parse_scenario_with(text, file, None)
+}
+
+/// [`parse_scenario`] with the file's predictor replaced by `predictor` (`cpnav rrt
+/// --predictor`): the replacement also simulates `[conformal.simulate]`'s calibration, so the
+/// radii come from its own errors. A relative `lstm:MODEL` path of the replacement is the
+/// caller's (not relative to the scenario file).
+///
+/// # Errors
+/// As [`parse_scenario`]; the file's own `[predictor]` is still checked.
+pub fn parse_scenario_with(
+    text: &str,
+    file: &Path,
+    predictor: Option<PredictorName>,
+) -> Result<Scenario> {
+    let replacement = predictor;
     let err = |reason: String| SamplingError::Scenario {
         file: file.to_path_buf(),
         reason,
@@ -458,10 +474,16 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
         Some(RawPredictor {
             name: Some(name),
             predictions: None,
-        }) => PredictorChoice::Named(
-            name.parse()
-                .map_err(|e| err(format!("predictor.name: {e}")))?,
-        ),
+        }) => match name
+            .parse()
+            .map_err(|e| err(format!("predictor.name: {e}")))?
+        {
+            // a model file relative to the scenario, as every path of the file
+            PredictorName::Lstm(Some(model)) => {
+                PredictorChoice::Named(PredictorName::Lstm(Some(rel(&model))))
+            }
+            other => PredictorChoice::Named(other),
+        },
         Some(RawPredictor {
             name: None,
             predictions: Some(file),
@@ -477,6 +499,7 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
             ));
         }
     };
+    let predictor = replacement.map_or(predictor, PredictorChoice::Named);
     let history = raw.history.unwrap_or(8);
     if history > 10_000 {
         return Err(err(format!("history = {history}: must be <= 10000")));
@@ -590,6 +613,40 @@ pub fn parse_scenario(text: &str, file: &Path) -> Result<Scenario> {
                     "conformal.simulate.samples x planner.horizon = {} x {}: must be at most \
                      {MAX_CELLS} (one score per sample and horizon)",
                     sim.samples, p.horizon
+                )));
+            }
+            // each sample simulates every obstacle from its past to a prediction time drawn
+            // up to the longest scripted path (with parked_step, up to the run's max_steps)
+            let scripted = obstacles
+                .iter()
+                .map(|o| match &o.motion {
+                    ObstacleMotion::Scripted { path } => path.len(),
+                    _ => 0,
+                })
+                .max()
+                .unwrap_or(0);
+            let span = match c.parked_step {
+                Some(_) => scripted.max(p.max_steps),
+                None => scripted,
+            };
+            let positions = sim
+                .samples
+                .saturating_mul(obstacles.len())
+                .saturating_mul(history.saturating_add(span).saturating_add(p.horizon) + 1);
+            if positions > MAX_SIMULATED_POSITIONS {
+                return Err(err(format!(
+                    "conformal.simulate: {} samples x {} obstacles x (history + span + \
+                     horizon + 1 = {} + {span} + {} + 1) positions: must be at most \
+                     {MAX_SIMULATED_POSITIONS} (span: the longest scripted path{})",
+                    sim.samples,
+                    obstacles.len(),
+                    history,
+                    p.horizon,
+                    if c.parked_step.is_some() {
+                        " or planner.max_steps"
+                    } else {
+                        ""
+                    }
                 )));
             }
             let model: Box<dyn Predictor> = match &predictor {
@@ -788,6 +845,12 @@ pub const MAX_TIME_LIMIT_MS: f64 = 86_400_000.0;
 /// horizon^2` (the conformal layer's pending predictions); 2e7, about 160 MB of `f64` each.
 pub const MAX_CELLS: usize = 20_000_000;
 
+/// The most obstacle positions `[conformal.simulate]` may simulate before a run:
+/// `samples x obstacles x (history + span + horizon + 1)`, the span being the longest
+/// scripted path (with `parked_step`, at least `planner.max_steps`); 2e8, a few seconds. The
+/// crossing family simulates 1000 x 3 x about 350.
+pub const MAX_SIMULATED_POSITIONS: usize = 200_000_000;
+
 /// The largest `planner.iterations` (one replan of 2e5 iterations takes about a second).
 pub const MAX_ITERATIONS: usize = 200_000;
 /// The largest `gate.permutations`.
@@ -812,9 +875,17 @@ fn parse_fallback(text: &str) -> std::result::Result<Fallback, String> {
 /// # Errors
 /// As [`parse_scenario`], plus an unreadable file.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
+    load_scenario_with(path, None)
+}
+
+/// [`load_scenario`] with the file's predictor replaced, as [`parse_scenario_with`].
+///
+/// # Errors
+/// As [`parse_scenario_with`], plus an unreadable file.
+pub fn load_scenario_with(path: &Path, predictor: Option<PredictorName>) -> Result<Scenario> {
     let text = cpnav_conformal::input::read_text(path).map_err(|e| SamplingError::Scenario {
         file: path.to_path_buf(),
         reason: e.to_string(),
     })?;
-    parse_scenario(&text, path)
+    parse_scenario_with(&text, path, predictor)
 }

@@ -33,7 +33,9 @@ pub struct ConfidenceSchedule {
 }
 
 impl ConfidenceSchedule {
-    /// Validates `0 < c_end, c_start <= 1` and `H > 0`.
+    /// Validates `0 < c_end <= c_start <= 1` and `H > 0`: the schedule decays (or is flat), as
+    /// the paper's does. Horizon `k`'s region is planned at `c(k - 1)`, the highest
+    /// confidence of its piece `(k - 1, k]` only when `c` does not rise.
     ///
     /// # Errors
     /// [`SamplingError::BadParameter`] naming `confidence.start`, `confidence.end` or
@@ -43,6 +45,13 @@ impl ConfidenceSchedule {
             if !(c > 0.0 && c <= 1.0) {
                 return Err(SamplingError::bad(name, c, "must be in (0, 1]"));
             }
+        }
+        if end > start {
+            return Err(SamplingError::bad(
+                "confidence.end",
+                end,
+                format!("must be <= confidence.start = {start} (the schedule decays)"),
+            ));
         }
         if !(horizon.is_finite() && horizon > 0.0) {
             return Err(SamplingError::bad(
@@ -89,5 +98,18 @@ mod tests {
         assert_eq!((s.at(0.0), s.at(1.0), s.at(f64::NAN)), (0.95, 0.75, 0.95));
         let ok = ConfidenceSchedule::new(0.95, 0.75, 4.0).unwrap();
         assert!((ok.at(2.0) - 0.85).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rising_schedule_is_refused_and_a_flat_one_accepted() {
+        // rising, horizon k's region at c(k - 1) would be the lowest of its piece, not the
+        // highest
+        let e = ConfidenceSchedule::new(0.75, 0.95, 50.0).unwrap_err();
+        assert!(
+            matches!(&e, SamplingError::BadParameter { name, .. } if name == "confidence.end"),
+            "{e}"
+        );
+        let flat = ConfidenceSchedule::new(0.9, 0.9, 50.0).unwrap();
+        assert_eq!((flat.at(0.0), flat.at(50.0)), (0.9, 0.9));
     }
 }

@@ -481,6 +481,20 @@ fn sizes_that_multiply_past_the_cap_and_bad_time_limits_are_refused_naming_the_k
         e.contains("1 obstacles x planner.horizon^2 = 1 x 5000^2"),
         "{e}"
     );
+    // a Mondrian calibration draws prediction times up to max_steps: 100000 samples over
+    // 10^6 steps simulated 10^11 positions (minutes) before the first step
+    let e = refused(
+        STATIONARY
+            .replace("samples = 400", "samples = 100000")
+            .replace("max_steps = 300", "max_steps = 1000000")
+            .replace("horizon = 5", "horizon = 20")
+            .replace("miscoverage = 0.1", "miscoverage = 0.1\nparked_step = 0.05"),
+    );
+    assert!(
+        e.contains("conformal.simulate: 100000 samples x 1 obstacles")
+            && e.contains("must be at most 200000000"),
+        "{e}"
+    );
     // a limit no clock holds was a panic (Duration / Instant overflow)
     for ms in ["1e30", "1e22", "-1.0", "nan"] {
         let e = refused(STATIONARY.replace(

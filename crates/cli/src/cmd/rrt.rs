@@ -4,9 +4,7 @@
 use super::print_json;
 use super::source::predictor_name;
 use crate::error::CliError;
-use cpnav_sampling::{
-    PlannerKind, PredictorChoice, RunOptions, SamplingError, load_scenario, run_closed_loop,
-};
+use cpnav_sampling::{PlannerKind, RunOptions, SamplingError, load_scenario_with, run_closed_loop};
 use std::path::PathBuf;
 
 /// The planners.
@@ -64,10 +62,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(file) = &args.mcap {
         super::mcap::check_path(file)?;
     }
-    let mut scenario = load_scenario(&args.scenario).map_err(map_err)?;
-    if let Some(name) = &args.predictor {
-        scenario.predictor = PredictorChoice::Named(predictor_name(name)?);
-    }
+    // the replacement predictor also simulates the calibration scores, if the file has them
+    let predictor = args.predictor.as_deref().map(predictor_name).transpose()?;
+    let scenario = load_scenario_with(&args.scenario, predictor).map_err(map_err)?;
     eprintln!(
         "cpnav rrt: {} obstacles, H = {}, planner {}, predictor {}, seed {}",
         scenario.obstacles.len(),

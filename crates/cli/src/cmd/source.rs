@@ -37,7 +37,8 @@ pub struct SourceArgs {
     /// Keep every S-th qualifying frame.
     #[arg(long, default_value_t = 1)]
     pub frame_stride: usize,
-    /// Frame-id step between consecutive positions (10 in ETH/UCY).
+    /// Frame-id step S between consecutive positions (10 in ETH/UCY): horizon h is frame
+    /// f + S h, in the tracks and for a predictions file's horizons alike.
     #[arg(long, default_value_t = cpnav_predict::FRAME_STEP)]
     pub frame_step: i64,
 }

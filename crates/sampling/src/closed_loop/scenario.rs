@@ -254,8 +254,9 @@ impl<'a> ScenarioPredictor<'a> {
                     source: Some(src), ..
                 } = &o.motion
                 {
-                    out[i] = ext
-                        .get(src.frame(t), src.ped, h)
+                    out[i] = src
+                        .frame(t)
+                        .and_then(|f| ext.get(f, src.ped, h))
                         .map(|p| p.into_iter().map(|q| src.map(q)).collect());
                 }
             }
