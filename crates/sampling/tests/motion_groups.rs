@@ -127,6 +127,46 @@ fn the_layer_issues_and_scores_per_group() {
     assert!(layer.issue_in(3, [5.0, 5.0], &pred, 2).is_err());
 }
 
+/// With groups, the gate's block length and last test come from one group: the first that
+/// has run a test (group 0 here never does, and its block length was reported as 0 beside
+/// group 1's test).
+#[test]
+fn a_grouped_gate_reports_the_block_and_test_of_one_group() {
+    let schedule = ConfidenceSchedule::new(0.9, 0.9, 2.0).expect("schedule");
+    let moving = table(&(1..=19).map(f64::from).collect::<Vec<_>>());
+    let parked = table(&(1..=19).map(|x| f64::from(x) / 100.0).collect::<Vec<_>>());
+    let gate = cpnav_conformal::online::GateSettings {
+        horizon: 1,
+        window: 4,
+        level: 0.5,
+        // the automatic length: 0 until a group's first test chooses it
+        block: None,
+        permutations: 99,
+        seed: 3,
+    };
+    let mut layer = ConformalLayer::grouped(
+        &[&moving, &parked],
+        &schedule,
+        2,
+        Miscoverage::new(0.1).expect("a"),
+        &AcpConfig::default(),
+        Some(gate),
+    )
+    .expect("layer");
+    let pred = vec![vec![[0.0, 0.0]; 2]];
+    for t in 0..6 {
+        let r = layer.issue_in(t, [5.0, 5.0], &pred, 1).expect("issue");
+        layer.remember(t, pred.clone(), r);
+        layer
+            .observe(t + 1, &[[0.1 * t as f64, 0.0]])
+            .expect("observe");
+    }
+    let state = layer.gate_state().expect("a gate");
+    assert!(state.tests >= 1, "{state:?}");
+    assert!(state.last.is_some(), "{state:?}");
+    assert!(state.block >= 1, "{state:?}");
+}
+
 /// The key needs simulated calibration, a finite non-negative value, and leaves scenarios
 /// without it (the paper's) ungrouped.
 #[test]
