@@ -46,8 +46,10 @@ pub struct Estimate {
     pub median_ns: f64,
 }
 
-/// Every `new/estimates.json` (with its `benchmark.json`) under `dir`, sorted by id.
-pub fn read_estimates(dir: &Path) -> Result<Vec<Estimate>> {
+/// Every `new/estimates.json` (with its `benchmark.json`) under `dir`, sorted by id; with
+/// `since`, only those written at or after it (this run's, not an earlier run's of another
+/// package or filter).
+pub fn read_estimates(dir: &Path, since: Option<std::time::SystemTime>) -> Result<Vec<Estimate>> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
             return;
@@ -69,6 +71,12 @@ pub fn read_estimates(dir: &Path) -> Result<Vec<Estimate>> {
     walk(dir, &mut dirs);
     let mut out = Vec::new();
     for d in dirs {
+        if let Some(since) = since {
+            let written = std::fs::metadata(d.join("estimates.json"))?.modified()?;
+            if written < since {
+                continue;
+            }
+        }
         let est: Value = serde_json::from_slice(&std::fs::read(d.join("estimates.json"))?)?;
         let id = std::fs::read(d.join("benchmark.json"))
             .ok()
@@ -133,6 +141,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(p) => vec![p.as_str()],
         None => PACKAGES.to_vec(),
     };
+    let started = std::time::SystemTime::now();
     if !args.summarise_only {
         for p in &packages {
             // `--bench *`: only the criterion targets (libtest would refuse criterion options)
@@ -144,7 +153,9 @@ pub fn run(args: Args) -> Result<()> {
             crate::cargo(&cmd)?;
         }
     }
-    let rows = read_estimates(&target_dir().join("criterion"))?;
+    // this run's estimates only (criterion keeps every earlier run's beside them)
+    let since = (!args.summarise_only).then_some(started);
+    let rows = read_estimates(&target_dir().join("criterion"), since)?;
     if rows.is_empty() {
         bail!(
             "no criterion estimates under {}",
@@ -179,7 +190,12 @@ mod tests {
         )
         .unwrap();
         std::fs::write(new.join("benchmark.json"), r#"{"full_id":"group/f/10"}"#).unwrap();
-        let rows = read_estimates(&dir).unwrap();
+        let rows = read_estimates(&dir, None).unwrap();
+        // an estimate written before this run started is an earlier run's: left out
+        let later = std::time::SystemTime::now() + std::time::Duration::from_secs(3600);
+        assert!(read_estimates(&dir, Some(later)).unwrap().is_empty());
+        let earlier = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+        assert_eq!(read_estimates(&dir, Some(earlier)).unwrap(), rows);
         assert_eq!(
             rows,
             vec![Estimate {

@@ -343,6 +343,13 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         args.predictor.clone()
     };
+    // a repeated scene or predictor ran every job twice and doubled the table's counts
+    if let Some(d) = repeated(scenes.iter().map(|s| s.name())) {
+        bail!("--scene: {d} is given twice");
+    }
+    if let Some(d) = repeated(predictors.iter().map(|p| p.name())) {
+        bail!("--predictor: {d} is given twice");
+    }
     let trajectron_file = cpnav_predict::datasets_dir().join("trajectron/biwi_eth.csv");
     let trajectron = if predictors.contains(&PredictorArg::Trajectron) {
         Some(ExternalPredictions::read(&trajectron_file).context("the Trajectron++ predictions")?)
@@ -631,6 +638,24 @@ mod tests {
                 .filter(|j| j.predictor == PredictorArg::Trajectron)
                 .all(|j| j.scene == Scene::Eth)
         );
+    }
+
+    #[test]
+    fn a_scene_or_predictor_given_twice_is_refused_before_any_run() {
+        let dir = std::env::temp_dir().join(format!("cpnav-crowd-twice-{}", std::process::id()));
+        let out = dir.to_str().expect("utf8");
+        for (line, want) in [
+            (vec!["--scene", "eth,eth"], "--scene: eth is given twice"),
+            (
+                vec!["--predictor", "cv,cv"],
+                "--predictor: cv is given twice",
+            ),
+        ] {
+            let line: Vec<&str> = line.into_iter().chain(["--out", out]).collect();
+            let e = run(args(&line)).expect_err("refused");
+            assert!(e.to_string().contains(want), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

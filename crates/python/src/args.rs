@@ -54,6 +54,22 @@ fn integer<T: TryFrom<i128>>(
     }
 }
 
+/// `times` of `cpnav.replay`: integers in the `i64` range, each out-of-range one an
+/// `InputError` naming its index (PyO3's own `Vec<i64>` raised `OverflowError`).
+pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
+    obj.try_iter()?
+        .enumerate()
+        .map(|(i, item)| {
+            integer(
+                &item?,
+                &format!("times[{i}]"),
+                i64::MIN.into(),
+                i64::MAX.into(),
+            )
+        })
+        .collect()
+}
+
 /// The argument `name` as an integer in `[0, max]` (`max` is `T`'s largest value).
 fn unsigned<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, max: u128) -> PyResult<T> {
     integer(obj, name, 0, i128::try_from(max).unwrap_or(i128::MAX))

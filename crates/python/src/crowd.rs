@@ -20,7 +20,7 @@ fn crowd_error(e: CrowdError) -> PyErr {
         CrowdError::Predict(p) => errors::predict(p),
         CrowdError::Conformal(c) => errors::conformal(c),
         CrowdError::Discrete(d) => errors::discrete(d),
-        e @ CrowdError::Sampling(_) => errors::input(e),
+        CrowdError::Sampling(s) => errors::sampling(s),
         e @ CrowdError::StartPastData { .. } => errors::input(format!("start_index: {e}")),
         e @ CrowdError::BadParameter { .. } => errors::input(e),
     }

@@ -125,3 +125,12 @@ pub fn discrete(e: cpnav_discrete::DiscreteError) -> PyErr {
 pub fn predict(e: cpnav_predict::PredictError) -> PyErr {
     if e.is_input() { input(e) } else { internal(e) }
 }
+
+/// As `cpnav rrt` and `cpnav crowd`: a geometry query parry cannot answer is a failure, the
+/// rest bad input.
+pub fn sampling(e: cpnav_sampling::SamplingError) -> PyErr {
+    match e {
+        cpnav_sampling::SamplingError::Geometry(_) => internal(e),
+        other => input(other),
+    }
+}

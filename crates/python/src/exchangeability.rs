@@ -171,7 +171,7 @@ impl PyGate {
             permutations,
             seed,
         };
-        let pooled = calibration.len() + warmup;
+        let pooled = calibration.len().saturating_add(warmup);
         let gate = ExchangeabilityGate::new(calibration, config).map_err(test_error)?;
         if let Some(w) = config.test().cannot_reject(level, pooled) {
             errors::warn(py, &w)?;
@@ -185,15 +185,20 @@ impl PyGate {
     /// "needed"}`` while collecting, then ``{"state": "exchangeable" | "not_exchangeable",
     /// "ks", "p_value", "n_calibration", "n_new"}``.
     fn push<'py>(&self, py: Python<'py>, score: f64) -> PyResult<Bound<'py, PyAny>> {
-        let mut gate = self.lock()?;
-        let decision = gate.push(score).map_err(errors::exchangeability)?;
-        arrays::json(py, decision)
+        // the test runs without the GIL, and the lock is released before Python turns the
+        // decision into a dict (json.loads may hand the GIL to a thread that waits on it)
+        let decision = py.detach(|| -> PyResult<_> {
+            let mut gate = self.lock()?;
+            Ok(gate.push(score).map_err(errors::exchangeability)?.clone())
+        })?;
+        arrays::json(py, &decision)
     }
 
     /// The current decision (as :meth:`push` returns it).
     #[getter]
     fn decision<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        arrays::json(py, self.lock()?.decision())
+        let decision = self.lock()?.decision().clone();
+        arrays::json(py, &decision)
     }
 
     /// Whether to use the calibrated quantiles: true while undecided or exchangeable, false

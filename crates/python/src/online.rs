@@ -297,6 +297,12 @@ impl Online {
                 row.len()
             )));
         }
+        // every score checked before any is added: a refused table leaves the regions as
+        // they were (a bad score in column 2 had already added column 1)
+        if !table.is_empty() {
+            cpnav_conformal::ScoreTable::from_rows(table)
+                .map_err(|e| errors::input(format!("{name}: {e}")))?;
+        }
         for h in 1..=k {
             let column: Vec<f64> = table.iter().map(|r| r[h - 1]).collect();
             self.oc
@@ -406,8 +412,9 @@ impl PyOnline {
 
     /// The radii of horizons ``1..K`` handed out for the prediction made at the current step.
     fn radii<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let mut s = self.lock()?;
-        Ok(arrays::to_vector(py, s.issue()?.to_vec()))
+        // the lock is released before Python builds the array
+        let v = self.lock()?.issue()?.to_vec();
+        Ok(arrays::to_vector(py, v))
     }
 
     /// Records the score of horizon ``h`` of the prediction made ``h`` steps ago (its truth
@@ -484,8 +491,8 @@ impl PyOnline {
     /// (``nan`` before the first).
     #[getter]
     fn realized<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.lock()?;
-        let v = s
+        let v = self
+            .lock()?
             .tallies()
             .iter()
             .map(|t| t.realized().unwrap_or(f64::NAN))
@@ -502,8 +509,8 @@ impl PyOnline {
     /// Per horizon, the mean finite radius handed out (``nan`` if none was finite).
     #[getter]
     fn mean_radius<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.lock()?;
-        let v = s
+        let v = self
+            .lock()?
             .tallies()
             .iter()
             .map(|t| t.mean_radius().unwrap_or(f64::NAN))
@@ -514,10 +521,13 @@ impl PyOnline {
     /// Per horizon, ACP's current ``lambda`` (``acp`` and ``gate``; ``None`` otherwise).
     #[getter]
     fn lambdas<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let s = self.lock()?;
-        let regions = s.oc.acp_regions();
-        let row = regions.first().filter(|r| !r.is_empty());
-        Ok(row.map(|r| arrays::to_vector(py, r.iter().map(|x| x.lambda()).collect())))
+        let lambdas: Option<Vec<f64>> = {
+            let s = self.lock()?;
+            let regions = s.oc.acp_regions();
+            let row = regions.first().filter(|r| !r.is_empty());
+            row.map(|r| r.iter().map(|x| x.lambda()).collect())
+        };
+        Ok(lambdas.map(|v| arrays::to_vector(py, v)))
     }
 
     /// The gate's state (``gate`` only, else ``None``): ``{"tests", "block", "last":
@@ -568,7 +578,7 @@ impl PyOnline {
 #[pyo3(signature = (times, scores, method, miscoverage, *, warmup = 50, delay = 1))]
 pub fn replay_stream<'py>(
     py: Python<'py>,
-    times: Vec<i64>,
+    #[pyo3(from_py_with = crate::args::times)] times: Vec<i64>,
     scores: &Bound<'py, PyAny>,
     method: &Bound<'py, PyMethod>,
     miscoverage: &Bound<'py, PyAny>,

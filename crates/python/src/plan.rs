@@ -359,9 +359,10 @@ fn run(
         }
         &s.get().problem
     } else {
+        // a wrong type is Python's TypeError, as the README says of every argument
         let path: PathBuf = scenario.extract().map_err(|_| {
-            errors::input(format!(
-                "scenario {}: expected a path or a cpnav.Scenario",
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "argument 'scenario': {}: expected a path or a cpnav.Scenario",
                 arrays::value_text(scenario)
             ))
         })?;

@@ -16,14 +16,6 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
-/// As `cpnav rrt`: a geometry query parry cannot answer is a failure, the rest bad input.
-fn sampling_error(e: SamplingError) -> PyErr {
-    match e {
-        SamplingError::Geometry(_) => errors::internal(e),
-        other => errors::input(other),
-    }
-}
-
 /// Loads the scenario and runs the closed loop, naming the file in a bad-parameter error.
 fn run(
     py: Python<'_>,
@@ -35,11 +27,11 @@ fn run(
     let kind: PlannerKind = planner
         .parse()
         .map_err(|e: String| errors::input(format!("planner: {e}")))?;
-    let scenario = load_scenario(path).map_err(sampling_error)?;
+    let scenario = load_scenario(path).map_err(errors::sampling)?;
     py.detach(|| run_closed_loop(&scenario, kind, seed, options))
         .map_err(|e| match e {
             SamplingError::BadParameter { .. } => errors::input(format!("{}: {e}", path.display())),
-            other => sampling_error(other),
+            other => errors::sampling(other),
         })
 }
 

@@ -77,13 +77,15 @@ def test_a_huge_count_is_an_input_error_not_an_abort(call, value):
         call(value)
 
 
-def test_a_huge_warmup_reserves_nothing():
-    gate = cpnav.ExchangeabilityGate(SCORES, warmup=2**40)
+@pytest.mark.parametrize("warmup", [2**40, U64])
+def test_a_huge_warmup_reserves_nothing(warmup):
+    # U64 overflowed calibration + warmup (a PanicException in a debug build)
+    gate = cpnav.ExchangeabilityGate(SCORES, warmup=warmup)
     for score in [1.0, 2.0, 3.0]:
         gate.push(score)
     assert gate.pushed == 3
     assert gate.decision["state"] == "undecided"
-    assert gate.decision["needed"] == 2**40
+    assert gate.decision["needed"] == warmup
 
 
 def _online():
@@ -116,3 +118,14 @@ TRACKS = "datasets/eth-ucy/biwi_hotel.txt"
 def test_other_integer_arguments_out_of_range_are_input_errors_naming_them(call, name, value):
     with pytest.raises(cpnav.InputError, match=f"^{name} {value}: must be an integer in"):
         call(value)
+
+
+def test_replay_times_out_of_range_name_their_index():
+    # PyO3's own conversion raised OverflowError, naming nothing
+    with pytest.raises(cpnav.InputError, match=r"times\[1\] 9223372036854775808"):
+        cpnav.replay([0, 2**63], np.ones((2, 1)), cpnav.Method.aci(), 0.1, warmup=1)
+    with pytest.raises(TypeError, match=r"times\[0\]"):
+        cpnav.replay(["a", 1], np.ones((2, 1)), cpnav.Method.aci(), 0.1, warmup=1)
+    # numpy integers are integers
+    out = cpnav.replay(np.arange(3), np.ones((3, 1)), cpnav.Method.aci(), 0.1, warmup=1)
+    assert out["scored"] == 2

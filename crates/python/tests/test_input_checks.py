@@ -189,3 +189,8 @@ def test_long_calls_let_other_threads_run():
         assert end - start > 0.05, "the call is too quick to tell"
         inside = [x for x in ticks if start + 0.01 < x < end - 0.01]
         assert len(inside) >= 3, (len(inside), end - start)
+
+
+def test_plan_of_something_that_is_no_scenario_is_a_type_error():
+    with pytest.raises(TypeError, match="argument 'scenario': 123: expected a path"):
+        cpnav.plan(123)

@@ -203,3 +203,14 @@ def test_a_gate_past_the_tests_that_can_reject_warns_as_the_command_line_does(da
         )
     assert out["switched_at"] is None
     assert out["gate"]["tests"] == 22
+
+
+def test_a_refused_calibration_adds_nothing():
+    oc = cpnav.OnlineConformal(cpnav.Method.split(), 0.5, 2)
+    # the bad score of horizon 2 is refused before horizon 1's score is added
+    with pytest.raises(cpnav.InputError, match="scores"):
+        oc.calibrate([[1.0, -1.0]])
+    oc.calibrate([[1.0, 1.0], [3.0, 3.0]])
+    # 2 scores at a = 0.5: rank ceil(3 x 0.5) = 2, the larger; with the refused 1.0 counted
+    # as well it would be the second of 1, 1, 3
+    assert oc.radius(1) == 3.0

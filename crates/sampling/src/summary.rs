@@ -31,7 +31,9 @@ pub struct RunDigest {
     pub collisions: usize,
     /// Steps executed.
     pub steps: usize,
-    /// Smallest clearance to a true obstacle.
+    /// Smallest clearance to a true obstacle (infinite with nothing to clear, e.g. a run that
+    /// starts in the goal: written `null` in JSON, and read back as infinite).
+    #[serde(deserialize_with = "null_is_infinite")]
     pub min_clearance: f64,
     /// Whether the gate switched to ACP.
     pub gate_switched: bool,
@@ -84,6 +86,12 @@ fn bad(name: &str, value: &str, reason: String) -> SamplingError {
         value: value.into(),
         reason,
     }
+}
+
+/// serde_json writes a non-finite `f64` as `null`; an infinite clearance is the only one a
+/// digest holds.
+fn null_is_infinite<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
@@ -424,6 +432,12 @@ mod tests {
         let line = serde_json::to_string(&a).unwrap();
         assert!(!line.contains('\n'));
         assert_eq!(serde_json::from_str::<RunDigest>(&line).unwrap(), a);
+        // a run that starts in the goal has nothing to clear: null in JSON, infinite back
+        let mut b = a.clone();
+        b.min_clearance = f64::INFINITY;
+        let line = serde_json::to_string(&b).unwrap();
+        assert!(line.contains("\"min_clearance\":null"), "{line}");
+        assert_eq!(serde_json::from_str::<RunDigest>(&line).unwrap(), b);
     }
 
     #[test]

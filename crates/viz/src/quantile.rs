@@ -58,13 +58,21 @@ where
     if !max.is_finite() || k == 0 {
         return Err("no finite quantile".into());
     }
+    // an infinite axis end made plotters' tick loop spin forever (`--dt inf`, `1e308`)
+    let (x_end, y_end) = ((k as f64 * dt) * 1.02, max * 1.08);
+    if !(dt > 0.0 && x_end.is_finite() && y_end.is_finite()) {
+        return Err(format!(
+            "the seconds per horizon step must be finite and > 0, with {k} horizons x {dt} s \
+             and the largest quantile {max} m finite (got an axis end of {x_end} s, {y_end} m)"
+        ));
+    }
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(12)
         .x_label_area_size(44)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..(k as f64 * dt) * 1.02, 0.0..max * 1.08)
+        .build_cartesian_2d(0.0..x_end, 0.0..y_end)
         .map_err(e)?;
     chart
         .configure_mesh()
@@ -148,6 +156,16 @@ mod tests {
             quantile_table_figure(&table(), 0.4, dir.path().join("q.jpg"), "t"),
             Err(VizError::Format(_))
         ));
+    }
+
+    #[test]
+    fn a_step_that_is_not_finite_and_positive_is_an_error_not_a_hang() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let svg = dir.path().join("q.svg");
+        for dt in [f64::INFINITY, 1e308, 0.0, -0.4, f64::NAN] {
+            let e = quantile_table_figure(&table(), dt, &svg, "t").expect_err("refused");
+            assert!(e.to_string().contains("finite and > 0"), "{dt}: {e}");
+        }
     }
 
     #[test]
