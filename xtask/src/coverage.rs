@@ -635,9 +635,11 @@ pub fn run(args: Args) -> Result<()> {
     let failed: Vec<&Row> = rows.iter().filter(|r| !r.pass).collect();
     let long_failed: Vec<&serde_json::Value> =
         long.iter().filter(|l| l["pass"] != json!(true)).collect();
+    // every check has its own fixed seed (null, as the harness writes several)
     results.finish(
-        Some(0),
-        json!({"quick": args.quick, "z": z, "synthetic_reps": sizes.synthetic_reps,
+        None,
+        json!({"quick": args.quick, "z": z, "seeds": "one fixed seed per check",
+               "synthetic_reps": sizes.synthetic_reps,
                "random_splits": sizes.splits, "gate_reps": sizes.gate_reps,
                "gate_permutations": sizes.gate_permutations, "acp_steps": sizes.acp_steps,
                "monte_carlo_trials": sizes.mc_trials}),

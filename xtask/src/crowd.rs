@@ -555,6 +555,7 @@ pub fn run(args: Args) -> Result<()> {
         "horizon_steps": HORIZON,
         "step_seconds": STEP_SECONDS,
         "threads": args.threads,
+        "seed": args.seed,
         "seeds": args.seeds,
         "starts": if args.starts.is_empty() { json!("protocol") } else { json!(args.starts) },
         "planners": planners.iter().map(|p| p.name()).collect::<Vec<_>>(),
@@ -570,8 +571,9 @@ pub fn run(args: Args) -> Result<()> {
         "infeasible_ratio": "planning steps without a plan at the full margin / planning steps",
         "miscoverage": "missed (step, horizon) regions / scored ones",
     });
+    // one seed, or several (then null, as the harness writes it, with both in `parameters`)
     let metrics = writer.finish(
-        Some(args.seed),
+        (args.seeds <= 1).then_some(args.seed),
         parameters,
         units,
         json!({ "table": rows, "runs": runs }),

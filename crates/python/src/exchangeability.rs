@@ -88,6 +88,19 @@ pub fn gate<'py>(
     let test = BlockPermutationTest::new(block, permutations, seed).map_err(test_error)?;
     let calibration = arrays::vector(calibration, "calibration")?;
     let new = arrays::vector(new, "new")?;
+    // as `cpnav gate` reads its files: scores, so none negative, and none empty (checked
+    // before the warning about the test's power, which would be about nothing)
+    for (name, scores) in [("calibration", &calibration), ("new", &new)] {
+        if scores.is_empty() {
+            return Err(errors::input(format!("{name}: no scores")));
+        }
+        if let Some(i) = scores.iter().position(|&x| x < 0.0) {
+            return Err(errors::input(format!(
+                "{name}[{i}] {}: a score must be >= 0",
+                scores[i]
+            )));
+        }
+    }
     if let Some(w) = test.cannot_reject(level, calibration.len() + new.len()) {
         errors::warn(py, &w)?;
     }

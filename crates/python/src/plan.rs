@@ -397,6 +397,7 @@ fn run(
 ///
 /// Raises:
 ///     InputError: the message ``cpnav plan`` prints for the same file.
+///     TypeError: a ``scenario`` that is neither a path nor a :class:`Scenario`.
 ///
 /// Example:
 ///     >>> s = cpnav.Scenario(["....", "....", "...."], (0, 0), (3, 2), 10,

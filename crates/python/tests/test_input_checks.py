@@ -194,3 +194,12 @@ def test_long_calls_let_other_threads_run():
 def test_plan_of_something_that_is_no_scenario_is_a_type_error():
     with pytest.raises(TypeError, match="argument 'scenario': 123: expected a path"):
         cpnav.plan(123)
+
+
+def test_gate_refuses_what_cpnav_gate_refuses_before_it_warns():
+    with pytest.raises(cpnav.InputError, match=r"calibration\[0\] -1: a score must be >= 0"):
+        cpnav.gate([-1.0, 2.0], [3.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning about the power of a test on nothing
+        with pytest.raises(cpnav.InputError, match="calibration: no scores"):
+            cpnav.gate([], [1.0], permutations=9)
