@@ -97,27 +97,26 @@ fn adaptive_methods_track_the_target_where_split_drifts() {
     }
 }
 
+/// The gate on HOTEL with constant velocity, the first half (222 samples) as warm-up.
+const HOTEL_CV_GATE: [&str; 8] = [
+    "--predictor",
+    "cv",
+    "--miscoverage",
+    "0.1",
+    "--method",
+    "gate",
+    "--warmup",
+    "222",
+];
+
 #[test]
 fn the_gate_switches_on_drifting_hotel_and_reports_where() {
     let tracks = dataset("eth-ucy/biwi_hotel.txt");
-    let args = [
-        "online",
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--predictor",
-        "cv",
-        "--miscoverage",
-        "0.1",
-        "--method",
-        "gate",
-        "--warmup",
-        "222",
-        "--block",
-        "1",
-        "--seed",
-        "3",
-        "--json",
-    ];
+    let args: Vec<&str> = ["online", "--tracks", tracks.to_str().unwrap()]
+        .into_iter()
+        .chain(HOTEL_CV_GATE)
+        .chain(["--block", "1", "--seed", "3", "--json"])
+        .collect();
     let j = json(&args);
     // with blocks of 1 (the plain permutation test) the first batch of 50 rejects; the
     // automatic block length of HOTEL's strongly dependent scores (25) keeps split
@@ -220,15 +219,8 @@ fn a_gate_past_the_tests_that_can_reject_warns_once_on_stderr() {
         let out = cpnav()
             .args(["online", "--tracks"])
             .arg(&tracks)
-            .args([
-                "--predictor",
-                "cv",
-                "--miscoverage",
-                "0.1",
-                "--method",
-                "gate",
-            ])
-            .args(["--warmup", "222", "--gate-window", window, "--json"])
+            .args(HOTEL_CV_GATE)
+            .args(["--gate-window", window, "--json"])
             .assert()
             .success();
         let o = out.get_output();

@@ -156,9 +156,8 @@ impl AdaptiveCp {
 /// Gibbs & Candes' adaptive conformal inference over a growing score history.
 #[derive(Debug, Clone)]
 pub struct AdaptiveConformalInference {
-    target: f64,
-    /// The target exactly: while `a_t` is still `a` the threshold takes the exact rank.
-    exact: Miscoverage,
+    /// The target `a` (`a_t` starts there; while it is still there the rank is exact).
+    target: Miscoverage,
     step: f64,
     working: f64,
     sorted: crate::sorted::SortedScores,
@@ -182,8 +181,7 @@ impl AdaptiveConformalInference {
         crate::quantile::check_scores(history, 1)?;
         let sorted = crate::sorted::SortedScores::from_unsorted(history);
         Ok(Self {
-            target: miscoverage.value(),
-            exact: miscoverage,
+            target: miscoverage,
             step,
             working: miscoverage.value(),
             sorted,
@@ -206,14 +204,8 @@ impl AdaptiveConformalInference {
         if self.working <= 0.0 {
             return Quantile::Infinite;
         }
-        // at a_t = a the split rank exactly (the float product can be one off)
-        let rank = if self.working.to_bits() == self.target.to_bits() {
-            self.exact.rank(self.sorted.len())
-        } else {
-            let m = self.sorted.len() as f64;
-            ((m + 1.0) * (1.0 - self.working)).ceil() as usize
-        };
-        self.sorted.order_statistic(rank)
+        self.sorted
+            .order_statistic(self.sorted.aci_rank(self.working, self.target))
     }
 
     /// Observes a score, returns whether it was a miss, updates `a_t` and adds the score to
@@ -231,7 +223,7 @@ impl AdaptiveConformalInference {
         }
         let miss = !self.threshold().covers(score);
         let err = if miss { 1.0 } else { 0.0 };
-        self.working += self.step * (self.target - err);
+        self.working += self.step * (self.target.value() - err);
         self.sorted.insert(score);
         self.steps += 1;
         self.errors += usize::from(miss);

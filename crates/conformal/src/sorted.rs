@@ -6,6 +6,7 @@
 //! The values are kept in consecutive sorted chunks of at most [`CHUNK`] values, every chunk
 //! non-empty and every value of a chunk `<=` every value of the next.
 
+use crate::miscoverage::Miscoverage;
 use crate::quantile::{Quantile, order_statistic};
 
 /// The most values a chunk holds before it is split in two: the insertion moves at most this
@@ -36,11 +37,6 @@ impl SortedScores {
             len: v.len(),
             chunks,
         }
-    }
-
-    /// Number of values.
-    pub(crate) fn len(&self) -> usize {
-        self.len
     }
 
     /// Inserts `x` after every value `<= x`.
@@ -99,6 +95,36 @@ impl SortedScores {
         Quantile::Infinite
     }
 
+    /// The split-conformal quantile at `a`: the `ceil((n+1)(1-a))`-th smallest, exactly
+    /// (infinite past `n`, and when empty).
+    pub(crate) fn quantile(&self, a: Miscoverage) -> f64 {
+        self.order_statistic(a.rank(self.len)).to_f64()
+    }
+
+    /// ACI's rank at its working level `a_t` in `(0, 1)`: the exact split rank of `target`
+    /// while `a_t` is still the target's value (the float product can be one off, e.g.
+    /// `ceil(10 x (1 - 0.7)) = 4` for 3), `ceil((n+1)(1-a_t))` once ACI has moved it.
+    pub(crate) fn aci_rank(&self, working: f64, target: Miscoverage) -> usize {
+        if working.to_bits() == target.value().to_bits() {
+            target.rank(self.len)
+        } else {
+            ((self.len as f64 + 1.0) * (1.0 - working)).ceil() as usize
+        }
+    }
+
+    /// The quantile at ACI's working level `a_t` ([`SortedScores::aci_rank`]): infinite for
+    /// `a_t <= 0`, 0 (the prediction point alone) for `a_t >= 1`.
+    pub(crate) fn quantile_at(&self, working: f64, target: Miscoverage) -> f64 {
+        if working >= 1.0 {
+            return 0.0;
+        }
+        if working <= 0.0 {
+            return f64::INFINITY;
+        }
+        self.order_statistic(self.aci_rank(working, target))
+            .to_f64()
+    }
+
     /// The values in ascending order.
     pub(crate) fn iter(&self) -> impl Iterator<Item = f64> + '_ {
         self.chunks.iter().flatten().copied()
@@ -141,7 +167,7 @@ mod tests {
     }
 
     fn check(s: &SortedScores, oracle: &[f64]) {
-        assert_eq!(s.len(), oracle.len());
+        assert_eq!(s.len, oracle.len());
         assert_eq!(s.to_vec(), oracle);
         assert!(s.chunks.iter().all(|c| !c.is_empty() && c.len() <= CHUNK));
         for rank in 0..=oracle.len() + 1 {

@@ -117,6 +117,24 @@ pub struct GroupedSimulation {
     pub parked_step: f64,
 }
 
+/// The largest prediction time `s` a simulated calibration sample draws: times are uniform
+/// over `0..=S`, `S` the longest scripted path, or with groups over the run (`max_steps`)
+/// over `0..max(S + 1, max_steps)`.
+pub(crate) fn prediction_span(obstacles: &[MovingObstacle], max_steps: Option<usize>) -> usize {
+    let scripted = obstacles
+        .iter()
+        .map(|o| match &o.motion {
+            crate::ObstacleMotion::Scripted { path } => path.len(),
+            _ => 0,
+        })
+        .max()
+        .unwrap_or(0);
+    match max_steps {
+        Some(m) => scripted.max(m.saturating_sub(1)),
+        None => scripted,
+    }
+}
+
 /// Simulates `samples` calibration rows of `horizon` scores (see the module docs).
 ///
 /// # Errors
@@ -294,19 +312,7 @@ fn simulate_samples(
     }
     let nominal: Vec<MovingObstacle> = obstacles.iter().map(MovingObstacle::nominal).collect();
     let mut rows = Vec::with_capacity(samples);
-    let scripted = nominal
-        .iter()
-        .map(|o| match &o.motion {
-            crate::ObstacleMotion::Scripted { path } => path.len(),
-            _ => 0,
-        })
-        .max()
-        .unwrap_or(0);
-    // prediction times 0..=S, or with groups over the run, 0..max(S + 1, max_steps)
-    let span = match grouping {
-        Some((max_steps, _)) => scripted.max(max_steps.saturating_sub(1)),
-        None => scripted,
-    };
+    let span = prediction_span(&nominal, grouping.map(|(max_steps, _)| max_steps));
     for j in 0..samples {
         let mut rng = rng_for(seed, 1_000_000 + j as u64);
         let s = if span > 0 {

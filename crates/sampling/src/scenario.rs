@@ -617,18 +617,8 @@ pub fn parse_scenario_with(
             }
             // each sample simulates every obstacle from its past to a prediction time drawn
             // up to the longest scripted path (with parked_step, up to the run's max_steps)
-            let scripted = obstacles
-                .iter()
-                .map(|o| match &o.motion {
-                    ObstacleMotion::Scripted { path } => path.len(),
-                    _ => 0,
-                })
-                .max()
-                .unwrap_or(0);
-            let span = match c.parked_step {
-                Some(_) => scripted.max(p.max_steps),
-                None => scripted,
-            };
+            let span =
+                crate::calibration::prediction_span(&obstacles, c.parked_step.map(|_| p.max_steps));
             let positions = sim
                 .samples
                 .saturating_mul(obstacles.len())
@@ -847,7 +837,7 @@ pub const MAX_CELLS: usize = 20_000_000;
 
 /// The most obstacle positions `[conformal.simulate]` may simulate before a run:
 /// `samples x obstacles x (history + span + horizon + 1)`, the span being the longest
-/// scripted path (with `parked_step`, at least `planner.max_steps`); 2e8, a few seconds. The
+/// scripted path (with `parked_step`, at least `planner.max_steps - 1`); 2e8, a few seconds. The
 /// crossing family simulates 1000 x 3 x about 350.
 pub const MAX_SIMULATED_POSITIONS: usize = 200_000_000;
 

@@ -27,45 +27,11 @@ pub trait OnlineRegion: std::fmt::Debug + Send {
     }
 }
 
-/// A sorted multiset of scores with the exact conformal quantile.
-#[derive(Debug, Clone, Default, PartialEq)]
-struct Sorted(SortedScores);
-
-impl Sorted {
-    fn insert(&mut self, x: f64) {
-        self.0.insert(x);
-    }
-
-    /// Removes one copy of `x` (nothing when absent).
-    fn remove(&mut self, x: f64) {
-        self.0.remove(x);
-    }
-
-    /// `ceil((n+1)(1-a))`-th smallest, exactly (infinite past `n`; infinite when empty).
-    fn quantile(&self, a: Miscoverage) -> f64 {
-        self.0.order_statistic(a.rank(self.0.len())).to_f64()
-    }
-
-    /// The same at a working miscoverage that is a float (ACI's `a_t`): infinite for
-    /// `a_t <= 0`, 0 (the prediction point alone) for `a_t >= 1`.
-    fn quantile_at(&self, a: f64) -> f64 {
-        if a >= 1.0 {
-            return 0.0;
-        }
-        if a <= 0.0 {
-            return f64::INFINITY;
-        }
-        let m = self.0.len() as f64;
-        let rank = ((m + 1.0) * (1.0 - a)).ceil();
-        self.0.order_statistic(rank as usize).to_f64()
-    }
-}
-
 /// Split conformal: the quantile of the calibration scores; feedback changes nothing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitRegion {
     target: Miscoverage,
-    calibration: Sorted,
+    calibration: SortedScores,
 }
 
 impl SplitRegion {
@@ -73,7 +39,7 @@ impl SplitRegion {
     pub fn new(target: Miscoverage) -> Self {
         SplitRegion {
             target,
-            calibration: Sorted::default(),
+            calibration: SortedScores::default(),
         }
     }
 }
@@ -89,7 +55,7 @@ impl OnlineRegion for SplitRegion {
         self.calibration.insert(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.to_vec()
+        self.calibration.to_vec()
     }
 }
 
@@ -97,12 +63,11 @@ impl OnlineRegion for SplitRegion {
 /// `a_{t+1} = a_t + step (a - err_t)` with `err_t` the error of the issued radius.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AciRegion {
-    target: f64,
-    /// The target exactly: while `a_t` is still `a` the radius takes the exact rank.
-    exact: Miscoverage,
+    /// The target `a` (`a_t` starts there; while it is still there the rank is exact).
+    target: Miscoverage,
     step: f64,
     working: f64,
-    known: Sorted,
+    known: SortedScores,
     calibration: usize,
 }
 
@@ -116,11 +81,10 @@ impl AciRegion {
             return Err(bad("step", step, "must be finite and > 0"));
         }
         Ok(AciRegion {
-            target: target.value(),
-            exact: target,
+            target,
             step,
             working: target.value(),
-            known: Sorted::default(),
+            known: SortedScores::default(),
             calibration: 0,
         })
     }
@@ -133,17 +97,11 @@ impl AciRegion {
 
 impl OnlineRegion for AciRegion {
     fn radius_with(&self, _base: f64) -> f64 {
-        // at a_t = a the split quantile exactly (the float rank can be one off, e.g.
-        // ceil(10 x (1 - 0.7)) = 4), after that the float level ACI moves
-        if self.working.to_bits() == self.target.to_bits() {
-            self.known.quantile(self.exact)
-        } else {
-            self.known.quantile_at(self.working)
-        }
+        self.known.quantile_at(self.working, self.target)
     }
     fn update(&mut self, score: f64, issued: f64) -> Result<()> {
         let err = if score > issued { 1.0 } else { 0.0 };
-        self.working += self.step * (self.target - err);
+        self.working += self.step * (self.target.value() - err);
         self.known.insert(score);
         Ok(())
     }
@@ -152,7 +110,7 @@ impl OnlineRegion for AciRegion {
         self.calibration += 1;
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.known.0.to_vec()
+        self.known.to_vec()
     }
 }
 
@@ -164,12 +122,12 @@ pub struct AcpRegion {
     settings: AcpSettings,
     log_lambda: f64,
     log_lambda0: f64,
-    calibration: Sorted,
-    known: Sorted,
+    calibration: SortedScores,
+    known: SortedScores,
     /// The latest known scores, oldest first (for [`AcpBase::Window`]).
     recent: std::collections::VecDeque<f64>,
     /// The same scores, sorted (the windowed base's quantile without a sort per radius).
-    recent_sorted: Sorted,
+    recent_sorted: SortedScores,
     steps: usize,
     errors: usize,
     /// Sum of the parts of `step (e - a)` that the clip removed.
@@ -218,10 +176,10 @@ impl AcpRegion {
             settings,
             log_lambda: s.lambda0.ln(),
             log_lambda0: s.lambda0.ln(),
-            calibration: Sorted::default(),
-            known: Sorted::default(),
+            calibration: SortedScores::default(),
+            known: SortedScores::default(),
             recent: std::collections::VecDeque::new(),
-            recent_sorted: Sorted::default(),
+            recent_sorted: SortedScores::default(),
             steps: 0,
             errors: 0,
             clipped: 0.0,
@@ -323,7 +281,7 @@ impl OnlineRegion for AcpRegion {
         self.remember(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.to_vec()
+        self.calibration.to_vec()
     }
     fn as_acp(&self) -> Option<&AcpRegion> {
         Some(self)
@@ -337,7 +295,7 @@ impl OnlineRegion for AcpRegion {
 pub struct PidRegion {
     target: Miscoverage,
     settings: PidSettings,
-    calibration: Sorted,
+    calibration: SortedScores,
     /// `q_t`, started at the calibrated quantile when the first region is issued.
     tracked: Option<f64>,
     scale: f64,
@@ -363,7 +321,7 @@ impl PidRegion {
         Ok(PidRegion {
             target,
             settings,
-            calibration: Sorted::default(),
+            calibration: SortedScores::default(),
             tracked: None,
             scale: f64::NAN,
             excess: 0.0,
@@ -379,7 +337,7 @@ impl PidRegion {
                 let scale = if q.is_finite() {
                     q
                 } else {
-                    self.calibration.0.last().unwrap_or(1.0)
+                    self.calibration.last().unwrap_or(1.0)
                 };
                 (q, scale)
             }
@@ -426,7 +384,7 @@ impl OnlineRegion for PidRegion {
         self.calibration.insert(score);
     }
     fn calibration_scores(&self) -> Vec<f64> {
-        self.calibration.0.to_vec()
+        self.calibration.to_vec()
     }
 }
 
