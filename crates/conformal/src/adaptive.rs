@@ -169,7 +169,8 @@ impl AdaptiveConformalInference {
     /// Starts ACI at `a_1 = a` with an initial score history (may be empty).
     ///
     /// # Errors
-    /// [`ConformalError::BadParameter`] for a step that is not finite and `> 0`, or a bad score.
+    /// [`ConformalError::BadParameter`] for a step that is not finite and `> 0`;
+    /// [`ConformalError::BadScore`] for a NaN, infinite or negative score in `history`.
     pub fn new(miscoverage: Miscoverage, step: f64, history: &[f64]) -> Result<Self> {
         if !(step.is_finite() && step > 0.0) {
             return Err(ConformalError::BadParameter {

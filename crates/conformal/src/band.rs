@@ -111,13 +111,14 @@ impl RateBand {
     /// above (a collision rate under a union bound), over `trials` trials.
     ///
     /// # Errors
-    /// As [`RateBand::binomial`]; a NaN bound (`f64::min` would read it as 1).
+    /// As [`RateBand::binomial`]; a NaN bound (`f64::min` would read it as 1) or a negative
+    /// one, named `bound`.
     pub fn at_most(bound: f64, trials: usize, z: f64) -> Result<Self> {
-        if bound.is_nan() {
+        if bound.is_nan() || bound < 0.0 {
             return Err(ConformalError::BadParameter {
                 name: "bound",
                 value: bound,
-                reason: "must be a number",
+                reason: "must be a number >= 0",
             });
         }
         let b = Self::binomial(bound.min(1.0), bound.min(1.0), trials, z)?;
@@ -332,6 +333,8 @@ mod tests {
         // a NaN centre or bound made a band that contains nothing and excludes nothing
         assert!(RateBand::deterministic(f64::NAN, 0.02).is_err());
         assert!(RateBand::at_most(f64::NAN, 100, 3.0).is_err());
+        let negative = RateBand::at_most(-0.1, 100, 3.0).unwrap_err().to_string();
+        assert!(negative.contains("bound"), "{negative}");
         assert!(RateBand::at_most(0.05, 100, 3.0).is_ok());
     }
 }

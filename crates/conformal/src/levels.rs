@@ -19,10 +19,10 @@ pub enum ConfidenceForm {
 }
 
 impl ConfidenceForm {
-    /// The denominator for `n` samples.
+    /// The denominator for `n` samples (`n + 1` saturates at `usize::MAX`).
     pub fn denominator(self, n: usize) -> usize {
         match self {
-            ConfidenceForm::FiniteSample => n + 1,
+            ConfidenceForm::FiniteSample => n.saturating_add(1),
             ConfidenceForm::Paper => n,
         }
     }
@@ -139,6 +139,18 @@ impl ConfidenceLevels {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_largest_sample_count_does_not_overflow() {
+        assert_eq!(
+            ConfidenceForm::FiniteSample.denominator(usize::MAX),
+            usize::MAX
+        );
+        assert_eq!(
+            min_count(0.5, usize::MAX, ConfidenceForm::FiniteSample),
+            min_count(0.5, usize::MAX, ConfidenceForm::Paper)
+        );
+    }
 
     #[test]
     fn min_count_agrees_with_the_float_predicate() {

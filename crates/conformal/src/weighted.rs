@@ -9,15 +9,14 @@
 //!     = the smallest R_(k) with sum_{i <= k} p_(i) >= 1 - a, or +inf if none
 //! ```
 //!
-//! With all weights equal to one this is exactly split CP (rank `ceil((n+1)(1-a))`). The
-//! cumulative sum is compared with a relative slack of `1e-12` so that equal weights reproduce
-//! the exact integer rank despite rounding in the sum.
+//! With all weights equal (the test point's too) this is exactly split CP: the rank
+//! `ceil((n+1)(1-a))` is then taken in exact arithmetic ([`Miscoverage::rank`]), not from a
+//! float sum. Otherwise the cumulative sum is compared with a relative slack of
+//! `(n + 1) * f64::EPSILON`, the rounding a sum of `n + 1` weights can carry.
 
 use crate::error::{ConformalError, Result};
 use crate::miscoverage::Miscoverage;
-use crate::quantile::{Quantile, check_scores};
-
-const SLACK: f64 = 1e-12;
+use crate::quantile::{Quantile, check_scores, split_conformal_quantile};
 
 /// The weighted conformal quantile.
 ///
@@ -69,6 +68,11 @@ pub fn weighted_quantile(
             "weight {w} is not finite and >= 0"
         )));
     }
+    // equal weights: the exact split rank, which a float sum can miss by one when
+    // (n + 1)(1 - a) lies within rounding of an integer
+    if test_weight > 0.0 && weights.iter().all(|&w| w == test_weight) {
+        return split_conformal_quantile(scores, miscoverage);
+    }
     // the quantile depends on the weights' ratios only: weights whose sum overflows (each
     // finite) are divided by the largest first, which gave the largest score before
     let largest = weights.iter().copied().fold(test_weight, f64::max);
@@ -83,7 +87,8 @@ pub fn weighted_quantile(
     }
     let mut order: Vec<usize> = (0..scores.len()).collect();
     order.sort_by(|&i, &j| scores[i].total_cmp(&scores[j]));
-    let target = miscoverage.confidence() * total * (1.0 - SLACK);
+    let slack = (scores.len() as f64 + 1.0) * f64::EPSILON;
+    let target = miscoverage.confidence() * total * (1.0 - slack);
     let mut cumulative = 0.0;
     for &i in &order {
         cumulative += weights[i] / scale;
@@ -123,5 +128,23 @@ mod tests {
         let huge = weighted_quantile(&scores, &[f64::MAX; 4], f64::MAX, a).unwrap();
         assert_eq!(small, huge);
         assert_eq!(small, Quantile::Finite(3.0));
+    }
+
+    #[test]
+    fn equal_weights_take_the_exact_split_rank() {
+        // (n + 1)(1 - a) = 1000.000000000001: rank 1001 > n, an infinite quantile, which the
+        // float sum of 1000 ones (with a relative slack of 1e-12) returned as the largest score
+        let scores: Vec<f64> = (1..=1000).map(f64::from).collect();
+        let a = Miscoverage::new(0.000999000999).unwrap();
+        assert_eq!(a.rank(1000), 1001);
+        for w in [1.0, 0.25, 7.0] {
+            let q = weighted_quantile(&scores, &vec![w; 1000], w, a).unwrap();
+            assert_eq!(q, Quantile::Infinite, "weight {w}");
+        }
+        // and below that boundary, the exact rank-1000 score
+        let b = Miscoverage::new(0.001).unwrap();
+        let q = weighted_quantile(&scores, &[1.0; 1000], 1.0, b).unwrap();
+        assert_eq!(q, split_conformal_quantile(&scores, b).unwrap());
+        assert_eq!(q, Quantile::Finite(1000.0));
     }
 }

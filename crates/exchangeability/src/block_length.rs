@@ -16,7 +16,7 @@
 //! ```
 //!
 //! [`automatic_block_length`] scales that by [`BLOCK_LENGTH_FACTOR`] and keeps it in
-//! `1..=n/4`, so at least four blocks are shuffled. For i.i.d. scores it is 1 or 2. The
+//! `1..=n/4`, so at least four blocks are shuffled. For i.i.d. scores it is usually 1 or 2. The
 //! bootstrap-optimal length is a compromise: every block edge breaks the dependence, so longer
 //! blocks make the test less liberal, but fewer blocks leave the permutation little to shuffle
 //! (see `docs/exchangeability.md` for the measured size and power).
@@ -47,6 +47,12 @@ pub fn politis_white_block_length(x: &[f64]) -> Result<f64, ExchangeabilityError
             reason: "scores must be finite",
             value: v,
         });
+    }
+    // a constant series has no dependence to keep; tested exactly, since its float mean
+    // can differ from the value by a rounding, which leaves every deviation equal and
+    // non-zero and reads as perfect dependence (0.1 repeated 100 times gave 17)
+    if x.iter().all(|&v| v == x[0]) {
+        return Ok(1.0);
     }
     let nf = n as f64;
     let mean = x.iter().sum::<f64>() / nf;
@@ -234,5 +240,11 @@ mod tests {
         );
         assert_eq!(politis_white_block_length(&[2.5; 50]).unwrap(), 1.0);
         assert_eq!(automatic_block_length(&[2.5; 50]).unwrap(), 1);
+        // values whose float mean is not the value itself (0.1 * 100 / 100 != 0.1)
+        for (v, n) in [(0.1, 100), (0.3, 400), (0.7, 1000)] {
+            let x = vec![v; n];
+            assert_ne!(x.iter().sum::<f64>() / n as f64, v, "{v} x {n}");
+            assert_eq!(automatic_block_length(&x).unwrap(), 1, "{v} x {n}");
+        }
     }
 }

@@ -37,7 +37,7 @@ pub enum ExchangeabilityError {
     NonFiniteScore {
         /// The sample holding the bad score.
         sample: Sample,
-        /// Its 0-based position in that sample (for the gate: in the warm-up batch).
+        /// Its 0-based position in that sample (for the gate: among the scores pushed).
         index: usize,
         /// The bad value.
         value: f64,
@@ -113,7 +113,11 @@ pub(crate) fn check_sample(xs: &[f64], sample: Sample) -> Result<(), Exchangeabi
 pub(crate) fn check_pair(a: &[f64], b: &[f64]) -> Result<(), ExchangeabilityError> {
     check_sample(a, Sample::Calibration)?;
     check_sample(b, Sample::New)?;
-    let total = a.len().saturating_add(b.len());
+    check_pooled(a.len().saturating_add(b.len()))
+}
+
+/// Refuses a pooled size above [`crate::MAX_POOLED`].
+pub(crate) fn check_pooled(total: usize) -> Result<(), ExchangeabilityError> {
     if total > crate::MAX_POOLED {
         return Err(ExchangeabilityError::TooManyScores {
             total,

@@ -1,6 +1,6 @@
 //! The warm-up exchangeability gate placed before the planner (paper Sec. 3.2.1).
 
-use crate::error::{ExchangeabilityError, Sample, check_sample};
+use crate::error::{ExchangeabilityError, Sample, check_pooled, check_sample};
 use crate::permutation::{BlockPermutationTest, TestOutcome};
 
 /// Settings of an [`ExchangeabilityGate`].
@@ -145,11 +145,17 @@ impl ExchangeabilityGate {
     /// A gate for these calibration scores, undecided with nothing collected.
     ///
     /// # Errors
-    /// An empty calibration sample, a NaN or infinite calibration score (with its index), or an
-    /// invalid `config` (see [`GateConfig::new`]).
+    /// An empty calibration sample, a NaN or infinite calibration score (with its index), an
+    /// invalid `config` (see [`GateConfig::new`]), and the test's caps on the pooled sample
+    /// of the calibration and the `W0` warm-up scores it will run on:
+    /// [`ExchangeabilityError::TooManyScores`] and [`ExchangeabilityError::TooMuchWork`]
+    /// (refused here, not at the `W0`-th push, where the gate could never decide).
     pub fn new(calibration: Vec<f64>, config: GateConfig) -> Result<Self, ExchangeabilityError> {
         config.validate()?;
         check_sample(&calibration, Sample::Calibration)?;
+        let pooled = calibration.len().saturating_add(config.warmup);
+        check_pooled(pooled)?;
+        config.test().check_work(pooled)?;
         Ok(Self {
             calibration,
             // grown as scores come: `warmup` is a count the caller chose, not a size to reserve
@@ -172,8 +178,8 @@ impl ExchangeabilityGate {
     /// # Errors
     /// [`ExchangeabilityError::NonFiniteScore`] (sample `new`, index = the position it would
     /// have taken among the pushed scores) for a NaN or infinite score; the gate is left exactly
-    /// as it was. [`ExchangeabilityError::TooManyScores`] if the pooled size is too large (the
-    /// gate then stays undecided with the batch full).
+    /// as it was. The pooled size and the test's work were checked by
+    /// [`ExchangeabilityGate::new`], so the test that decides does not fail on them.
     pub fn push(&mut self, score: f64) -> Result<&GateDecision, ExchangeabilityError> {
         if !score.is_finite() {
             return Err(ExchangeabilityError::NonFiniteScore {

@@ -156,12 +156,20 @@ impl BlockPermutationTest {
                 self.block
             ))
         } else if floor >= level {
+            let needed = (1.0 / level).floor();
+            let advice = if needed <= crate::MAX_PERMUTATIONS as f64 {
+                format!("use at least {} permutations", needed as usize)
+            } else {
+                format!(
+                    "a level this small needs {needed} permutations, more than the {} supported",
+                    crate::MAX_PERMUTATIONS
+                )
+            };
             Some(format!(
                 "permutations {}: the p-value is at least 1/{} = {floor}, never below level \
-                 {level}; the test cannot reject (use at least {} permutations)",
+                 {level}; the test cannot reject ({advice})",
                 self.permutations,
                 self.permutations + 1,
-                (1.0 / level).floor() as usize
             ))
         } else {
             None
@@ -186,6 +194,18 @@ impl BlockPermutationTest {
         self.run_exact(calibration, new).map(|o| o.outcome())
     }
 
+    /// Refuses `permutations x pooled` above [`crate::MAX_PERMUTATION_WORK`].
+    pub(crate) fn check_work(&self, pooled: usize) -> Result<(), ExchangeabilityError> {
+        if (self.permutations as u64).saturating_mul(pooled as u64) > crate::MAX_PERMUTATION_WORK {
+            return Err(ExchangeabilityError::TooMuchWork {
+                permutations: self.permutations,
+                pooled,
+                max: crate::MAX_PERMUTATION_WORK,
+            });
+        }
+        Ok(())
+    }
+
     /// As [`BlockPermutationTest::run`], returning the exact integers.
     ///
     /// # Errors
@@ -197,14 +217,7 @@ impl BlockPermutationTest {
     ) -> Result<ExactOutcome, ExchangeabilityError> {
         self.validate()?;
         check_pair(calibration, new)?;
-        let total = calibration.len() + new.len();
-        if (self.permutations as u64).saturating_mul(total as u64) > crate::MAX_PERMUTATION_WORK {
-            return Err(ExchangeabilityError::TooMuchWork {
-                permutations: self.permutations,
-                pooled: total,
-                max: crate::MAX_PERMUTATION_WORK,
-            });
-        }
+        self.check_work(calibration.len() + new.len())?;
         let pooled = Pooled::new(calibration, new);
         let mut counts = vec![0u32; pooled.distinct()];
         let observed = pooled.observed(&mut counts);

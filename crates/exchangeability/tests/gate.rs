@@ -2,7 +2,7 @@
 
 use cpnav_exchangeability::{
     BlockPermutationTest, ExchangeabilityError, ExchangeabilityGate, GateConfig, GateDecision,
-    Sample,
+    MAX_PERMUTATION_WORK, MAX_POOLED, Sample,
 };
 
 fn calibration() -> Vec<f64> {
@@ -208,7 +208,8 @@ fn decisions_serialize_with_a_state_tag() {
 #[test]
 fn a_huge_warmup_reserves_nothing_and_waits_for_its_scores() {
     // the count is the caller's choice: building the gate must not allocate it up front
-    let config = GateConfig::new(1 << 40, 0.05, 1, 99, 0).expect("valid");
+    // (2^29 scores would be 4 GiB; one permutation keeps the test's work within its cap)
+    let config = GateConfig::new(1 << 29, 0.05, 1, 1, 0).expect("valid");
     let mut gate = ExchangeabilityGate::new(calibration(), config).expect("gate");
     for k in 0..10 {
         gate.push(f64::from(k)).expect("push");
@@ -217,7 +218,48 @@ fn a_huge_warmup_reserves_nothing_and_waits_for_its_scores() {
         *gate.decision(),
         GateDecision::Undecided {
             collected: 10,
-            needed: 1 << 40
+            needed: 1 << 29
         }
     );
+    // one whose test could never run (2^40 pooled scores) is refused
+    let config = GateConfig::new(1 << 40, 0.05, 1, 1, 0).expect("valid");
+    assert!(matches!(
+        ExchangeabilityGate::new(calibration(), config),
+        Err(ExchangeabilityError::TooManyScores { .. })
+    ));
+}
+
+#[test]
+fn a_gate_whose_decisive_test_would_be_refused_is_refused_when_built() {
+    // 1e6 permutations x (2000 + 1000) pooled scores = 3e9 > MAX_PERMUTATION_WORK: before,
+    // the 1000th push failed with TooMuchWork, and every one after it, undecided for good
+    let config = GateConfig::new(1000, 0.05, 1, 1_000_000, 0).expect("valid settings");
+    let err = ExchangeabilityGate::new(vec![0.5; 2000], config).expect_err("refused");
+    assert!(
+        matches!(
+            err,
+            ExchangeabilityError::TooMuchWork {
+                permutations: 1_000_000,
+                pooled: 3000,
+                max: MAX_PERMUTATION_WORK
+            }
+        ),
+        "{err}"
+    );
+    // a warm-up that would push the pooled size past MAX_POOLED
+    let config = GateConfig::new(usize::MAX, 0.05, 1, 1, 0).expect("valid settings");
+    let err = ExchangeabilityGate::new(vec![0.5; 2], config).expect_err("refused");
+    assert!(
+        matches!(
+            err,
+            ExchangeabilityError::TooManyScores {
+                max: MAX_POOLED,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // at the cap (333,333 x 3000 = 999,999,000), it is built
+    let config = GateConfig::new(1000, 0.05, 1, 333_333, 0).expect("valid settings");
+    ExchangeabilityGate::new(vec![0.5; 2000], config).expect("within the cap");
 }

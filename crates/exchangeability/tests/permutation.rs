@@ -130,3 +130,16 @@ fn gate_permutations_u64_max_is_refused_not_a_hang() {
         "{e}"
     );
 }
+
+#[test]
+fn the_power_warning_advises_only_a_supported_permutation_count() {
+    let test = BlockPermutationTest::new(1, 9, 0).expect("valid");
+    let w = test.cannot_reject(0.05, 200).expect("p >= 1/10 >= 0.05");
+    assert!(w.contains("use at least 20 permutations"), "{w}");
+    // 1 / 1e-7 = 1e7 permutations would be needed, above MAX_PERMUTATIONS (1e6)
+    let w = test.cannot_reject(1e-7, 200).expect("cannot reject");
+    assert!(
+        w.contains("needs 10000000 permutations, more than the 1000000 supported"),
+        "{w}"
+    );
+}

@@ -94,12 +94,7 @@ pub fn gate<'py>(
         if scores.is_empty() {
             return Err(errors::input(format!("{name}: no scores")));
         }
-        if let Some(i) = scores.iter().position(|&x| x < 0.0) {
-            return Err(errors::input(format!(
-                "{name}[{i}] {}: a score must be >= 0",
-                scores[i]
-            )));
-        }
+        non_negative(name, 0, scores)?;
     }
     if let Some(w) = test.cannot_reject(level, calibration.len() + new.len()) {
         errors::warn(py, &w)?;
@@ -114,6 +109,19 @@ pub fn gate<'py>(
     out.set_item("n_calibration", outcome.n_calibration)?;
     out.set_item("n_new", outcome.n_new)?;
     Ok(out)
+}
+
+/// Refuses a negative score of `scores`, named `name[first + i]`: the gate's inputs are
+/// nonconformity scores, as `cpnav gate` reads them.
+fn non_negative(name: &str, first: usize, scores: &[f64]) -> PyResult<()> {
+    match scores.iter().position(|&x| x < 0.0) {
+        Some(i) => Err(errors::input(format!(
+            "{name}[{}] {}: a score must be >= 0",
+            first + i,
+            scores[i]
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The automatic block length of a dependent series (Politis and White's estimate, scaled
@@ -141,6 +149,10 @@ pub fn automatic_block_length(py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<
 ///     block: block length ``>= 1``.
 ///     permutations: ``>= 1``.
 ///     seed: seed of the permutations.
+///
+/// Raises:
+///     InputError: an empty, NaN, infinite or negative calibration score, a setting out of
+///         range; from :meth:`push`, a NaN, infinite or negative score.
 ///
 /// Example:
 ///     >>> g = cpnav.ExchangeabilityGate(np.arange(100) / 100, warmup=3, permutations=199, seed=42)
@@ -177,6 +189,7 @@ impl PyGate {
         #[pyo3(from_py_with = crate::args::seed)] seed: u64,
     ) -> PyResult<Self> {
         let calibration = arrays::vector(calibration, "calibration")?;
+        non_negative("calibration", 0, &calibration)?;
         let config = GateConfig {
             warmup,
             level,
@@ -202,6 +215,7 @@ impl PyGate {
         // decision into a dict (json.loads may hand the GIL to a thread that waits on it)
         let decision = py.detach(|| -> PyResult<_> {
             let mut gate = self.lock()?;
+            non_negative("new", gate.pushed(), &[score])?;
             Ok(gate.push(score).map_err(errors::exchangeability)?.clone())
         })?;
         arrays::json(py, &decision)

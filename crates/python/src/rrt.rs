@@ -16,7 +16,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
-/// Loads the scenario and runs the closed loop, naming the file in a bad-parameter error.
+/// Loads the scenario and runs the closed loop, naming the file in a bad-parameter or
+/// predictor error.
 fn run(
     py: Python<'_>,
     path: &Path,
@@ -30,7 +31,9 @@ fn run(
     let scenario = load_scenario(path).map_err(errors::sampling)?;
     py.detach(|| run_closed_loop(&scenario, kind, seed, options))
         .map_err(|e| match e {
-            SamplingError::BadParameter { .. } => errors::input(format!("{}: {e}", path.display())),
+            SamplingError::BadParameter { .. } | SamplingError::Predictor(_) => {
+                errors::input(format!("{}: {e}", path.display()))
+            }
             other => errors::sampling(other),
         })
 }

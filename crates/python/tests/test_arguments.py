@@ -77,15 +77,24 @@ def test_a_huge_count_is_an_input_error_not_an_abort(call, value):
         call(value)
 
 
-@pytest.mark.parametrize("warmup", [2**40, U64])
-def test_a_huge_warmup_reserves_nothing(warmup):
-    # U64 overflowed calibration + warmup (a PanicException in a debug build)
-    gate = cpnav.ExchangeabilityGate(SCORES, warmup=warmup)
+def test_a_huge_warmup_reserves_nothing():
+    # 2**29 scores would be 4 GiB; one permutation keeps the test's work within its cap
+    warmup = 2**29
+    with pytest.warns(UserWarning, match="cannot reject"):
+        gate = cpnav.ExchangeabilityGate(SCORES, warmup=warmup, permutations=1)
     for score in [1.0, 2.0, 3.0]:
         gate.push(score)
     assert gate.pushed == 3
     assert gate.decision["state"] == "undecided"
     assert gate.decision["needed"] == warmup
+
+
+@pytest.mark.parametrize("warmup", [2**40, U64])
+def test_a_warmup_the_test_could_never_run_on_is_refused(warmup):
+    # U64 overflowed calibration + warmup (a PanicException in a debug build); now both are
+    # refused when the gate is built, not at the warmup-th push
+    with pytest.raises(cpnav.InputError, match="pooled scores exceed the supported maximum"):
+        cpnav.ExchangeabilityGate(SCORES, warmup=warmup)
 
 
 def _online():

@@ -129,6 +129,14 @@ def test_a_map_is_booleans_or_zeros_and_ones():
             "^calibration: score at sample 0",
         ),
         (lambda: cpnav.Predictor("cv", scene="mars"), '^scene "mars"'),
+        (
+            lambda: cpnav.ExchangeabilityGate([0.5, -0.25], warmup=2),
+            r"^calibration\[1\] -0.25: a score must be >= 0$",
+        ),
+        (
+            lambda: cpnav.ExchangeabilityGate([0.5] * 20, warmup=2).push(-1.0),
+            r"^new\[0\] -1: a score must be >= 0$",
+        ),
     ],
 )
 def test_messages_name_the_argument_at_fault(call, message):
