@@ -254,7 +254,7 @@ fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
             heading: Some(pose.heading),
             collision,
             pedestrians,
-            radii: s.radii.clone(),
+            radii: s.used.clone(),
             plan: s.plan.clone(),
             trail: trail.clone(),
         });

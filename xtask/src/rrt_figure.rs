@@ -5,7 +5,9 @@
 //!   predicted centres with the conformal regions (every 5th horizon) at three steps;
 //! - `acp-rrt-confidence.png`: average node confidence and next-step confidence over
 //!   time for ACP-RRT and the baseline RRT (collision steps marked);
-//! - `acp-rrt-figure.json`: the run reports behind both, without the (large) tree snapshots.
+//! - `acp-rrt-figure.json`: the run reports behind both, without the (large) tree snapshots,
+//!   and `frames`, the steps drawn (each asked step clamped to the run), beside
+//!   `requested_frames`.
 //!
 //! in `--out` (default `results/rrt-figure/` of the workspace, as `cargo xtask repro
 //! rrt-figure`, which also writes its `metrics.json`).
@@ -55,7 +57,7 @@ pub fn run(args: Args) -> Result<()> {
         .map_err(|e| anyhow!("{e}"))?;
     std::fs::create_dir_all(&out)?;
     let frames_path = out.join("acp-rrt-frames.png");
-    cpnav_viz::rrt_frames(&scenario, &acp, &args.frames, &frames_path)?;
+    let shown = cpnav_viz::rrt_frames(&scenario, &acp, &args.frames, &frames_path)?;
     let conf_path = out.join("acp-rrt-confidence.png");
     cpnav_viz::confidence_curves(&[("ACP-RRT", &acp), ("baseline RRT", &rrt)], &conf_path)?;
 
@@ -63,7 +65,9 @@ pub fn run(args: Args) -> Result<()> {
         "task": "rrt-figure",
         "scenario": scenario_path,
         "seed": args.seed,
-        "frames": args.frames,
+        // the steps drawn (each asked one clamped to the run), then the ones asked
+        "frames": shown,
+        "requested_frames": args.frames,
         "acp_rrt": strip(&acp),
         "rrt": strip(&rrt),
     });

@@ -188,3 +188,52 @@ fn an_earlier_mcap_log_is_overwritten() {
         assert!(std::fs::read(&file).expect("log").starts_with(b"\x89MCAP"));
     }
 }
+
+#[test]
+fn an_empty_file_is_overwritten_and_a_run_of_no_step_writes_no_log() {
+    let dir = tempfile::tempdir().expect("tmp");
+    // an empty file (as `mktemp` makes) has nothing to lose: it is overwritten
+    let file = dir.path().join("empty.mcap");
+    std::fs::write(&file, b"").expect("write");
+    let out = cpnav()
+        .arg("plan")
+        .arg(dataset("scenarios/room-32-32-4.toml"))
+        .args(["--planner", "cp-sipp", "--json", "--mcap"])
+        .arg(&file)
+        .output()
+        .expect("run");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read(&file).expect("log").starts_with(b"\x89MCAP"));
+
+    // a start inside the goal: a run of no step, reported as without --mcap, no log
+    let text = std::fs::read_to_string(dataset("scenarios/acp-rrt-paper.toml")).expect("paper");
+    let text = text.replacen("start = [1.0, 10.0]", "start = [19.0, 10.0]", 1);
+    let scenario = dir.path().join("in-goal.toml");
+    std::fs::write(&scenario, text).expect("write");
+    let log = dir.path().join("none.mcap");
+    let run = |mcap: bool| {
+        let mut c = cpnav();
+        c.arg("rrt").arg(&scenario).args(["--json", "--no-timings"]);
+        if mcap {
+            c.arg("--mcap").arg(&log);
+        }
+        c.output().expect("run")
+    };
+    let (with, without) = (run(true), run(false));
+    assert_eq!(
+        with.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&with.stderr)
+    );
+    assert_eq!(with.stdout, without.stdout);
+    let v: serde_json::Value = serde_json::from_slice(&with.stdout).expect("json");
+    assert_eq!(v["steps"], 0, "{v}");
+    assert!(String::from_utf8_lossy(&with.stderr).contains("no MCAP log written"));
+    assert!(!log.exists());
+}

@@ -39,7 +39,7 @@ pub struct CrowdFrame {
     /// The pedestrians present.
     pub pedestrians: Vec<CrowdPedestrian>,
     /// Conformal radius per horizon, `[h - 1]` (empty in the warm-up); non-finite ones are
-    /// not drawn.
+    /// not drawn. `cargo xtask crowd` passes the radii the step planned with (`used`).
     pub radii: Vec<f64>,
     /// The plan's positions now and ahead.
     pub plan: Vec<Point2>,
@@ -97,9 +97,10 @@ pub fn crowd_animation(
 ) -> Result<(), VizError> {
     let path = path.as_ref();
     let (w, h) = (scene.max[0] - scene.min[0], scene.max[1] - scene.min[1]);
-    if frames.is_empty() || !(w > 0.0 && h > 0.0) {
+    // an infinite view passes `w > 0` and spun plotters' tick loop forever
+    if frames.is_empty() || !(w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite()) {
         return Err(VizError::Empty(
-            "a crowd animation needs frames and a view".into(),
+            "a crowd animation needs frames and a finite view of positive size".into(),
         ));
     }
     let height = ((width as f64) * h / w).round().clamp(100.0, 2000.0) as u32 + 40;
@@ -253,5 +254,14 @@ mod tests {
         let bytes = std::fs::read(&path).expect("written");
         assert_eq!(&bytes[..3], b"GIF");
         assert!(crowd_animation(&scene, &[], &path, 400, 200).is_err());
+        // an infinite view is refused, not a hang in the tick loop
+        for max in [[f64::INFINITY, 6.0], [10.0, f64::INFINITY], [f64::NAN, 6.0]] {
+            let wide = CrowdScene {
+                max,
+                ..scene.clone()
+            };
+            let e = crowd_animation(&wide, &frames, &path, 400, 200).expect_err("refused");
+            assert!(matches!(e, VizError::Empty(_)), "{max:?}: {e}");
+        }
     }
 }

@@ -2,14 +2,16 @@
 //! conformal radius of the frame's horizon, the plan so far and the robot.
 //!
 //! ```text
-//! inflated radius of obstacle i at frame t = radius_i + C_max(t,1)^{(1 - a)}
+//! inflated radius of obstacle i at frame t = radius_i + C_max(t,1)^{(1 - a)} + robot radius
 //! ```
 //! with `C` the split-conformal quantile of the problem's calibration scores at miscoverage
-//! `a` (the figure's `inflation`); the uninflated disc is drawn on top.
+//! `a` (the figure's `inflation`); the uninflated disc is drawn on top. Where the quantile is
+//! infinite (too few calibration scores for the level), the region is the whole plane: the
+//! panel is shaded and its caption says "unbounded".
 
 use crate::shapes::disc;
 use crate::{Format, VizError, draw_err};
-use cpnav_conformal::{Miscoverage, Quantile};
+use cpnav_conformal::Miscoverage;
 use cpnav_discrete::{PathReport, Problem};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -130,11 +132,15 @@ where
     let k = report.steps.len() - 1;
     let t = t.min(k);
     let (w, h) = (problem.grid.width() as f64, problem.grid.height() as f64);
+    // An unbounded quantile (too few calibration scores for the level) covers the whole
+    // plane: the panel is shaded and says so, instead of drawing a disc of no inflation.
+    let q = problem.scores.quantile(t.max(1), inflation).finite();
     let mut chart = ChartBuilder::on(area)
         .caption(
             format!(
-                "CP-SIPP, t = {t} of {k}, {:.0}% discs",
-                100.0 * inflation.confidence()
+                "CP-SIPP, t = {t} of {k}, {:.0}% discs{}",
+                100.0 * inflation.confidence(),
+                if q.is_some() { "" } else { " unbounded" }
             ),
             ("sans-serif", 20),
         )
@@ -152,18 +158,37 @@ where
                 }),
         )
         .map_err(e)?;
-    let q = match problem.scores.quantile(t.max(1), inflation) {
-        Quantile::Finite(q) => q,
-        Quantile::Infinite => 0.0,
-    };
-    for o in &problem.obstacles {
-        let p = o.position(t);
+    if q.is_none() {
         chart
-            .draw_series(std::iter::once(Polygon::new(
-                disc(p, o.radius + q + problem.robot_radius),
+            .draw_series(std::iter::once(Rectangle::new(
+                [(-0.5, -0.5), (w - 0.5, h - 0.5)],
                 RED.mix(0.25).filled(),
             )))
             .map_err(e)?;
+    }
+    for o in &problem.obstacles {
+        let p = o.position(t);
+        if let Some(q) = q {
+            // a disc reaching past the map's farthest corner covers the map as one that just
+            // reaches it does; the backend fills a polygon's whole pixel span, which for
+            // scores of 1e9 cells took seconds a frame (and overflowed its i32 pixels at 1e8)
+            let reach = [
+                (-0.5, -0.5),
+                (w - 0.5, -0.5),
+                (-0.5, h - 0.5),
+                (w - 0.5, h - 0.5),
+            ]
+            .iter()
+            .map(|&(x, y)| (x - p[0]).hypot(y - p[1]))
+            .fold(0.0, f64::max);
+            let r = (o.radius + q + problem.robot_radius).min(reach + 1.0);
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    disc(p, r),
+                    RED.mix(0.25).filled(),
+                )))
+                .map_err(e)?;
+        }
         chart
             .draw_series(std::iter::once(Polygon::new(
                 disc(p, o.radius),
@@ -200,4 +225,92 @@ where
         )))
         .map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpnav_conformal::ConfidenceForm;
+    use cpnav_discrete::{Planner, parse_scenario, plan};
+
+    const SCENE: &str = r#"
+[map]
+rows = ["........", "........", "........", "........"]
+connectivity = 8
+[robot]
+start = [0, 0]
+goal = [7, 3]
+[time]
+horizon = 30
+[conformal]
+scores = [[0.1], [0.2], [0.3], [0.4], [0.5], [0.6], [0.7], [0.8], [0.9]]
+confidence_levels = [0.8]
+min_confidence = 0.8
+[[obstacles]]
+radius = 0.3
+path = [[4.0, 3.0], [4.0, 2.0], [4.0, 1.0], [4.0, 0.0]]
+"#;
+
+    /// The SVG of one panel at `t = 0`, its obstacle inflated at miscoverage `a`.
+    fn panel(a: f64) -> String {
+        panel_of(SCENE, a)
+    }
+
+    /// The panel of `scene`, with the plan of [`SCENE`] (a scene whose discs cover the map
+    /// has none).
+    fn panel_of(scene: &str, a: f64) -> String {
+        let parse =
+            |s| parse_scenario(s, "t.toml", ".", ConfidenceForm::FiniteSample).expect("valid");
+        let problem = parse(scene);
+        let report = plan(&parse(SCENE), Planner::CpSipp)
+            .expect("plans")
+            .report
+            .expect("a plan");
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (300, 300)).into_drawing_area();
+            root.fill(&WHITE).expect("fill");
+            let a = Miscoverage::new(a).expect("valid");
+            draw_scene(&root, &problem, &report, a, 0).expect("drawn");
+            root.present().expect("present");
+        }
+        svg
+    }
+
+    #[test]
+    fn an_unbounded_quantile_shades_the_panel_and_says_so() {
+        // 9 scores: the 0.8 quantile is the 8th (finite), the 0.95 one would be the 10th
+        let finite = panel(0.2);
+        let unbounded = panel(0.05);
+        assert!(!finite.contains("unbounded"), "{finite}");
+        assert!(unbounded.contains("95% discs unbounded"));
+        // the shaded panel is one more filled rectangle; the inflated disc is one fewer polygon
+        let count = |s: &str, what: &str| s.matches(what).count();
+        assert_eq!(count(&unbounded, "<rect"), count(&finite, "<rect") + 1);
+        assert_eq!(
+            count(&unbounded, "<polygon"),
+            count(&finite, "<polygon") - 1
+        );
+    }
+
+    #[test]
+    fn a_disc_far_wider_than_the_map_is_drawn_to_its_farthest_corner() {
+        // scores of 1e9 cells: the disc covers the map; drawn at full size it took seconds
+        // a frame in PNG (and overflowed plotters' i32 pixels at about 1e8)
+        let huge = SCENE.replace(
+            "[[0.1], [0.2], [0.3], [0.4], [0.5], [0.6], [0.7], [0.8], [0.9]]",
+            "[[1e9], [1e9], [1e9], [1e9], [1e9], [1e9], [1e9], [1e9], [1e9]]",
+        );
+        assert_ne!(huge, SCENE);
+        let svg = panel_of(&huge, 0.2);
+        let polygon = svg.split("<polygon").nth(1).expect("the inflated disc");
+        let points = polygon.split("points=\"").nth(1).expect("points");
+        let points = points.split('"').next().expect("points");
+        for xy in points.split_whitespace() {
+            let (x, y) = xy.split_once(',').expect("x,y");
+            let (x, y): (f64, f64) = (x.parse().expect("x"), y.parse().expect("y"));
+            // a 300-pixel panel: the disc's outline within a few panel widths, not 1e9 cells
+            assert!(x.abs() < 3000.0 && y.abs() < 3000.0, "{x}, {y}");
+        }
+    }
 }

@@ -58,6 +58,9 @@ pub enum VizError {
     /// Nothing to draw (no finite value).
     #[error("nothing to draw: {0}")]
     Empty(String),
+    /// A figure parameter out of range (checked before any file is created).
+    #[error("{0}")]
+    Input(String),
     /// A file could not be written.
     #[error("{file}: {source}")]
     Io {

@@ -11,7 +11,9 @@ use std::path::Path;
 ///
 /// # Errors
 /// [`VizError::Format`] unless `path` ends in `.png` or `.svg`; [`VizError::Empty`] when no
-/// quantile is finite; [`VizError::Draw`] for backend failures.
+/// quantile is finite; [`VizError::Input`] unless `dt` is finite and `> 0` with finite axis
+/// ends; [`VizError::Draw`] for backend failures. The checks come before the file is
+/// created, so a refused figure leaves no file (and an earlier figure at `path` stands).
 pub fn quantile_table_figure(
     table: &QuantileTable,
     dt: f64,
@@ -20,34 +22,30 @@ pub fn quantile_table_figure(
 ) -> Result<(), VizError> {
     let path = path.as_ref();
     let format = Format::of(path)?;
+    let ends = axis_ends(table, dt)?;
     let size = (900, 560);
     match format {
         Format::Png => draw_quantile_table(
             BitMapBackend::new(path, size).into_drawing_area(),
             table,
             dt,
+            ends,
             title,
         ),
         Format::Svg => draw_quantile_table(
             SVGBackend::new(path, size).into_drawing_area(),
             table,
             dt,
+            ends,
             title,
         ),
     }
     .map_err(draw_err(path))
 }
 
-fn draw_quantile_table<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
-    table: &QuantileTable,
-    dt: f64,
-    title: &str,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+/// The axes' ends `(seconds, metres)`: a little past the last horizon and the largest finite
+/// quantile (1 m when every finite quantile is 0, which plotters cannot map).
+fn axis_ends(table: &QuantileTable, dt: f64) -> Result<(f64, f64), VizError> {
     let k = table.horizons();
     let max = table
         .values
@@ -56,16 +54,31 @@ where
         .filter_map(|q| q.finite())
         .fold(f64::NEG_INFINITY, f64::max);
     if !max.is_finite() || k == 0 {
-        return Err("no finite quantile".into());
+        return Err(VizError::Empty("no finite quantile".into()));
     }
     // an infinite axis end made plotters' tick loop spin forever (`--dt inf`, `1e308`)
-    let (x_end, y_end) = ((k as f64 * dt) * 1.02, max * 1.08);
+    let x_end = (k as f64 * dt) * 1.02;
+    let y_end = if max > 0.0 { max * 1.08 } else { 1.0 };
     if !(dt > 0.0 && x_end.is_finite() && y_end.is_finite()) {
-        return Err(format!(
+        return Err(VizError::Input(format!(
             "the seconds per horizon step must be finite and > 0, with {k} horizons x {dt} s \
              and the largest quantile {max} m finite (got an axis end of {x_end} s, {y_end} m)"
-        ));
+        )));
     }
+    Ok((x_end, y_end))
+}
+
+fn draw_quantile_table<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    table: &QuantileTable,
+    dt: f64,
+    (x_end, y_end): (f64, f64),
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
@@ -162,9 +175,48 @@ mod tests {
     fn a_step_that_is_not_finite_and_positive_is_an_error_not_a_hang() {
         let dir = tempfile::tempdir().expect("temp dir");
         let svg = dir.path().join("q.svg");
+        let png = dir.path().join("q.png");
         for dt in [f64::INFINITY, 1e308, 0.0, -0.4, f64::NAN] {
-            let e = quantile_table_figure(&table(), dt, &svg, "t").expect_err("refused");
-            assert!(e.to_string().contains("finite and > 0"), "{dt}: {e}");
+            for path in [&svg, &png] {
+                let e = quantile_table_figure(&table(), dt, path, "t").expect_err("refused");
+                assert!(matches!(e, VizError::Input(_)), "{dt}: {e}");
+                assert!(e.to_string().contains("finite and > 0"), "{dt}: {e}");
+                // refused before the backend exists: no blank image is left behind
+                assert!(!path.exists(), "{dt}: {}", path.display());
+            }
+        }
+        // and a figure drawn before stands
+        quantile_table_figure(&table(), 0.4, &svg, "t").expect("drawn");
+        let before = std::fs::read(&svg).expect("written");
+        quantile_table_figure(&table(), 0.0, &svg, "t").expect_err("refused");
+        assert_eq!(std::fs::read(&svg).expect("kept"), before);
+    }
+
+    #[test]
+    fn a_table_of_zeros_draws_its_points_on_the_x_axis() {
+        // perfect forecasts: every quantile 0; a y range 0..0 drew them at the top of the
+        // axis, where the largest radius goes
+        let rows = vec![[0.0; 3]; 40];
+        let cal = CalibratedScores::new(&ScoreTable::from_rows(&rows).expect("valid"));
+        let zeros = cal
+            .quantile_table(&["0.1".parse().expect("valid")])
+            .expect("levels");
+        let dir = tempfile::tempdir().expect("temp dir");
+        let svg = dir.path().join("zeros.svg");
+        quantile_table_figure(&zeros, 0.4, &svg, "zeros").expect("drawn");
+        let text = std::fs::read_to_string(&svg).expect("written");
+        let circles: Vec<f64> = text
+            .match_indices("<circle")
+            .filter_map(|(i, _)| {
+                let rest = &text[i..];
+                let cy = rest.find("cy=\"")? + 4;
+                rest[cy..].split('"').next()?.parse().ok()
+            })
+            .collect();
+        assert_eq!(circles.len(), 3, "one point per horizon");
+        // the x axis (y = 0) is the plot's bottom edge, at about 504 of the 560 pixels
+        for cy in circles {
+            assert!((490.0..=510.0).contains(&cy), "cy {cy}");
         }
     }
 

@@ -92,6 +92,38 @@ fn grid_plan_log_has_one_message_per_step_on_each_scene_channel() {
 }
 
 #[test]
+fn grid_plan_log_draws_no_disc_for_an_unbounded_level() {
+    // 9 scores: the 0.8 quantile is finite (rank 8), the 0.95 one is not (rank 10 > 9).
+    let scenario = GRID.replace(
+        "confidence_levels = [0.9, 0.8]",
+        "confidence_levels = [0.95, 0.8]",
+    );
+    let problem =
+        parse_scenario(&scenario, "test.toml", ".", ConfidenceForm::FiniteSample).expect("valid");
+    let report = plan(&problem, Planner::CpSipp)
+        .expect("plans")
+        .report
+        .expect("a plan");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("plan.mcap");
+    write_grid_plan(&problem, &report, Clock::seconds_per_step(0.5), &file).expect("written");
+    let updates = messages(&file, "/obstacles");
+    assert_eq!(updates.len(), report.steps.len());
+    for u in &updates {
+        let discs = u["entities"]
+            .as_array()
+            .expect("entities")
+            .iter()
+            .find(|e| e["id"] == "conformal-discs")
+            .expect("the conformal discs' entity");
+        // one obstacle, one finite level: one disc, of radius 0.3 + C(0.8) + robot radius
+        assert_eq!(len(&discs["cylinders"]), 1, "{u}");
+        let d = discs["cylinders"][0]["size"]["x"].as_f64().expect("a size");
+        assert!(d.is_finite() && d > 2.0 * 0.3, "{d}");
+    }
+}
+
+#[test]
 fn closed_loop_log_has_tree_and_predictions_with_snapshots() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../datasets/scenarios/acp-rrt-paper.toml");
@@ -307,4 +339,40 @@ fn crowd_run_log_has_a_message_per_step_and_the_log_s_metrics() {
         Err(VizError::Empty(_))
     ));
     assert!(!empty.exists());
+}
+
+#[test]
+fn a_channel_without_messages_and_two_channels_on_one_topic_read_back() {
+    use cpnav_viz::mcap::McapLog;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("log.mcap");
+    let mut log = McapLog::create(&file).expect("created");
+    let schema = json!({"type": "object"});
+    let first = log.channel("/a", "my.A", &schema).expect("channel");
+    let _empty = log.channel("/empty", "my.E", &schema).expect("channel");
+    let second = log.channel("/a", "my.B", &schema).expect("channel");
+    let clock = Clock::seconds_per_step(1.0);
+    log.write(first, clock.at(0), &json!({"k": 0}))
+        .expect("written");
+    log.write(second, clock.at(1), &json!({"k": 1}))
+        .expect("written");
+    log.write(first, clock.at(2), &json!({"k": 2}))
+        .expect("written");
+    log.finish().expect("finished");
+    // before, channels were grouped by topic and had to carry a message: "the summary lists
+    // 3 channels, 1 carry messages"
+    let read = read_channels(&file).expect("a valid file");
+    let rows: Vec<(&str, &str, usize)> = read
+        .channels
+        .iter()
+        .map(|c| (c.topic.as_str(), c.schema.as_str(), c.log_times.len()))
+        .collect();
+    assert_eq!(
+        rows,
+        [("/a", "my.A", 2), ("/a", "my.B", 1), ("/empty", "my.E", 0)]
+    );
+    assert_eq!(read.channels[0].log_times, [0, 2_000_000_000]);
+    let listed = summarize(&file).expect("summary");
+    assert_eq!(listed.len(), 3);
+    assert_eq!(listed[2].messages, 0);
 }

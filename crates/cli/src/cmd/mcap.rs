@@ -11,7 +11,7 @@ const MCAP_MAGIC: &[u8] = b"\x89MCAP";
 /// Refuses an `--mcap` path that cannot be a new file before any work is done: a folder, a
 /// file in a folder that does not exist, or an existing file that is not an MCAP log (an
 /// input, a scenario, anything the user would lose), exit 2 with one line naming the option.
-/// An earlier MCAP log is overwritten.
+/// An earlier MCAP log is overwritten, and so is an empty file (`--mcap "$(mktemp)"`).
 pub fn check_path(path: &Path) -> Result<(), CliError> {
     let bad = |why: &str| CliError::input(format!("--mcap {}: {why}", path.display()));
     if path.as_os_str().is_empty() {
@@ -26,7 +26,8 @@ pub fn check_path(path: &Path) -> Result<(), CliError> {
     {
         return Err(bad(&format!("folder {} does not exist", parent.display())));
     }
-    if path.is_file() {
+    let empty = std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
+    if path.is_file() && !empty {
         let mut head = [0u8; 5];
         let is_mcap = std::fs::File::open(path)
             .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))

@@ -86,14 +86,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
         other => map_err(other),
     })?;
     if let Some(file) = &args.mcap {
-        cpnav_viz::mcap::write_closed_loop(
-            &scenario,
-            &report,
-            cpnav_viz::mcap::Clock::default(),
-            file,
-        )
-        .map_err(|e| super::mcap::write_error(file, e))?;
-        eprintln!("cpnav rrt: wrote {}", file.display());
+        if report.log.is_empty() {
+            // a start inside the goal: a valid run of no step, as `cpnav plan` without a path
+            eprintln!(
+                "cpnav rrt: the run has no step (it starts in the goal), so no MCAP log \
+                 written to {}",
+                file.display()
+            );
+        } else {
+            cpnav_viz::mcap::write_closed_loop(
+                &scenario,
+                &report,
+                cpnav_viz::mcap::Clock::default(),
+                file,
+            )
+            .map_err(|e| super::mcap::write_error(file, e))?;
+            eprintln!("cpnav rrt: wrote {}", file.display());
+        }
         // the snapshots were taken for the log only: the JSON stays as without --mcap
         report.snapshots.clear();
     }

@@ -31,7 +31,6 @@ pub use crowd::write_crowd_run;
 pub use scene::{Rgba, SceneBuilder};
 
 use crate::VizError;
-use cpnav_conformal::Quantile;
 use cpnav_discrete::{PathReport, Problem};
 use cpnav_sampling::{RunReport, Scenario, StaticShape};
 use serde_json::{Value, json};
@@ -231,10 +230,12 @@ pub struct ChannelLog {
 /// What [`read_channels`] found in a file.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct McapContents {
-    /// The channels that carry messages, in topic order.
+    /// The channels, in topic order (channels sharing a topic in the order of their ids),
+    /// with those the summary lists that carry no message.
     pub channels: Vec<ChannelLog>,
     /// Whether the file has a summary section with statistics (every file cpnav writes has
-    /// one); its message and channel counts were checked against the messages read.
+    /// one); its message count, channel count and per-channel message counts were checked
+    /// against the messages read.
     pub has_summary: bool,
 }
 
@@ -273,7 +274,18 @@ pub fn read_channels(path: impl AsRef<Path>) -> Result<McapContents, VizError> {
         file: file.clone(),
         message,
     };
-    let mut by_topic: BTreeMap<String, ChannelLog> = BTreeMap::new();
+    let log_of = |c: &mcap::Channel<'_>| ChannelLog {
+        topic: c.topic.clone(),
+        schema: c.schema.as_ref().map_or(String::new(), |s| s.name.clone()),
+        schema_encoding: c
+            .schema
+            .as_ref()
+            .map_or(String::new(), |s| s.encoding.clone()),
+        message_encoding: c.message_encoding.clone(),
+        log_times: Vec::new(),
+    };
+    // keyed by channel id: two channels may share a topic
+    let mut by_id: BTreeMap<u16, ChannelLog> = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).map_err(mcap_err(&file))? {
         let m = m.map_err(mcap_err(&file))?;
         if m.channel.message_encoding == "json" {
@@ -286,39 +298,48 @@ pub fn read_channels(path: impl AsRef<Path>) -> Result<McapContents, VizError> {
                 )));
             }
         }
-        let schema = m.channel.schema.as_ref();
-        by_topic
-            .entry(m.channel.topic.clone())
-            .or_insert_with(|| ChannelLog {
-                topic: m.channel.topic.clone(),
-                schema: schema.map_or(String::new(), |s| s.name.clone()),
-                schema_encoding: schema.map_or(String::new(), |s| s.encoding.clone()),
-                message_encoding: m.channel.message_encoding.clone(),
-                log_times: Vec::new(),
-            })
+        by_id
+            .entry(m.channel.id)
+            .or_insert_with(|| log_of(&m.channel))
             .log_times
             .push(m.log_time);
     }
     let summary = mcap::Summary::read(&bytes).map_err(mcap_err(&file))?;
+    if let Some(summary) = &summary {
+        // channels declared without a message
+        for (id, c) in &summary.channels {
+            by_id.entry(*id).or_insert_with(|| log_of(c));
+        }
+    }
     let stats = summary.as_ref().and_then(|s| s.stats.as_ref());
-    if let (Some(summary), Some(stats)) = (&summary, stats) {
-        let read: usize = by_topic.values().map(|c| c.log_times.len()).sum();
+    if let Some(stats) = stats {
+        let read: usize = by_id.values().map(|c| c.log_times.len()).sum();
         if stats.message_count != read as u64 {
             return Err(bad(format!(
                 "the summary counts {} messages, the file holds {read}",
                 stats.message_count
             )));
         }
-        if summary.channels.len() != by_topic.len() {
+        if u64::from(stats.channel_count) != by_id.len() as u64 {
             return Err(bad(format!(
-                "the summary lists {} channels, {} carry messages",
-                summary.channels.len(),
-                by_topic.len()
+                "the summary counts {} channels, the file declares {}",
+                stats.channel_count,
+                by_id.len()
             )));
         }
+        for (id, &n) in &stats.channel_message_counts {
+            let held = by_id.get(id).map_or(0, |c| c.log_times.len());
+            if n != held as u64 {
+                return Err(bad(format!(
+                    "the summary counts {n} messages on channel {id}, the file holds {held}"
+                )));
+            }
+        }
     }
+    let mut channels: Vec<(u16, ChannelLog)> = by_id.into_iter().collect();
+    channels.sort_by(|(i, a), (j, b)| a.topic.cmp(&b.topic).then(i.cmp(j)));
     Ok(McapContents {
-        channels: by_topic.into_values().collect(),
+        channels: channels.into_iter().map(|(_, c)| c).collect(),
         has_summary: stats.is_some(),
     })
 }
@@ -348,13 +369,9 @@ pub fn summarize(path: impl AsRef<Path>) -> Result<Vec<ChannelSummary>, VizError
 
 const FRAME: &str = "map";
 
-fn finite_or_zero(q: Quantile) -> f64 {
-    q.finite().unwrap_or(0.0)
-}
-
 /// Writes a grid plan (`cpnav plan --mcap`): `/map` (blocked cells as cubes, the goal),
 /// `/obstacles` (each predicted disc and its conformal discs at every confidence level of the
-/// problem), `/robot`, `/path` (the plan and the trail so far) and `/metrics` (per step:
+/// problem whose radius is finite), `/robot`, `/path` (the plan and the trail so far) and `/metrics` (per step:
 /// confidence, level, clearance, the union bound so far, the conformal radius of the lowest
 /// level) at every step `t = 0..=k`.
 ///
@@ -440,7 +457,15 @@ pub fn write_grid_plan(
             let p = o.position(t);
             obs.cylinder(p, o.radius, 0.6, Rgba(0.6, 0.0, 0.0, 1.0));
             for (l, &level) in levels.iter().enumerate() {
-                let r = finite_or_zero(problem.scores.radius(t.max(1), level, problem.form));
+                // An unbounded level covers the plane: no disc stands for it (its radius is
+                // null in `/metrics` when it is the lowest level).
+                let Some(r) = problem
+                    .scores
+                    .radius(t.max(1), level, problem.form)
+                    .finite()
+                else {
+                    continue;
+                };
                 let alpha = 0.12 + 0.08 * l as f64;
                 discs.cylinder(
                     p,
