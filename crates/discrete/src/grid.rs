@@ -126,6 +126,8 @@ impl Grid {
     /// [`MAX_MAP_CELLS`], a ragged row, an unknown map character.
     pub fn parse_movingai(text: &str, label: impl AsRef<Path>) -> Result<Self> {
         let label = label.as_ref();
+        // a UTF-8 byte-order mark is not part of the first line
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end()));
         let mut width = None;
         let mut height = None;
@@ -441,6 +443,7 @@ pub struct ScenEntry {
 /// [`DiscreteError::Parse`] naming `label`, the line and the column (1-based field number).
 pub fn parse_scen(text: &str, label: impl AsRef<Path>) -> Result<Vec<ScenEntry>> {
     let label = label.as_ref();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let no = i + 1;
@@ -500,6 +503,17 @@ pub fn read_scen(path: impl AsRef<Path>) -> Result<Vec<ScenEntry>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_line() {
+        let map = "type octile\nheight 2\nwidth 3\nmap\n..@\n...\n";
+        let plain = Grid::parse_movingai(map, "m.map").unwrap();
+        let marked = Grid::parse_movingai(&format!("\u{feff}{map}"), "m.map").unwrap();
+        assert_eq!(marked, plain);
+        let scen = "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\t2.0\n";
+        let marked = parse_scen(&format!("\u{feff}{scen}"), "s.scen").unwrap();
+        assert_eq!(marked, parse_scen(scen, "s.scen").unwrap());
+    }
 
     #[test]
     fn no_corner_cutting() {

@@ -17,7 +17,7 @@
 //!    d(s, t) = min_i (|s - p_i(t)| - radius_i) - robot_radius
 //!    c(s, t) = #{ j : R_j(min(t, K)) <= d(s, t) } / (n + 1)          (paper Sec. 2.1)
 //!    level(s, t) = max { c^l : c^l <= c(s, t) },  admissible iff level >= c_min
-//!    J = sum_{j=1..k} ((1 - gamma) - gamma ln level(s_j, j))          (paper eq. (1), Sec. 3.1.1)
+//!    J = sum_{j=1..k} ((1 - gamma) - gamma ln level(s_j, j))          (paper Sec. 3.1.1, edge weight)
 //!    ```
 //!    [`Problem::evaluate`] applies them step by step to a path (cost, confidences and the union
 //!    bound `min(1, sum_j (1 - c(s_j, j)))` of Theorem 1).

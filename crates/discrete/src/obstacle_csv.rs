@@ -11,7 +11,8 @@
 //! 7,0.5,2,11.0,4.0
 //! ```
 //!
-//! - The header is exactly `id,radius,t,x,y`; one row per obstacle and time.
+//! - The header is exactly `id,radius,t,x,y` (after a UTF-8 byte-order mark, if any); one row
+//!   per obstacle and time.
 //! - `id` is an integer naming the obstacle; `t` a non-negative integer. Each id's rows have
 //!   `t = 0, 1, 2, ...` in order, without gaps, and one radius (`>= 0`). `x`, `y` are the
 //!   predicted centre at `t` (cell units); after an id's last `t` the centre is held there.
@@ -48,7 +49,8 @@
 //! [`MAX_OBSTACLES_CSV_BYTES`] (1 GiB): a longer one is refused from its length before any read,
 //! and a file whose length is not known in advance (`/dev/zero`, a pipe) fails once that many
 //! bytes came through. So `/dev/zero` or a huge file without a line end is an error, never an
-//! allocation failure.
+//! allocation failure. A pipe (`/dev/stdin`, a FIFO, `<(...)`), which cannot be read again
+//! from an offset as the parallel parts are, is read once under both caps and parsed in memory.
 
 use crate::error::{DiscreteError, Result};
 use crate::placement::Spread;
@@ -87,7 +89,37 @@ pub const MAX_OBSTACLES_CSV_BYTES: u64 = 1 << 30;
 /// radius that differs from the id's first one.
 pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
     let path = path.as_ref();
-    CsvJob::open(Source::File(path), path, CSV_CHUNK_BYTES)?.run_with_helpers()
+    let unseekable = read_unseekable(path).map_err(|source| DiscreteError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    match unseekable {
+        Some(bytes) => parse_obstacles_csv(&bytes, path),
+        None => CsvJob::open(Source::File(path), path, CSV_CHUNK_BYTES)?.run_with_helpers(),
+    }
+}
+
+/// The bytes of a source that cannot be read again from an offset, as the parallel parts
+/// are (a pipe: `/dev/stdin`, a FIFO, `<(...)`), read once under the size cap and the line
+/// cap; `None` for a file that can (or that cannot be opened: the streamed read reports it).
+fn read_unseekable(path: &Path) -> io::Result<Option<Vec<u8>>> {
+    if path.is_dir() {
+        return Ok(None);
+    }
+    let Ok(mut file) = std::fs::File::open(path) else {
+        return Ok(None);
+    };
+    if file.stream_position().is_ok() {
+        return Ok(None);
+    }
+    let mut bytes = Vec::new();
+    cpnav_conformal::input::LineLimit::new(SizeCap {
+        inner: file,
+        left: MAX_OBSTACLES_CSV_BYTES,
+        max_bytes: MAX_OBSTACLES_CSV_BYTES,
+    })
+    .read_to_end(&mut bytes)?;
+    Ok(Some(bytes))
 }
 
 /// Parses the text of an obstacles CSV (format in the module docs); `label` names it in errors.
@@ -619,17 +651,28 @@ fn read_header<R: Read>(rdr: &mut csv::Reader<R>) -> Result<(), Fault> {
             format!("no header row (expected `{}`)", HEADER.join(",")),
         ));
     }
+    // a UTF-8 byte-order mark (Excel's "CSV UTF-8") before the first name is not part of it
+    let field = |i: usize, f: &'_ [u8]| -> Vec<u8> {
+        let f = if i == 0 {
+            f.strip_prefix(b"\xef\xbb\xbf").unwrap_or(f)
+        } else {
+            f
+        };
+        f.trim_ascii().to_vec()
+    };
     let header_ok = record.len() == HEADER.len()
         && record
             .iter()
+            .enumerate()
             .zip(HEADER)
-            .all(|(got, want)| got.trim_ascii() == want.as_bytes());
+            .all(|((i, got), want)| field(i, got) == want.as_bytes());
     if header_ok {
         return Ok(());
     }
     let got: Vec<String> = record
         .iter()
-        .map(|f| String::from_utf8_lossy(f.trim_ascii()).into_owned())
+        .enumerate()
+        .map(|(i, f)| String::from_utf8_lossy(&field(i, f)).into_owned())
         .collect();
     Err(Fault::text(
         offset_of(&record),
@@ -1210,6 +1253,59 @@ mod tests {
             "{e}"
         );
         let _ = std::fs::remove_file(&file);
+    }
+
+    #[test]
+    fn a_byte_order_mark_before_the_header_is_not_part_of_it() {
+        let text = "id,radius,t,x,y\n0,0.5,0,1,1\n";
+        let marked = format!("\u{feff}{text}");
+        assert_eq!(
+            parse_obstacles_csv(marked.as_bytes(), "p.csv").unwrap(),
+            parse_obstacles_csv(text.as_bytes(), "p.csv").unwrap()
+        );
+        // elsewhere it is still a fault, and the message shows no invisible character
+        let e = parse_obstacles_csv("\u{feff}id,oops,t,x,y\n".as_bytes(), "p.csv").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("header `id,oops,t,x,y`, expected `id,radius,t,x,y`"),
+            "{e}"
+        );
+    }
+
+    /// A pipe cannot be read again from an offset (the header's seek failed with "Illegal
+    /// seek", exit 1): it is read once and parsed in memory, with the same errors.
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_is_read_once_and_parsed() {
+        let fifo = std::env::temp_dir().join(format!("cpnav-fifo-{}.csv", std::process::id()));
+        let _ = std::fs::remove_file(&fifo);
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            return; // no mkfifo here
+        }
+        let write = |text: &'static str| {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::write(fifo, text).unwrap())
+        };
+        let text = "id,radius,t,x,y\n7,0.5,0,10,4\n3,0.25,0,2,2\n7,0.5,1,10.5,4\n";
+        let writer = write(text);
+        let from_fifo = read_obstacles_csv(&fifo).expect("parsed");
+        writer.join().unwrap();
+        assert_eq!(
+            from_fifo,
+            parse_obstacles_csv(text.as_bytes(), "x").unwrap()
+        );
+        let writer = write("id,radius,t,x,y\n7,0.5,0,10,4\n7,0.5,2,11,4\n");
+        let e = read_obstacles_csv(&fifo).unwrap_err();
+        writer.join().unwrap();
+        assert!(
+            e.to_string().starts_with(&format!(
+                "{}: line 3, column 3: id 7: t = 2 after t = 0",
+                fifo.display()
+            )),
+            "{e}"
+        );
+        std::fs::remove_file(&fifo).unwrap();
     }
 
     /// `/dev/zero` is one endless line: the line cap ends it (it aborted on an allocation of
