@@ -57,9 +57,11 @@ pub fn samples_of(files: &[&str], spec: SampleSpec) -> Result<Vec<cpnav_predict:
     Ok(all)
 }
 
-/// Runs the task: re-runs `cargo xtask` with the `train` feature unless it has it.
+/// Runs the task: re-runs `cargo xtask` with the `train` feature unless it has it. The
+/// re-run starts in the workspace root, so it gets the parsed options back, with `--out`
+/// resolved against the current folder first (it was taken from the root).
 #[cfg(not(feature = "train"))]
-pub fn run(_args: Args) -> Result<()> {
+pub fn run(args: Args) -> Result<()> {
     let mut cmd: Vec<String> = [
         "run",
         "--release",
@@ -68,12 +70,42 @@ pub fn run(_args: Args) -> Result<()> {
         "--features",
         "train",
         "--",
+        "train-predictor",
     ]
     .map(String::from)
     .to_vec();
-    cmd.extend(std::env::args().skip(1));
+    cmd.extend(args.as_arguments());
     let refs: Vec<&str> = cmd.iter().map(String::as_str).collect();
     crate::cargo(&refs)
+}
+
+impl Args {
+    /// The options as command-line arguments, `--out` made absolute from the current folder.
+    #[cfg_attr(
+        feature = "train",
+        expect(dead_code, reason = "used by the re-run only")
+    )]
+    fn as_arguments(&self) -> Vec<String> {
+        let mut out = vec![
+            format!("--steps={}", self.steps),
+            format!("--batch={}", self.batch),
+            format!("--hidden={}", self.hidden),
+            format!("--embed={}", self.embed),
+            // `{}` writes the shortest text that parses back to the same f64
+            format!("--learning-rate={}", self.learning_rate),
+            format!("--seed={}", self.seed),
+        ];
+        if !self.scenes.is_empty() {
+            out.push(format!("--scenes={}", self.scenes.join(",")));
+        }
+        if let Some(dir) = &self.out {
+            out.push(format!(
+                "--out={}",
+                crate::results::user_path(dir).display()
+            ));
+        }
+        out
+    }
 }
 
 /// Runs the task.
@@ -87,7 +119,10 @@ pub fn run(args: Args) -> Result<()> {
             .map(|s| Scene::from_name(s).with_context(|| format!("unknown scene {s}")))
             .collect::<Result<_>>()?
     };
-    let out_dir = args.out.clone().unwrap_or_else(models_dir);
+    let out_dir = args
+        .out
+        .as_deref()
+        .map_or_else(models_dir, crate::results::user_path);
     std::fs::create_dir_all(&out_dir)?;
     let spec = SampleSpec::default();
     let mut report = Vec::new();
@@ -153,4 +188,52 @@ pub fn run(args: Args) -> Result<()> {
         serde_json::json!({"total_seconds": total.elapsed().as_secs_f64(), "splits": report}),
     )?;
     Ok(())
+}
+
+#[cfg(all(test, not(feature = "train")))]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, clap::Parser)]
+    struct Wrapper {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn parse(args: &[&str]) -> Args {
+        Wrapper::parse_from(std::iter::once("train-predictor").chain(args.iter().copied())).args
+    }
+
+    #[test]
+    fn the_re_run_gets_the_same_options_with_out_made_absolute() {
+        let args = parse(&[
+            "--steps",
+            "7",
+            "--learning-rate",
+            "0.0031",
+            "--scenes",
+            "eth,zara2",
+            "--out",
+            "models-here",
+        ]);
+        let again: Vec<String> = args.as_arguments();
+        let back = parse(&again.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(
+            (back.steps, back.batch, back.hidden, back.embed, back.seed),
+            (7, 64, 64, 32, 1)
+        );
+        assert_eq!(back.learning_rate, 0.0031);
+        assert_eq!(back.scenes, ["eth", "zara2"]);
+        let out = back.out.expect("--out");
+        assert!(out.is_absolute(), "{}", out.display());
+        assert_eq!(out, std::env::current_dir().unwrap().join("models-here"));
+        // without --out, none is passed: the re-run writes to the models folder
+        assert!(
+            parse(&[])
+                .as_arguments()
+                .iter()
+                .all(|a| !a.starts_with("--out"))
+        );
+    }
 }
