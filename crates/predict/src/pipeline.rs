@@ -394,7 +394,8 @@ pub struct DisplacementErrors {
 ///
 /// # Errors
 /// [`PredictError::Options`] for no samples or samples of different horizons; a predictor's
-/// error.
+/// error; [`PredictError::BadOutput`] for a batch of predictions of another length, or a
+/// prediction that is not `K` finite positions.
 pub fn evaluate(samples: &[Sample], predictor: &dyn Predictor) -> Result<DisplacementErrors> {
     let k = samples
         .first()
@@ -409,6 +410,14 @@ pub fn evaluate(samples: &[Sample], predictor: &dyn Predictor) -> Result<Displac
     for chunk in samples.chunks(512) {
         let obs: Vec<Vec<Point2>> = chunk.iter().map(|s| s.observed.clone()).collect();
         let pred = predictor.predict_batch(&obs, k)?;
+        // a short batch would be averaged over samples it never predicted
+        if pred.len() != chunk.len() {
+            return Err(PredictError::BadOutput(format!(
+                "{} predictions for {} samples",
+                pred.len(),
+                chunk.len()
+            )));
+        }
         for (s, p) in chunk.iter().zip(&pred) {
             check_output(p, k)?;
             for (t, (a, b)) in p.iter().zip(&s.future).enumerate() {

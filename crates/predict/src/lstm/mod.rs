@@ -26,7 +26,8 @@
 //! and rayon, not burn.
 //!
 //! **Training** (`train` feature, burn 0.22 flex backend on the CPU, `train()`): the loss is
-//! the mean squared position error over the `K` horizons; Adam with a cosine learning-rate
+//! the mean squared coordinate error over the `K` horizons and both axes (half the mean
+//! squared Euclidean error, in m^2); Adam with a cosine learning-rate
 //! decay, gradient-norm clipping and random rotations of every sample, every random choice
 //! from one seed. The trained weights come back as an [`LstmPredictor`].
 //!
@@ -496,11 +497,13 @@ impl LstmPredictor {
         meta.push(("cpnav.hidden".into(), self.net.arch.hidden.to_string()));
         meta.push(("cpnav.embed".into(), self.net.arch.embed.to_string()));
         meta.push(("format".into(), "safetensors".into()));
-        safetensors::serialize(views, Some(meta.into_iter().collect()))
-            .map_err(|e| model_error(mem, e))
+        let bytes = safetensors::serialize(views, Some(meta.into_iter().collect()))
+            .map_err(|e| model_error(mem, e))?;
+        sorted_header(&bytes).ok_or_else(|| model_error(mem, "safetensors wrote no JSON header"))
     }
 
-    /// Saves the weights and metadata as safetensors (overwrites `path`).
+    /// Saves the weights and metadata as safetensors (overwrites `path`); the same model
+    /// gives the same bytes.
     ///
     /// # Errors
     /// [`PredictError::Io`] naming the file, or [`PredictError::Model`].
@@ -690,8 +693,20 @@ impl LstmPredictor {
             return self.net.forward(disp, horizon);
         }
         use rayon::prelude::*;
-        disp.par_chunks(disp.len().div_ceil(parts))
-            .flat_map_iter(|c| self.net.forward(c, horizon))
+        // balanced parts of n / parts or one more rows, each at least MIN_ROWS_PER_PART:
+        // chunks of ceil(n / parts) could leave a last part of one row (43 rows on 7
+        // threads: 7 x 6 + 1), which faer computes as a matrix-vector product, summed in
+        // another order than the GEMM of the others (not bit-identical)
+        let (base, extra) = (disp.len() / parts, disp.len() % parts);
+        let ranges: Vec<std::ops::Range<usize>> = (0..parts)
+            .map(|k| {
+                let start = k * base + k.min(extra);
+                start..start + base + usize::from(k < extra)
+            })
+            .collect();
+        ranges
+            .into_par_iter()
+            .flat_map_iter(|r| self.net.forward(&disp[r], horizon))
             .collect()
     }
 
@@ -726,8 +741,19 @@ impl Predictor for LstmPredictor {
     }
 
     fn predict_batch(&self, observed: &[Vec<Point2>], horizon: usize) -> Result<Vec<Vec<Point2>>> {
-        for o in observed {
+        for (i, o) in observed.iter().enumerate() {
             check_input(o, 2, horizon)?;
+            // the model runs in f32: a step beyond its range would be infinite there, turn
+            // the gates to NaN and come out, through the clamped exp, as a finite prediction
+            if let Some(j) = o.windows(2).position(|w| {
+                !((w[1][0] - w[0][0]) as f32).is_finite()
+                    || !((w[1][1] - w[0][1]) as f32).is_finite()
+            }) {
+                return Err(PredictError::BadInput(format!(
+                    "history {i}: the step from position {j} to {} is beyond the model's f32 range",
+                    j + 1
+                )));
+            }
         }
         let mut out: Vec<Vec<Point2>> = vec![Vec::new(); observed.len()];
         // one forward pass per history length (usually one)
@@ -748,6 +774,40 @@ impl Predictor for LstmPredictor {
     }
 }
 
+/// The safetensors file `bytes` with its JSON header's keys in sorted order, the
+/// `__metadata__` ones included, padded with spaces to 8 bytes as safetensors pads it.
+/// `safetensors::serialize` writes the metadata in a `HashMap`'s order, which changes from
+/// run to run: the same model gave different bytes. `None` if `bytes` has no valid header.
+fn sorted_header(bytes: &[u8]) -> Option<Vec<u8>> {
+    use std::collections::BTreeMap;
+    let n = usize::try_from(u64::from_le_bytes(bytes.get(..8)?.try_into().ok()?)).ok()?;
+    let end = n.checked_add(8)?;
+    let header: BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(bytes.get(8..end)?).ok()?;
+    // BTreeMaps serialise in key order whatever serde_json's features
+    let header: BTreeMap<String, serde_json::Value> = header
+        .into_iter()
+        .map(|(k, v)| {
+            let v = match v {
+                serde_json::Value::Object(m) => serde_json::to_value(
+                    m.into_iter()
+                        .collect::<BTreeMap<String, serde_json::Value>>(),
+                )
+                .ok()?,
+                other => other,
+            };
+            Some((k, v))
+        })
+        .collect::<Option<_>>()?;
+    let mut text = serde_json::to_vec(&header).ok()?;
+    text.resize(text.len().next_multiple_of(8), b' ');
+    let mut out = Vec::with_capacity(8 + text.len() + bytes.len() - end);
+    out.extend_from_slice(&(text.len() as u64).to_le_bytes());
+    out.extend_from_slice(&text);
+    out.extend_from_slice(&bytes[end..]);
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -755,6 +815,78 @@ mod tests {
 
     fn walk(v: [f64; 2], n: usize) -> Vec<Point2> {
         (0..n).map(|t| [v[0] * t as f64, v[1] * t as f64]).collect()
+    }
+
+    #[test]
+    fn a_step_beyond_f32_is_refused_not_absorbed() {
+        let m = LstmPredictor::shipped(crate::Scene::Eth);
+        let mut far = vec![[0.0, 0.0]; 8];
+        for p in &mut far[1..] {
+            p[0] = 1e39;
+        }
+        let e = m.predict(&far, 12).unwrap_err().to_string();
+        assert!(
+            e.contains("from position 0 to 1") && e.contains("f32"),
+            "{e}"
+        );
+        // the same walk within f32's range is fine
+        let near: Vec<Point2> = (0..8).map(|t| [1e30 * f64::from(t), 0.0]).collect();
+        assert!(m.predict(&near, 12).is_ok());
+    }
+
+    #[test]
+    fn the_same_model_gives_the_same_bytes() {
+        let mut m = LstmPredictor::untrained(
+            Architecture {
+                hidden: 4,
+                embed: 2,
+            },
+            3,
+        )
+        .unwrap();
+        for (k, v) in [("b", "2"), ("a", "1"), ("z", "26"), ("held_out", "eth")] {
+            m.set_info(k, v);
+        }
+        // each save builds a new HashMap of metadata, with its own random order
+        let first = m.to_bytes().unwrap();
+        for _ in 0..16 {
+            assert!(m.to_bytes().unwrap() == first);
+        }
+        assert_eq!(LstmPredictor::from_bytes(&first, "m").unwrap(), m);
+        let n = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+        assert_eq!(n % 8, 0);
+        let header = std::str::from_utf8(&first[8..8 + n]).unwrap();
+        let at = |k: &str| header.find(&format!("\"cpnav.{k}\"")).expect(k);
+        assert!(at("a") < at("b") && at("b") < at("z"), "{header}");
+    }
+
+    #[test]
+    fn predictions_are_bit_identical_on_any_number_of_threads() {
+        // 43 rows on 7 threads were cut 7 x 6 + 1, and a part of one row is a matrix-vector
+        // product in faer, summed in another order than the GEMM
+        let m = LstmPredictor::shipped(crate::Scene::Univ);
+        let one = m.clone().with_parallel(false);
+        for n in [43, 50, 61] {
+            let walks: Vec<Vec<Point2>> = (0..n)
+                .map(|i| {
+                    (0..8)
+                        .map(|t| {
+                            let t = f64::from(t);
+                            [0.37 * t + 0.01 * i as f64, 0.11 * t * t - 0.2 * i as f64]
+                        })
+                        .collect()
+                })
+                .collect();
+            let want = one.predict_batch(&walks, 12).unwrap();
+            for threads in [2, 3, 7, 8, 16] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let got = pool.install(|| m.predict_batch(&walks, 12)).unwrap();
+                assert!(got == want, "{n} rows on {threads} threads");
+            }
+        }
     }
 
     #[test]
