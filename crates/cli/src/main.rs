@@ -92,7 +92,7 @@ fn init_logging() {
                 .with(filter)
                 .try_init();
         }
-        Err(e) => eprintln!("cpnav: RUST_LOG={spec:?} ignored: {e}"),
+        Err(e) => say(format_args!("RUST_LOG={spec:?} ignored: {e}")),
     }
 }
 

@@ -304,6 +304,32 @@ fn bad_input_exits_2_with_one_line() {
         assert!(!last.is_empty(), "{case:?}: no message");
         assert!(!err.contains("panicked"), "{case:?}: {err}");
     }
+    // the message names the option as typed (it said "max-steps = 101", "robot = holonomic")
+    for (case, starts) in [
+        (
+            eth("rrt", &["--max-steps", "101"]),
+            "cpnav: --max-steps 101: ",
+        ),
+        (eth("ecp-mpc", &["--holonomic"]), "cpnav: --holonomic: "),
+        (
+            eth("ecp-mpc", &["--method", "gate"]),
+            "cpnav: --method gate: ",
+        ),
+        (eth("ecp-mpc", &["--score", "max"]), "cpnav: --score max: "),
+        (
+            eth("rrt", &["--miscoverage", "-0.1"]),
+            "cpnav: --miscoverage -0.1: ",
+        ),
+        (
+            eth("rrt", &["--max-steps", "-3"]),
+            "cpnav: invalid value '-3' for '--max-steps",
+        ),
+    ] {
+        let out = cpnav().arg("crowd").args(&case).assert().code(2);
+        let err = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+        assert!(err.starts_with(starts), "{case:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
 }
 
 #[test]

@@ -47,6 +47,16 @@ fn text_commands(dir: &Path) -> Vec<Vec<String>> {
     std::fs::write(&stream, "score,base\n1,2\n3,1\n").unwrap();
     let s = |x: &Path| x.display().to_string();
     let room = dataset("scenarios/room-32-32-4.toml");
+    // the paper's RRT scenario, short enough for a debug build
+    let paper = std::fs::read_to_string(dataset("scenarios/acp-rrt-paper.toml")).unwrap();
+    let rrt = dir.join("rrt.toml");
+    std::fs::write(
+        &rrt,
+        paper
+            .replace("iterations = 1500", "iterations = 200")
+            .replace("max_steps = 150", "max_steps = 5"),
+    )
+    .unwrap();
     [
         vec!["quantiles", "--scores", &s(&scores), "--miscoverage", "0.1"],
         vec![
@@ -83,6 +93,7 @@ fn text_commands(dir: &Path) -> Vec<Vec<String>> {
             "0.1",
         ],
         vec!["plan", &s(&room), "--planner", "cp-sipp"],
+        vec!["rrt", &s(&rrt), "--no-timings"],
         vec!["plan", &s(&room), "--planner", "st-astar", "--json"],
         vec![
             "calibrate",
@@ -138,6 +149,39 @@ fn text_output_to_a_full_disk_is_exit_1_not_a_panic() {
             "{args:?}: {stderr}"
         );
     }
+}
+
+#[test]
+fn a_warning_to_a_full_stderr_loses_nothing() {
+    // 9 permutations cannot reject at 0.05: a warning on stderr, which panicked on a full
+    // disk (exit 1, and the JSON was never printed)
+    let scores = corpus("good/scores.csv");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cpnav"))
+        .args(["gate", "--calibration"])
+        .arg(&scores)
+        .arg("--new")
+        .arg(&scores)
+        .args([
+            "--block",
+            "1",
+            "--permutations",
+            "9",
+            "--seed",
+            "0",
+            "--level",
+            "0.05",
+        ])
+        .arg("--json")
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("the JSON");
+    assert_eq!(v["reject"], false);
 }
 
 #[test]

@@ -202,6 +202,24 @@ fn bad_options_exit_2_naming_the_option() {
             vec!["--miscoverage", "0.1", "--method", "gate", "--block", "0"],
             "--block",
         ),
+        // negative numbers name their option (clap read them as unknown flags: "unexpected
+        // argument '-0' found")
+        (
+            vec!["--miscoverage", "-0.1", "--method", "aci"],
+            "--miscoverage -0.1",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "acp", "--lambda0", "-1"],
+            "--lambda0 -1",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "pid", "--pid-lr", "-1"],
+            "--pid-lr",
+        ),
+        (
+            vec!["--miscoverage", "0.1", "--method", "aci", "--warmup", "-3"],
+            "--warmup",
+        ),
     ] {
         let mut full = vec!["online", "--tracks", t, "--predictor", "cv"];
         full.extend(args);

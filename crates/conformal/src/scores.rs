@@ -244,9 +244,15 @@ fn csv_error(file: &Path, line: u64, column: usize, message: impl Into<String>) 
 }
 
 /// A reader error of the csv crate: an I/O failure (including the line-length cap, whose
-/// message names the line) or a malformed record at its line.
-fn csv_reader_error(file: &Path, e: csv::Error, default_line: u64) -> ConformalError {
-    let line = e.position().map_or(default_line, |p| p.line());
+/// message names the line) or a malformed record at its line (`line` where known, else the
+/// csv crate's, else `default_line`).
+fn csv_reader_error(
+    file: &Path,
+    e: csv::Error,
+    line: Option<u64>,
+    default_line: u64,
+) -> ConformalError {
+    let line = line.unwrap_or_else(|| e.position().map_or(default_line, |p| p.line()));
     let message = e.to_string();
     match e.into_kind() {
         csv::ErrorKind::Io(source) => ConformalError::Io {
@@ -254,6 +260,48 @@ fn csv_reader_error(file: &Path, e: csv::Error, default_line: u64) -> ConformalE
             source,
         },
         _ => csv_error(file, line, 0, message),
+    }
+}
+
+/// A reader that notes, as the bytes go through it, the 1-based number of every line the csv
+/// crate reads as a record: not blank (`\n`, `\r\n`) and not a `#` comment. The csv crate
+/// places a record at the line where it started looking for it, before the blank and comment
+/// lines it skipped (and, after a `\r\n`, on the line before); a numeric CSV has one record a
+/// line, so the `k`-th record is on the `k`-th line noted here.
+struct RecordLines<R> {
+    inner: R,
+    line: u64,
+    at_start: bool,
+    kept: std::collections::VecDeque<u64>,
+}
+
+impl<R> RecordLines<R> {
+    fn new(inner: R) -> Self {
+        RecordLines {
+            inner,
+            line: 1,
+            at_start: true,
+            kept: std::collections::VecDeque::new(),
+        }
+    }
+}
+
+impl<R: Read> Read for RecordLines<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            if self.at_start && !matches!(b, b'\n' | b'\r') {
+                if b != b'#' {
+                    self.kept.push_back(self.line);
+                }
+                self.at_start = false;
+            }
+            if b == b'\n' {
+                self.line += 1;
+                self.at_start = true;
+            }
+        }
+        Ok(n)
     }
 }
 
@@ -288,15 +336,23 @@ pub fn read_numeric_csv<R: Read>(
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::Headers)
-        .from_reader(crate::input::LineLimit::new(reader));
-    let header_line;
-    let header: Vec<String> = match rdr.headers() {
-        Ok(h) => {
-            header_line = h.position().map(|p| p.line()).unwrap_or(1);
-            h.iter().map(str::to_string).collect()
-        }
-        Err(e) => return Err(csv_reader_error(label, e, 1)),
+        .from_reader(RecordLines::new(crate::input::LineLimit::new(reader)));
+    // the line of the record just read (the csv crate's own is where it started looking)
+    let line_of = |rdr: &mut csv::Reader<RecordLines<_>>, at: Option<&csv::Position>| {
+        let csv_line = at.map_or(0, csv::Position::line);
+        rdr.get_mut().kept.pop_front().unwrap_or(csv_line)
     };
+    let (header, at): (Vec<String>, Option<csv::Position>) = match rdr.headers() {
+        Ok(h) => (
+            h.iter().map(str::to_string).collect(),
+            h.position().cloned(),
+        ),
+        Err(e) => {
+            let line = rdr.get_mut().kept.pop_front();
+            return Err(csv_reader_error(label, e, line, 1));
+        }
+    };
+    let header_line = line_of(&mut rdr, at.as_ref()).max(1);
     if header.is_empty() || header.iter().all(String::is_empty) {
         return Err(csv_error(label, header_line, 0, "empty header row"));
     }
@@ -309,9 +365,13 @@ pub fn read_numeric_csv<R: Read>(
         match rdr.read_byte_record(&mut record) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => return Err(csv_reader_error(label, e, 0)),
+            Err(e) => {
+                let line = rdr.get_mut().kept.pop_front();
+                return Err(csv_reader_error(label, e, line, 0));
+            }
         }
-        let line = record.position().map(|p| p.line()).unwrap_or(0);
+        let at = record.position().cloned();
+        let line = line_of(&mut rdr, at.as_ref());
         if record.len() != header.len() {
             return Err(csv_error(
                 label,
@@ -377,6 +437,47 @@ mod tests {
         t.write_csv(&mut buf).unwrap();
         let back = ScoreTable::from_csv_reader(&buf[..], "mem").unwrap();
         assert_eq!(t, back);
+    }
+
+    #[test]
+    fn csv_errors_name_the_line_after_comment_and_blank_lines() {
+        // the csv crate placed a record at the line where it started looking for it
+        for (text, line) in [
+            ("h1,h2\n0.1,0.2\n# comment\n0.3,zz\n", 4),
+            ("h1,h2\n0.1,0.2\n\n\n\n0.3,zz\n", 6),
+            ("h1,h2\r\n0.1,0.2\r\n\r\n# c\r\n0.3,zz\r\n", 5),
+            ("# a\n\nh1,h2\n# b\n0.1,0.2\n0.3,zz\n", 6),
+            ("h1,h2\n0.1,0.2\n0.3,zz\n", 3),
+        ] {
+            let err = ScoreTable::from_csv_reader(text.as_bytes(), "s.csv").unwrap_err();
+            let msg = err.to_string();
+            assert!(
+                msg.starts_with(&format!("s.csv: line {line}, column 2:")),
+                "{text:?}: {msg}"
+            );
+        }
+        let short = "h1,h2\n0.1,0.2\n# c\n\n0.3\n";
+        let msg = ScoreTable::from_csv_reader(short.as_bytes(), "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.starts_with("s.csv: line 5, column 0: 1 values"),
+            "{msg}"
+        );
+        // the header's line too
+        let csv = read_numeric_csv(
+            "# a\n\n# b\nh1\n1\n# c\n2\n".as_bytes(),
+            Path::new("x"),
+            |_| true,
+            "",
+        )
+        .unwrap();
+        assert_eq!((csv.header_line, csv.lines.clone()), (4, vec![5, 7]));
+        // a header that is not UTF-8, after blank and comment lines
+        let e = read_numeric_csv(&b"\n# a\n\n\xff\n1\n"[..], Path::new("x"), |_| true, "")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("x: line 4, column 0:"), "{e}");
     }
 
     #[test]

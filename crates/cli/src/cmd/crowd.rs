@@ -2,6 +2,7 @@
 //! ACP-RRT, the baseline RRT or receding-horizon CP-SIPP (`cpnav_crowd::run_crowd`; the
 //! protocol and the JSON: `docs/crowd.md`).
 
+use super::errln;
 use super::source::predictor_name;
 use super::{outln, parse_miscoverage, print_json};
 use crate::error::{CliError, predictor_error};
@@ -97,20 +98,20 @@ pub struct Args {
     /// Predictor: `cv`, `linear`, `lstm` (the shipped model trained without the scene),
     /// `lstm:MODEL` (a safetensors file), or `oracle` (the pedestrians' true future positions:
     /// a bound on what any predictor can give, not a predictor).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     predictor: Option<String>,
     /// Predictions CSV `frame,ped,horizon,x,y` (e.g. the Trajectron++ predictions on ETH)
     /// instead of a predictor; a pedestrian it lacks is predicted by constant velocity.
     #[arg(long)]
     predictions: Option<PathBuf>,
     /// Sample index the run starts at (the protocol's are 100, 200, 300; UNIV: 100).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
     start_index: usize,
     /// Target miscoverage A in (0, 1) of every horizon's region, read exactly from its text.
-    #[arg(long, default_value = "0.1")]
+    #[arg(long, default_value = "0.1", allow_hyphen_values = true)]
     miscoverage: String,
     /// Seed of the RRT's sampling and the gate's permutations.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     seed: u64,
     /// Print one JSON object instead of a summary.
     #[arg(long)]
@@ -132,22 +133,22 @@ pub struct Args {
     score: Option<ScoreName>,
     /// `--score egocentric`: the latest N predictions whose truth is known make its quantile
     /// [default: 50; 15 for ecp-mpc, as its published evaluation].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
     score_window: Option<usize>,
     /// Step size: ACP's kappa (also after the gate's switch), ACI's gamma.
-    #[arg(long, default_value_t = DEFAULT_ACP_STEP)]
+    #[arg(long, default_value_t = DEFAULT_ACP_STEP, allow_hyphen_values = true)]
     step_size: f64,
     /// RRT iterations per replan.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, allow_hyphen_values = true)]
     iterations: usize,
     /// ACP-RRT: the time depth (steps) a partial branch should reach.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
     commit: f64,
     /// CP-SIPP: the grid's cell side in metres (default: a diagonal move per step is 0.8 m/s).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     cell: Option<f64>,
     /// A step cap below the scene's (100; UNIV 300); a larger one exits 2.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     max_steps: Option<usize>,
     /// Leave the per-step log out of the JSON.
     #[arg(long)]
@@ -166,7 +167,38 @@ fn crowd_error(e: CrowdError, predictor: Option<&str>, tracks: &std::path::Path)
         CrowdError::Sampling(s) => s.into(),
         CrowdError::Discrete(d) => d.into(),
         CrowdError::StartPastData { .. } => CliError::input(format!("--start-index: {e}")),
-        e @ CrowdError::BadParameter { .. } => CliError::input(e),
+        CrowdError::BadParameter {
+            name,
+            value,
+            reason,
+        } => match crowd_flag(&name, &value) {
+            Some(flag) => CliError::input(format!("{flag}: {reason}")),
+            None => CliError::input(CrowdError::BadParameter {
+                name,
+                value,
+                reason,
+            }),
+        },
+    }
+}
+
+/// The option of `cpnav crowd` that sets a crowd run's parameter `name` to `value`, as the
+/// user typed it (`None` for a parameter no option sets).
+fn crowd_flag(name: &str, value: &str) -> Option<String> {
+    let with_value = |flag: &str| Some(format!("{flag} {value}"));
+    match name {
+        "max-steps" => with_value("--max-steps"),
+        "start-index" => with_value("--start-index"),
+        "score" => with_value("--score"),
+        "score-window" => with_value("--score-window"),
+        "method" => with_value("--method"),
+        "planner" => with_value("--planner"),
+        "cell" => with_value("--cell"),
+        "iterations" => with_value("--iterations"),
+        "miscoverage" => with_value("--miscoverage"),
+        "rrt.commit" => with_value("--commit"),
+        "robot" if value == "holonomic" => Some("--holonomic".into()),
+        _ => None,
     }
 }
 
@@ -237,7 +269,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 )));
             }
             if let Some(w) = ext.mismatch_warning(frames, file, &tracks) {
-                eprintln!("cpnav: warning: {w}");
+                errln!("cpnav: warning: {w}");
             }
             let label = format!("predictions:{}", file.display());
             (Forecaster::External(ext), label)

@@ -13,6 +13,7 @@
 //! It prints a short summary on stdout, writes the figures (PNG, GIF) and two MCAP logs into
 //! `--out`, and prints their paths. Progress goes to stderr.
 
+use super::errln;
 use super::outln;
 use crate::error::CliError;
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, Miscoverage};
@@ -42,7 +43,7 @@ pub struct Args {
 const FIGURE_MISCOVERAGES: [&str; 4] = ["0.05", "0.1", "0.2", "0.3"];
 
 fn progress(start: Instant, what: std::fmt::Arguments<'_>) {
-    eprintln!("[{:6.1} s] {what}", start.elapsed().as_secs_f64());
+    errln!("[{:6.1} s] {what}", start.elapsed().as_secs_f64());
 }
 
 fn viz(e: cpnav_viz::VizError) -> CliError {

@@ -1,5 +1,6 @@
 //! `cpnav gate`: the exchangeability gate (block-permutation KS test) on two score files.
 
+use super::errln;
 use super::{outln, print_json};
 use crate::error::CliError;
 use cpnav_conformal::read_numeric_csv;
@@ -78,7 +79,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let calibration = read_scores(&args.calibration)?;
     let new = read_scores(&args.new)?;
     if let Some(w) = test.cannot_reject(args.level, calibration.len() + new.len()) {
-        eprintln!("cpnav gate: warning: {w}");
+        errln!("cpnav gate: warning: {w}");
     }
     let outcome = test.run(&calibration, &new)?;
     let out = Output {

@@ -49,6 +49,21 @@ macro_rules! outln {
 }
 pub(crate) use outln;
 
+/// Writes one line on stderr, ignoring a failed write (`eprintln!` panics on one: with
+/// `2>/dev/full` a warning cost the run's JSON). Warnings and progress lines use it.
+pub fn write_err_line(args: std::fmt::Arguments<'_>) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_fmt(args).and_then(|()| err.write_all(b"\n"));
+}
+
+/// `eprintln!` that ignores a failed write ([`write_err_line`]).
+macro_rules! errln {
+    ($($arg:tt)*) => {
+        $crate::cmd::write_err_line(format_args!($($arg)*))
+    };
+}
+pub(crate) use errln;
+
 /// Formats an optional float for the readable summaries (`inf` for `None`).
 pub fn fmt_opt(x: Option<f64>) -> String {
     x.map_or_else(|| "inf".to_string(), |v| format!("{v:.6}"))

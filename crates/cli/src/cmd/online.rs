@@ -5,6 +5,7 @@
 //! calibrate; every later sample gets a radius per horizon from what is known at its frame
 //! and is scored against it (`cpnav_conformal::online::replay`).
 
+use super::errln;
 use super::source::SourceArgs;
 use super::{outln, print_json};
 use crate::cmd::parse_miscoverage;
@@ -45,59 +46,59 @@ pub struct Args {
     #[command(flatten)]
     source: SourceArgs,
     /// Target miscoverage A in (0, 1), read exactly from its decimal text.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     miscoverage: String,
     /// The online method.
     #[arg(long, value_enum)]
     method: MethodName,
     /// Samples that only calibrate before scoring starts.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, allow_hyphen_values = true)]
     warmup: usize,
     /// Step size: ACI's gamma, ACP's kappa (default 0.05; see docs/online.md for the choice).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step_size: Option<f64>,
     /// ACP: lambda_1.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     lambda0: f64,
     /// ACP: lower clip of lambda.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
     lambda_min: f64,
     /// ACP: upper clip of lambda.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     lambda_max: f64,
     /// ACP: what lambda multiplies.
     #[arg(long, value_enum, default_value_t = BaseName::Calibrated)]
     acp_base: BaseName,
     /// ACP with `--acp-base window`: how many of the latest known scores.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
     acp_window: usize,
     /// PID: quantile-tracking step, relative to the warm-up quantile.
-    #[arg(long, default_value_t = PidSettings::default().lr)]
+    #[arg(long, default_value_t = PidSettings::default().lr, allow_hyphen_values = true)]
     pid_lr: f64,
     /// PID: integrator gain, relative to the warm-up quantile (0: no integrator).
-    #[arg(long, default_value_t = PidSettings::default().k_i)]
+    #[arg(long, default_value_t = PidSettings::default().k_i, allow_hyphen_values = true)]
     pid_ki: f64,
     /// PID: the integrator's saturation constant.
-    #[arg(long, default_value_t = PidSettings::default().c_sat)]
+    #[arg(long, default_value_t = PidSettings::default().c_sat, allow_hyphen_values = true)]
     pid_csat: f64,
     /// Gate: the horizon whose scores are tested.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     gate_horizon: usize,
     /// Gate: newly known scores per test.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, allow_hyphen_values = true)]
     gate_window: usize,
     /// Gate: level alpha_gate (spent as alpha_gate / 2^k on the k-th test).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
     gate_level: f64,
     /// Gate: block length of the permutation test (default: automatic, from the warm-up
     /// scores' dependence).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     block: Option<usize>,
     /// Gate: permutations per test.
-    #[arg(long, default_value_t = 999)]
+    #[arg(long, default_value_t = 999, allow_hyphen_values = true)]
     permutations: usize,
     /// Gate: seed of the permutations.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     seed: u64,
     /// Print one JSON object instead of a summary.
     #[arg(long)]
@@ -213,7 +214,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let (Some(g), Some(state)) = (gate, &report.gate)
         && let Some(w) = g.exhausted_warning(state)
     {
-        eprintln!("cpnav online: warning: {w}");
+        errln!("cpnav online: warning: {w}");
     }
     if args.json {
         return print_json(&report);

@@ -1,6 +1,7 @@
 //! `cpnav plan`: time-aware planning on a grid scenario (paper Sec. 3.1) with space-time A* or
 //! CP-SIPP; scenario format and JSON in `docs/discrete.md`.
 
+use super::errln;
 use super::{outln, print_json};
 use crate::error::CliError;
 use cpnav_conformal::ConfidenceForm;
@@ -94,9 +95,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     file,
                 )
                 .map_err(|e| super::mcap::write_error(file, e))?;
-                eprintln!("cpnav plan: wrote {}", file.display());
+                errln!("cpnav plan: wrote {}", file.display());
             }
-            None => eprintln!(
+            None => errln!(
                 "cpnav plan: no path, so no MCAP log written to {}",
                 file.display()
             ),

@@ -3,6 +3,7 @@
 
 use super::print_json;
 use super::source::predictor_name;
+use super::{errln, outln};
 use crate::error::CliError;
 use cpnav_sampling::{PlannerKind, RunOptions, SamplingError, load_scenario_with, run_closed_loop};
 use std::path::PathBuf;
@@ -65,7 +66,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     // the replacement predictor also simulates the calibration scores, if the file has them
     let predictor = args.predictor.as_deref().map(predictor_name).transpose()?;
     let scenario = load_scenario_with(&args.scenario, predictor).map_err(map_err)?;
-    eprintln!(
+    errln!(
         "cpnav rrt: {} obstacles, H = {}, planner {}, predictor {}, seed {}",
         scenario.obstacles.len(),
         scenario.planner.horizon,
@@ -88,7 +89,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(file) = &args.mcap {
         if report.log.is_empty() {
             // a start inside the goal: a valid run of no step, as `cpnav plan` without a path
-            eprintln!(
+            errln!(
                 "cpnav rrt: the run has no step (it starts in the goal), so no MCAP log \
                  written to {}",
                 file.display()
@@ -101,7 +102,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 file,
             )
             .map_err(|e| super::mcap::write_error(file, e))?;
-            eprintln!("cpnav rrt: wrote {}", file.display());
+            errln!("cpnav rrt: wrote {}", file.display());
         }
         // the snapshots were taken for the log only: the JSON stays as without --mcap
         report.snapshots.clear();
@@ -115,7 +116,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let m = &report.miscoverage;
     let fmt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
     let g = &report.guarantees;
-    println!(
+    outln!(
         "planner {}: reached = {}, steps = {}, collisions = {}, success = {}, min clearance = {:.3}",
         kind.name(),
         report.reached,
@@ -124,25 +125,34 @@ pub fn run(args: Args) -> Result<(), CliError> {
         report.success,
         report.min_clearance
     );
-    println!(
+    outln!(
         "steps by guarantee: full {}, wait {}, degraded {}, escape {}, stuck {}, post-hoc passed {}, failed {}",
-        g.full, g.wait, g.degraded, g.escape, g.stuck, g.posthoc_passed, g.posthoc_failed
+        g.full,
+        g.wait,
+        g.degraded,
+        g.escape,
+        g.stuck,
+        g.posthoc_passed,
+        g.posthoc_failed
     );
-    println!(
+    outln!(
         "miscoverage pooled over horizons: regions used {}, issued {}, calibrated-only {} (horizon 1 target {})",
         fmt(m.used.pooled),
         fmt(m.issued.pooled),
         fmt(m.calibrated_only.pooled),
         m.horizon_targets.first().copied().unwrap_or(0.0)
     );
-    println!(
+    outln!(
         "gate: {} tests, block {}, switched at {:?}",
-        report.gate.tests, report.gate.block, report.gate.switched_at
+        report.gate.tests,
+        report.gate.block,
+        report.gate.switched_at
     );
     if let Some(t) = &report.replan_time {
-        println!(
+        outln!(
             "replan: median {:.2} ms, max {:.2} ms",
-            t.median_ms, t.max_ms
+            t.median_ms,
+            t.max_ms
         );
     }
     Ok(())

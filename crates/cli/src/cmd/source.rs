@@ -1,6 +1,7 @@
 //! Tracks and predictions -> calibration samples: the options and the pipeline that
 //! `cpnav calibrate` and `cpnav online` share (same options, same samples).
 
+use super::errln;
 use crate::error::{CliError, predictor_error};
 use cpnav_predict::{
     Calibration, ExternalPredictions, FrameSelection, PredictionSource, PredictorName, Tracks,
@@ -79,7 +80,7 @@ impl SourceArgs {
             (None, Some(csv)) => {
                 external = ExternalPredictions::read(csv)?;
                 if let Some(w) = external.mismatch_warning(&tracks, csv, &self.tracks) {
-                    eprintln!("cpnav: warning: {w}");
+                    errln!("cpnav: warning: {w}");
                 }
                 PredictionSource::External(&external)
             }
