@@ -325,10 +325,10 @@ fn simulate_samples(
         let mut pasts = Vec::new();
         for o in &nominal {
             let tr = o.simulate_valid(history, s as usize + horizon, Some(bounds), &mut rng)?;
-            let past = tr.history_until(s);
             if grouping.is_some() {
-                pasts.push(past.to_vec());
+                pasts.push(tr.history_until(s).to_vec());
             }
+            let past = tr.window_until(s);
             let pred = if past.len() < 2 {
                 vec![past[past.len() - 1]; horizon]
             } else {

@@ -102,6 +102,17 @@ impl TrueTrajectory {
         &self.positions[..end]
     }
 
+    /// What a predictor sees at step `t`: the latest `history + 1` observed positions, steps
+    /// `t - history ..= t` (fewer only at the start of the simulated range). The closed loop
+    /// and the simulated calibration both predict from this window, so their errors are
+    /// those of the same predictor on the same length of past; the whole history (which
+    /// grows with `t`) made `linear` fit, and the LSTM run over, pasts no calibration sample
+    /// had, and cost O(t) a step.
+    pub fn window_until(&self, t: i64) -> &[Point2] {
+        let all = self.history_until(t);
+        &all[all.len().saturating_sub(self.history + 1)..]
+    }
+
     /// Last simulated step.
     pub fn last_step(&self) -> i64 {
         self.positions.len() as i64 - 1 - self.history as i64

@@ -587,6 +587,21 @@ pub fn parse_scenario_with(
             p.horizon
         )));
     }
+    // the run simulates every obstacle's true path over the whole run before its first step,
+    // and the log keeps every obstacle's position at every step
+    let path = history
+        .saturating_add(p.max_steps)
+        .saturating_add(p.horizon)
+        .saturating_add(3);
+    if obstacles.len().saturating_mul(path) > MAX_CELLS {
+        return Err(err(format!(
+            "{} obstacles x (history + planner.max_steps + planner.horizon + 3) = {} x {path}: \
+             must be at most {MAX_CELLS} (the run holds every obstacle's true path and logs its \
+             position at every step)",
+            obstacles.len(),
+            obstacles.len()
+        )));
+    }
 
     let c = raw.conformal;
     let miscoverage =
@@ -831,8 +846,10 @@ pub const MAX_POSTHOC_RETRIES: usize = 100;
 pub const MAX_TIME_LIMIT_MS: f64 = 86_400_000.0;
 
 /// The most cells of the run's tables that a scenario may ask for: `max_steps x horizon` (the
-/// log's radii), `samples x horizon` (the simulated calibration scores) and `obstacles x
-/// horizon^2` (the conformal layer's pending predictions); 2e7, about 160 MB of `f64` each.
+/// log's radii), `samples x horizon` (the simulated calibration scores), `obstacles x
+/// horizon^2` (the conformal layer's pending predictions) and `obstacles x (history +
+/// max_steps + horizon + 3)` (the obstacles' true paths and their logged positions); 2e7,
+/// about 160 MB of `f64` each.
 pub const MAX_CELLS: usize = 20_000_000;
 
 /// The most obstacle positions `[conformal.simulate]` may simulate before a run:

@@ -126,6 +126,37 @@ noise = 0.2
 "#;
 
 #[test]
+fn the_predictor_sees_the_calibration_s_window_of_history_plus_one_positions() {
+    // the simulated calibration predicts every sample from `history + 1` positions; the
+    // loop gave the predictor its whole past (history + 1 + t positions), so a linear fit
+    // spanned the run so far and no calibration score was of the predictions it made
+    use cpnav_predict::{LinearFit, Predictor};
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
+    let text = std::fs::read_to_string(&path).expect("paper scenario")
+        + "\n[predictor]\nname = \"linear\"\n";
+    let mut s = parse_scenario(&text, &path).expect("valid");
+    s.planner.iterations = 200;
+    s.max_steps = 30;
+    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 0, recorded()).expect("runs");
+    let h = s.planner.horizon;
+    let window = s.history + 1;
+    let mut checked = 0;
+    for t in window..r.log.len() {
+        let pred = r.log[t].predictions.as_ref().expect("recorded");
+        for (i, p) in pred.iter().enumerate() {
+            let past: Vec<Point2> = (t + 1 - window..=t)
+                .map(|u| r.log[u].obstacles[i])
+                .collect();
+            let want = LinearFit.predict(&past, h).expect("predicts");
+            assert_eq!(p, &want, "step {t}, obstacle {i}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 30, "{checked}");
+}
+
+#[test]
 fn stationary_scenario_ends_near_the_target_miscoverage() {
     // the obstacle's noise is the calibration's: split CP covers at 1 - 0.1 per horizon
     let s = parse_scenario(STATIONARY, Path::new("stationary.toml")).expect("scenario");
@@ -470,6 +501,19 @@ fn sizes_that_multiply_past_the_cap_and_bad_time_limits_are_refused_naming_the_k
     );
     assert!(
         e.contains("planner.max_steps x planner.horizon = 1000000 x 100"),
+        "{e}"
+    );
+    // every obstacle's true path over the run is held (and logged): 30 obstacles over 10^6
+    // steps asked for 3 x 10^7 positions up front, which a 1 MB file of 20,000 asked 10^3 times
+    let many = STATIONARY
+        .replace("max_steps = 300", "max_steps = 1000000")
+        .replace("horizon = 5", "horizon = 1")
+        + &"[[obstacle]]\nradius = 0.1\nmotion = \"scripted\"\npath = [[15.0, 15.0]]\n".repeat(29);
+    let e = refused(many);
+    assert!(
+        e.contains(
+            "30 obstacles x (history + planner.max_steps + planner.horizon + 3) = 30 x 1000012"
+        ),
         "{e}"
     );
     let e = refused(

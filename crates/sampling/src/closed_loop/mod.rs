@@ -158,7 +158,7 @@ fn predict_step(
     t: i64,
 ) -> Result<(Vec<Vec<Point2>>, Vec<PredictedObstacle>, usize)> {
     let h = scenario.planner.horizon;
-    let histories: Vec<&[Point2]> = truth.iter().map(|tr| tr.history_until(t)).collect();
+    let histories: Vec<&[Point2]> = truth.iter().map(|tr| tr.window_until(t)).collect();
     let (raw, fallbacks) = predictor.predict(scenario, &histories, t, h)?;
     let predicted = scenario
         .obstacles

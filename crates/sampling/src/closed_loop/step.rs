@@ -286,6 +286,9 @@ fn motion_clearance(
             if sep > 0.0 {
                 return sep - radius;
             }
+            // the centre's path touches the footprint: a collision whatever the samples
+            // below say (51 of them can all miss a thin footprint crossed in one long step);
+            // they only measure how deep it goes
             (0..=50)
                 .map(|i| {
                     let s = i as f64 / 50.0;
@@ -295,7 +298,7 @@ fn motion_clearance(
                     ];
                     fp.signed_distance_to_point([0.0, 0.0], q) - radius
                 })
-                .fold(f64::INFINITY, f64::min)
+                .fold(-radius, f64::min)
         }
     }
 }
@@ -360,4 +363,23 @@ pub(crate) fn confidences(
     let c: Vec<f64> = nodes.iter().skip(1).map(|n| conf(n.x, n.t)).collect();
     let avg = (!c.is_empty()).then(|| c.iter().sum::<f64>() / c.len() as f64);
     (avg, conf(p.position_at(1.0), 1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_centre_crossing_a_thin_footprint_in_one_long_step_is_a_collision() {
+        // a 2 x 0.04 bar; the obstacle's centre goes from (0, -5.1) to (0, 4.9): its 51
+        // samples sit 0.2 apart, the nearest at y = +-0.1, 0.08 from the bar, and the
+        // clearance came out +0.03 for an obstacle of radius 0.05 that crossed the bar
+        let bar = Footprint::polygon(&[[-1.0, -0.02], [1.0, -0.02], [1.0, 0.02], [-1.0, 0.02]])
+            .expect("a convex polygon");
+        let c = motion_clearance(&bar, [0.0, 0.0], [0.0, 0.0], [0.0, -5.1], [0.0, 4.9], 0.05);
+        assert!(c <= -0.05, "{c}");
+        // beside it, the exact separation
+        let c = motion_clearance(&bar, [0.0, 0.0], [0.0, 0.0], [2.0, -5.0], [2.0, 5.0], 0.05);
+        assert!((c - 0.95).abs() < 1e-9, "{c}");
+    }
 }
