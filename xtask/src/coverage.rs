@@ -205,7 +205,7 @@ fn real_split(sizes: &Sizes, z: f64, levels: &[&str]) -> Result<Vec<Row>> {
             let measured = c.coverage.iter().sum::<f64>() / c.coverage.len() as f64;
             let reference = across_reference(*scene, lv)
                 .ok_or_else(|| anyhow!("no across-scene reference for {scene} at {lv}"))?;
-            let band = RateBand::binomial(reference, reference, c.n_test, z)?;
+            let band = RateBand::deterministic(reference, RECORDED_TOLERANCE)?;
             out.push(row(
                 "split-across-scenes",
                 format!(
@@ -216,7 +216,7 @@ fn real_split(sizes: &Sizes, z: f64, levels: &[&str]) -> Result<Vec<Row>> {
                 band,
                 c.n_test,
                 format!(
-                    "no exchangeability: regression band around the recorded {reference:.4} (1-a = {:.2})",
+                    "no exchangeability; deterministic: the recorded {reference:.4} (1-a = {:.2})",
                     m.confidence()
                 ),
             ));
@@ -225,10 +225,16 @@ fn real_split(sizes: &Sizes, z: f64, levels: &[&str]) -> Result<Vec<Row>> {
     Ok(out)
 }
 
+/// The half-width of the band around a recorded value of a deterministic check: the
+/// rounding of its 4 decimals. Such a rate comes from fixed data through a fixed predictor, so
+/// it changes only when the code does: a binomial band (+- z sd, up to +- 0.1 here) would let
+/// any change of that size through.
+const RECORDED_TOLERANCE: f64 = 5e-5;
+
 /// The recorded across-scene coverages (mean over the 12 horizons), measured when this suite
-/// was added (deterministic: fixed data, the CV predictor); the band is this value +- z
-/// binomial sd of the test size. Split CP across scenes has no guarantee: UNIV, calibrated on
-/// the sparser scenes, covers only half its frames at a = 0.1.
+/// was added (deterministic: fixed data, the CV predictor); the band is this value to its 4
+/// decimals. Split CP across scenes has no guarantee: UNIV, calibrated on the sparser scenes,
+/// covers only half its frames at a = 0.1.
 fn across_reference(scene: Scene, level: &str) -> Option<f64> {
     let table: &[(&str, &str, f64)] = &ACROSS_REFERENCE;
     table
@@ -251,8 +257,26 @@ const ACROSS_REFERENCE: [(&str, &str, f64); 10] = [
     ("zara2", "0.05", 0.9883),
 ];
 
+/// (stream, method, realised miscoverage) of `online`, recorded (deterministic: fixed data,
+/// the CV predictor, no randomness).
+const ONLINE_REFERENCE: [(&str, &str, f64); 12] = [
+    ("biwi_eth.txt", "aci", 0.0873),
+    ("biwi_eth.txt", "acp", 0.0971),
+    ("biwi_hotel.txt", "aci", 0.0972),
+    ("biwi_hotel.txt", "acp", 0.1263),
+    ("students001.txt", "aci", 0.0919),
+    ("students001.txt", "acp", 0.0912),
+    ("students003.txt", "aci", 0.1197),
+    ("students003.txt", "acp", 0.1111),
+    ("crowds_zara01.txt", "aci", 0.1017),
+    ("crowds_zara01.txt", "acp", 0.0907),
+    ("crowds_zara02.txt", "aci", 0.0962),
+    ("crowds_zara02.txt", "acp", 0.0975),
+];
+
 /// Online ACI and ACP (delayed feedback) on every ETH/UCY stream with CV, the first half as
-/// warm-up: the realised miscoverage (mean over horizons) within the binomial tolerance of an
+/// warm-up: the realised miscoverage (mean over horizons) against its recorded value (the
+/// check is deterministic); the note says whether it is within the binomial tolerance of an
 /// exactly calibrated method over the scored samples.
 fn online(z: f64) -> Result<Vec<Row>> {
     let files = [
@@ -289,15 +313,23 @@ fn online(z: f64) -> Result<Vec<Row>> {
             ] {
                 let r = replay(&cal.frames, &cal.rows, warmup, method, target, 10)?;
                 let measured = r.realized.iter().sum::<f64>() / r.realized.len() as f64;
-                let band = RateBand::binomial(target.value(), target.value(), r.scored, z)?;
+                let tolerance = RateBand::binomial(target.value(), target.value(), r.scored, z)?;
+                let reference = ONLINE_REFERENCE
+                    .iter()
+                    .find(|(f, m, _)| f == file && *m == r.method)
+                    .map(|t| t.2)
+                    .ok_or_else(|| anyhow!("no online reference for {} on {file}", r.method))?;
                 out.push(row(
                     "online",
                     format!("{} on {file} (CV), a = 0.1, {} scored", r.method, r.scored),
                     measured,
-                    band,
+                    RateBand::deterministic(reference, RECORDED_TOLERANCE)?,
                     r.scored,
                     format!(
-                        "worst horizon {:.3}",
+                        "deterministic: the recorded {reference:.4}; within a +- z sd = [{:.4}, {:.4}]: {}; worst horizon {:.3}",
+                        tolerance.lower,
+                        tolerance.upper,
+                        if tolerance.contains(measured) { "yes" } else { "no" },
                         r.realized.iter().cloned().fold(0.0, f64::max)
                     ),
                 ));
@@ -361,35 +393,51 @@ fn gate(sizes: &Sizes, z: f64) -> Result<Vec<Row>> {
 }
 
 /// ACP (the paper's calibration-free update) on a long stream whose scale triples halfway:
-/// `|mean(e) - a| <= ln(lambda_max / lambda_min) / (kappa T)` for every sequence that never
-/// reaches the clip.
+/// `mean(e) - a = ln(lambda_{T+1} / lambda_1) / (kappa T)` exactly for every sequence that
+/// never reaches the clip, so `|mean(e) - a| <= max(ln(lambda_max / lambda_1), ln(lambda_1 /
+/// lambda_min)) / (kappa T)`. The task also checks the identity itself (a wrong step size
+/// breaks it) and recounts the misses against the thresholds issued (a wrong miss rule).
 fn acp_long(sizes: &Sizes) -> Result<Vec<Row>> {
     let mut out = Vec::new();
     for (lv, kappa) in [("0.1", 0.1), ("0.05", 0.05)] {
         let m = a(lv)?;
         let mut acp = AdaptiveCp::new(m, kappa)?;
+        let lambda_1 = acp.lambda();
         let mut rng = ChaCha8Rng::seed_from_u64(99);
         let t = sizes.acp_steps;
-        let mut clipped = false;
+        let (lo, hi) = AdaptiveCp::DEFAULT_BOUNDS;
+        let (mut clipped, mut misses) = (false, 0usize);
         for step in 0..t {
             let scale = if step < t / 2 { 1.0 } else { 3.0 };
             let score = -scale * (1.0 - rng.random::<f64>()).ln();
+            misses += usize::from(score > acp.threshold(1.0));
             acp.update(score, 1.0)?;
-            let (lo, hi) = AdaptiveCp::DEFAULT_BOUNDS;
             clipped |= acp.lambda() <= lo || acp.lambda() >= hi;
         }
         if clipped {
             bail!("acp-long: lambda reached its clip, the identity bound does not apply");
         }
-        let (lo, hi) = AdaptiveCp::DEFAULT_BOUNDS;
-        let bound = (hi / lo).ln() / (kappa * t as f64);
+        let measured = acp.realized_miscoverage();
+        if misses as f64 / t as f64 != measured {
+            bail!("acp-long a = {lv}: {misses} misses recounted, ACP counted {measured} x {t}");
+        }
+        let identity = (acp.lambda() / lambda_1).ln() / (kappa * t as f64);
+        if ((measured - m.value()) - identity).abs() > 1e-9 {
+            bail!(
+                "acp-long a = {lv}: mean(e) - a = {} but ln(lambda_T+1 / lambda_1) / (kappa T) = {identity}",
+                measured - m.value()
+            );
+        }
+        let bound = (hi / lambda_1).ln().max((lambda_1 / lo).ln()) / (kappa * t as f64);
         out.push(row(
             "acp-long-stream",
             format!("T = {t}, exp scores, scale x3 at T/2, kappa = {kappa}, a = {lv}"),
-            acp.realized_miscoverage(),
+            measured,
             RateBand::deterministic(m.value(), bound)?,
             t,
-            "deterministic: ln(l_max/l_min)/(kappa T)".into(),
+            format!(
+                "deterministic: max ln(l_max/l_1), ln(l_1/l_min) over kappa T; the identity holds to 1e-9 ({identity:.6}) and the misses recount"
+            ),
         ));
     }
     Ok(out)
@@ -569,11 +617,20 @@ pub fn run(args: Args) -> Result<()> {
     let z = args.z;
     let mut rows = Vec::new();
     let synthetic: &[(usize, &str)] = if args.quick {
-        &[(9, "0.2"), (19, "0.05"), (49, "0.1"), (99, "0.05")]
+        &[
+            (9, "0.2"),
+            (10, "0.2"),
+            (19, "0.05"),
+            (20, "0.1"),
+            (49, "0.1"),
+            (99, "0.05"),
+        ]
     } else {
         &[
             (9, "0.2"),
+            (10, "0.2"),
             (19, "0.05"),
+            (20, "0.1"),
             (49, "0.1"),
             (49, "0.02"),
             (99, "0.05"),

@@ -268,8 +268,13 @@ impl OnlineRegion for AcpRegion {
         let s = &self.settings;
         let step = s.step * (e - self.target.value());
         let (lo, hi) = (s.lambda_min.ln(), s.lambda_max.ln());
-        let moved = (self.log_lambda + step).clamp(lo, hi);
-        self.clipped += step - (moved - self.log_lambda);
+        let unclipped = self.log_lambda + step;
+        let moved = unclipped.clamp(lo, hi);
+        // only what the clip removed: `step - (moved - log_lambda)` also gathered the sum's
+        // rounding (about 1e-17) on every update, so it was almost never exactly 0
+        if moved != unclipped {
+            self.clipped += step - (moved - self.log_lambda);
+        }
         self.log_lambda = moved;
         self.steps += 1;
         self.errors += usize::from(e > 0.0);

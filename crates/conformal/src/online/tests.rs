@@ -97,6 +97,11 @@ proptest! {
         }
         let lhs = r.realized_miscoverage() - t;
         prop_assert!((lhs - r.identity_rhs()).abs() < 1e-9, "{} vs {}", lhs, r.identity_rhs());
+        // the bounds (1e-3, 1e3) are 6.9 in log from lambda_1 = 1: fewer than 6.9 / step
+        // updates cannot reach them, and then the bound holds
+        if scores.len() as f64 * step * 0.95 < 1e3f64.ln() {
+            prop_assert!(r.clipped() == 0.0, "{}", r.clipped());
+        }
         if r.clipped() == 0.0 {
             prop_assert!(lhs.abs() <= r.miscoverage_bound(scores.len()) + 1e-12);
         }
