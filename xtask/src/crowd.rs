@@ -123,7 +123,8 @@ Their evaluation counts collisions after the warm-up only: compare them with the
 warm-up` column. Their miscoverage is the mean over every candidate path, not the executed
 plan's regions (docs/crowd.md, \"How the published figures count\"). The `ecp-mpc` rows,
 when run, are ECP-MPC rebuilt in this harness on the same runs (its `candidate_miscoverage`
-in the JSON is the published count).
+in the JSON is the rate the published figure counts, before that figure's dilution by
+zero-padded steps: docs/crowd.md).
 ";
 
 fn planner_of(s: &str) -> Result<CrowdPlanner, String> {

@@ -34,8 +34,12 @@
 //!
 //! The run tallies the regions at the executed sequence's positions, as for ACP-MPC with the
 //! egocentric score (on a stand-still step, the standing sequence's, with no margin kept);
-//! [`EcpMpc::candidate_miscoverage`] is the published figure's count instead, the mean miss
-//! over every candidate and horizon scored.
+//! [`EcpMpc::candidate_miscoverage`] is the rate the published figure counts, the mean miss
+//! over every candidate and horizon scored, but not the figure itself: the published code
+//! (`ecp/sim_ecp_mpc.py`) averages the misses per simulation step, counting zeros for the
+//! warm-up, its first two planning steps and the horizons not yet known, over every step up
+//! to the cap whether or not the goal was reached, which dilutes a steady miss rate `m` to
+//! about `0.78 m` on a 100-step run (`0.93 m` on UNIV's 300).
 //!
 //! What is not ECP-MPC's evaluation: the harness's clock and collision check (the end of each
 //! step; the published loop checks the position at the start of steps 15 to exit - 1), exact
@@ -340,8 +344,12 @@ impl EcpMpc {
             .flatten()
     }
 
-    /// The mean miss over every candidate and horizon scored so far (the published figure's
-    /// count; `None` before any).
+    /// The mean miss over every candidate and horizon scored so far (`None` before any): the
+    /// rate the published figure counts, but not the figure itself. The published code
+    /// (`ecp/sim_ecp_mpc.py`) averages the misses per simulation step, counting zeros for the
+    /// warm-up, its first two planning steps and the horizons not yet known, over every step
+    /// up to the cap whether or not the goal was reached, which dilutes a steady miss rate `m`
+    /// to about `0.78 m` on a 100-step run (`0.93 m` on UNIV's 300).
     pub fn candidate_miscoverage(&self) -> Option<f64> {
         (self.candidate_scored > 0)
             .then(|| self.candidate_misses as f64 / self.candidate_scored as f64)
@@ -349,7 +357,8 @@ impl EcpMpc {
 
     /// Observes the pedestrians present at step `now`: every candidate of the planning step
     /// `h` steps ago is scored at its position for `h` against its quantile, and its level
-    /// moves; the outcome joins horizon `h`'s window. Returns the executed sequence's scores.
+    /// moves (not when nobody is present, as in the published code); the outcome joins horizon
+    /// `h`'s window. Returns the executed sequence's scores.
     ///
     /// # Errors
     /// Never at present (a `Result` like the other regions' `observe`).
@@ -366,7 +375,12 @@ impl EcpMpc {
                     let k = j * self.horizon + h - 1;
                     let e = outcome.score(issue.positions[k]).unwrap_or(0.0);
                     let miss = e > issue.quantiles[k];
-                    self.alpha[k] += self.settings.step * (a - f64::from(u8::from(miss)));
+                    // with nobody present the published code returns zero errors before it
+                    // updates anything: no level moves (every one rose by g a a step here,
+                    // 0.044 at h = 1 over ETH's empty first 23 planning steps from sample 300)
+                    if !present.is_empty() {
+                        self.alpha[k] += self.settings.step * (a - f64::from(u8::from(miss)));
+                    }
                     self.candidate_scored += 1;
                     self.candidate_misses += usize::from(miss);
                     // the executed sequence's regions, scored when someone was predicted and
@@ -619,6 +633,22 @@ mod tests {
         );
         assert_eq!(s.alpha(9, 1), None);
         assert_eq!(s.alpha(0, 2), None);
+    }
+
+    #[test]
+    fn with_nobody_present_no_level_moves() {
+        // the published update_observations returns zero errors for an empty observation
+        // before it touches the levels; here every level rose by g a
+        let mut s = state_at(&[[10.0, 1.0]; 20]);
+        let f = vec![forecast(1, vec![[3.0, 0.0]])];
+        s.plan(ORIGIN, [6.0, 0.0], &f);
+        s.remember(21, f, true);
+        s.observe(22, &[]).expect("observe");
+        for j in 0..9 {
+            assert_eq!(s.alpha(j, 1), Some(0.1), "{j}");
+        }
+        // the pairs count as scored without a miss, as the published zeros do
+        assert_eq!(s.candidate_miscoverage(), Some(0.0));
     }
 
     #[test]

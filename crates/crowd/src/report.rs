@@ -48,7 +48,8 @@ pub struct CrowdStep {
     /// Radii issued at `t`, `[h - 1]` (empty in the warm-up); `null` is infinite. With the
     /// egocentric score, the radii issued at the plan's positions.
     pub radii: Vec<f64>,
-    /// Radii planned with (issued times the fallback scale; 0 for the baseline and escape).
+    /// Radii planned with: the issued ones times the fallback scale on a degraded step, 0 on
+    /// an escape and for the baseline RRT unless its post-hoc check passed (then the issued).
     pub used: Vec<f64>,
     /// The scores `R_t(h)` of the prediction made at `t`, once known (`null`: no predicted
     /// pedestrian was present at `t + h`); empty in the warm-up.
@@ -120,8 +121,9 @@ pub struct CrowdReport {
     /// `ecp-mpc`: its ACI step, window and segment length (absent for the other planners).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ecp: Option<EcpSettings>,
-    /// `ecp-mpc`: the mean miss over every candidate and horizon scored, the count of
-    /// ECP-MPC's published miscoverage (absent for the other planners).
+    /// `ecp-mpc`: the mean miss over every candidate and horizon scored, the rate ECP-MPC's
+    /// published miscoverage counts, without its dilution by zero-padded steps (see
+    /// [`crate::EcpMpc::candidate_miscoverage`]; absent for the other planners).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub candidate_miscoverage: Option<f64>,
     /// The nonconformity score (`max`, or ECP-MPC's `egocentric`).

@@ -28,7 +28,7 @@ pub struct RunSummary {
     pub motion_collision_ratio: f64,
     /// Infeasible ratio.
     pub infeasible_ratio: f64,
-    /// Realised miscoverage of the issued regions (`None` if none was scored).
+    /// Realised miscoverage of the regions actually used (`None` if none was scored).
     pub miscoverage: Option<f64>,
     /// Degraded steps.
     pub degraded_steps: usize,

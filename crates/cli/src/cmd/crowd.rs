@@ -386,7 +386,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     if let Some(c) = report.candidate_miscoverage {
         outln!(
-            "ecp-mpc: miscoverage over every candidate and horizon (its published count) {c:.3}"
+            "ecp-mpc: miscoverage over every candidate and horizon (the rate its published figure counts, undiluted) {c:.3}"
         );
     }
     Ok(())
