@@ -265,6 +265,47 @@ fn predictions_for_another_scene_are_warned_about_on_stderr() {
     json_of(&out.stdout);
 }
 
+#[test]
+fn an_observe_the_lstm_was_not_trained_on_is_warned_about_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |predictor: &str, observe: &str| {
+        cpnav()
+            .arg("calibrate")
+            .arg("--tracks")
+            .arg(data("eth-ucy/biwi_hotel.txt"))
+            .args([
+                "--predictor",
+                predictor,
+                "--observe",
+                observe,
+                "--json",
+                "--out",
+            ])
+            .arg(dir.path().join("s.csv"))
+            .output()
+            .unwrap()
+    };
+    let out = run("lstm", "3");
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with(
+            "cpnav: warning: --observe 3: the model lstm was trained on 8 observed positions"
+        ),
+        "{err}"
+    );
+    json_of(&out.stdout);
+    // at the trained length, and for a predictor trained on nothing, no warning
+    for (predictor, observe) in [("lstm", "8"), ("cv", "3")] {
+        let out = run(predictor, observe);
+        assert!(
+            out.status.success() && out.stderr.is_empty(),
+            "{predictor} {observe}"
+        );
+    }
+}
+
 /// `cpnav calibrate --predictor lstm` on biwi_eth.txt: the first row's h1 and h12.
 const PINNED: (f64, f64) = (0.074294, 1.647809);
 

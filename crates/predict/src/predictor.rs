@@ -32,6 +32,13 @@ pub trait Predictor {
     fn predict_batch(&self, observed: &[Vec<Point2>], horizon: usize) -> Result<Vec<Vec<Point2>>> {
         observed.iter().map(|o| self.predict(o, horizon)).collect()
     }
+
+    /// The number of observed positions the predictor was trained on, if it was trained on
+    /// one (the LSTM: its file's `cpnav.observe`); it predicts from any length of at least
+    /// two, but other lengths are outside what it learned. `None` (the default): any.
+    fn trained_observe(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl<F> Predictor for F

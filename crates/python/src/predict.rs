@@ -289,6 +289,21 @@ pub fn calibrate<'py>(
     {
         errors::warn(py, &w)?;
     }
+    // as cpnav calibrate: a length the model did not learn from is said, not refused
+    if let Some(n) = model
+        .as_ref()
+        .and_then(|m| m.model.as_predictor().trained_observe())
+        .filter(|&n| n != observe)
+    {
+        errors::warn(
+            py,
+            &format!(
+                "observe {observe}: the model {label} was trained on {n} observed positions; \
+                 from {observe} it predicts outside what it learned (the scores are still \
+                 valid conformal scores of its predictions)"
+            ),
+        )?;
+    }
     let cal = py
         .detach(|| {
             let source = match (&model, &external) {

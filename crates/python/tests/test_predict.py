@@ -1,6 +1,8 @@
 """Predictors and the ETH/UCY calibration pipeline: closed forms in numpy, scores recomputed
 from the tracks with `cpnav.Predictor`, and `cpnav calibrate` on the bundled data."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -133,3 +135,14 @@ def test_calibrate_errors_have_the_cli_messages(cli, datasets):
     assert str(e.value) == message and code == 2
     with pytest.raises(cpnav.InputError, match="give predictor or predictions"):
         cpnav.calibrate(tracks)
+
+
+def test_an_observe_the_lstm_was_not_trained_on_warns(datasets):
+    tracks = datasets / "eth-ucy" / "biwi_hotel.txt"
+    with pytest.warns(UserWarning, match="observe 3: the model lstm was trained on 8 observed"):
+        out = cpnav.calibrate(tracks, "lstm", observe=3, frame_end=3000)
+    assert out["scores"].shape[1] == 12
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cpnav.calibrate(tracks, "lstm", frame_end=3000)
+        cpnav.calibrate(tracks, "cv", observe=3, frame_end=3000)

@@ -72,6 +72,15 @@ impl SourceArgs {
                 model = predictor_name(name)?
                     .build(&self.tracks)
                     .map_err(|e| predictor_error(e, Some(name), &self.tracks))?;
+                if let Some(n) = model.trained_observe().filter(|&n| n != self.observe) {
+                    errln!(
+                        "cpnav: warning: --observe {}: the model {name} was trained on {n} \
+                         observed positions; from {} it predicts outside what it learned (the \
+                         scores are still valid conformal scores of its predictions)",
+                        self.observe,
+                        self.observe
+                    );
+                }
                 PredictionSource::Model {
                     predictor: model.as_ref(),
                     observe: self.observe,

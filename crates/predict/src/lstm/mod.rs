@@ -734,6 +734,10 @@ impl LstmPredictor {
 }
 
 impl Predictor for LstmPredictor {
+    fn trained_observe(&self) -> Option<usize> {
+        self.info.entries.get("cpnav.observe")?.parse().ok()
+    }
+
     fn predict(&self, observed: &[Point2], horizon: usize) -> Result<Vec<Point2>> {
         let mut out = self.predict_batch(&[observed.to_vec()], horizon)?;
         out.pop()
@@ -815,6 +819,14 @@ mod tests {
 
     fn walk(v: [f64; 2], n: usize) -> Vec<Point2> {
         (0..n).map(|t| [v[0] * t as f64, v[1] * t as f64]).collect()
+    }
+
+    #[test]
+    fn the_shipped_models_say_how_many_positions_they_learned_from() {
+        for scene in crate::Scene::ALL {
+            assert_eq!(LstmPredictor::shipped(scene).trained_observe(), Some(8));
+        }
+        assert_eq!(ConstantVelocity.trained_observe(), None);
     }
 
     #[test]

@@ -323,10 +323,13 @@ impl BurnLstm {
     /// cannot load it into the network.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| PredictError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        // under the same cap as the faer loader (a model file is read whole)
+        let bytes =
+            cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES)
+                .map_err(|source| PredictError::Io {
+                    file: path.to_path_buf(),
+                    source,
+                })?;
         // the architecture from the metadata (the faer loader validates it)
         let arch = LstmPredictor::from_bytes(&bytes, path)?.architecture();
         let device = Device::flex();
