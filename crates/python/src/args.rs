@@ -76,7 +76,7 @@ fn unsigned<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, max: u128) -> 
 }
 
 /// One extractor per argument name: `name: value T` (the value), `name: optional T` (`None`
-/// or the value), `name: pair T` (two of them, a cell `(row, column)`); `f = "name"` when the
+/// or the value), `name: pair T` (two of them, a cell `(x, y)`); `f = "name"` when the
 /// function's name is not the argument's.
 macro_rules! unsigned_arguments {
     ($($f:ident $(= $label:literal)? : $kind:ident $t:ty;)*) => {
@@ -117,7 +117,23 @@ macro_rules! unsigned_arguments {
     (@one $f:ident, $label:expr, pair, $t:ty) => {
         #[doc = concat!("The `", $label, "` argument, a pair (module docs).")]
         pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<($t, $t)> {
-            let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj.extract()?;
+            // any sequence of two: a tuple, a list as a scenario file writes it, a row of a
+            // numpy array (a plan's last position)
+            let items: Vec<Bound<'_, PyAny>> = if obj.is_instance_of::<pyo3::types::PyString>() {
+                Vec::new()
+            } else {
+                match obj.try_iter() {
+                    Ok(it) => it.collect::<PyResult<_>>()?,
+                    Err(_) => Vec::new(),
+                }
+            };
+            let [a, b] = <[Bound<'_, PyAny>; 2]>::try_from(items).map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "{}: expected a pair (x, y), got {}",
+                    $label,
+                    obj.repr().map_or_else(|_| "?".to_string(), |r| r.to_string())
+                ))
+            })?;
             let max = <$t>::MAX as u128;
             Ok((unsigned(&a, $label, max)?, unsigned(&b, $label, max)?))
         }

@@ -22,7 +22,32 @@ fn crowd_error(e: CrowdError) -> PyErr {
         CrowdError::Discrete(d) => errors::discrete(d),
         CrowdError::Sampling(s) => errors::sampling(s),
         e @ CrowdError::StartPastData { .. } => errors::input(format!("start_index: {e}")),
-        e @ CrowdError::BadParameter { .. } => errors::input(e),
+        CrowdError::BadParameter {
+            name,
+            value,
+            reason,
+        } => match argument(&name, &value) {
+            Some(arg) => errors::input(format!("{arg}: {reason}")),
+            None => errors::input(CrowdError::BadParameter {
+                name,
+                value,
+                reason,
+            }),
+        },
+    }
+}
+
+/// The argument of `cpnav.crowd` that sets a crowd run's parameter `name` to `value`, as
+/// `cpnav crowd` names its option (`None` for a parameter no argument sets).
+fn argument(name: &str, value: &str) -> Option<String> {
+    let with_value = |arg: &str| Some(format!("{arg} {value}"));
+    match name {
+        "max-steps" => with_value("max_steps"),
+        "start-index" => with_value("start_index"),
+        "score-window" => with_value("score_window"),
+        "score" | "planner" | "miscoverage" => with_value(name),
+        "robot" if value == "holonomic" => Some("holonomic=True".into()),
+        _ => None,
     }
 }
 

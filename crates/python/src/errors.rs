@@ -106,9 +106,23 @@ pub fn internal(message: impl std::fmt::Display) -> PyErr {
     raise(&INTERNAL_ERROR, message.to_string())
 }
 
-/// Conformal errors are bad input, as on the command line.
+/// Bad input, as on the command line, unless reading failed for a reason of the machine's
+/// (an I/O error outside `cpnav_conformal::input::is_input_io`: the command line's exit 1).
+fn io_or_input(e: impl std::fmt::Display, io: Option<std::io::ErrorKind>) -> PyErr {
+    match io {
+        Some(kind) if !cpnav_conformal::input::is_input_io(kind) => internal(e),
+        _ => input(e),
+    }
+}
+
+/// Conformal errors are bad input, as on the command line (an I/O failure of the machine's
+/// is an `InternalError`).
 pub fn conformal(e: cpnav_conformal::ConformalError) -> PyErr {
-    input(e)
+    let io = match &e {
+        cpnav_conformal::ConformalError::Io { source, .. } => Some(source.kind()),
+        _ => None,
+    };
+    io_or_input(e, io)
 }
 
 /// Exchangeability errors are bad input.
@@ -116,9 +130,14 @@ pub fn exchangeability(e: cpnav_exchangeability::ExchangeabilityError) -> PyErr 
     input(e)
 }
 
-/// Scenario and planning errors are bad input.
+/// Scenario and planning errors are bad input (an I/O failure of the machine's is an
+/// `InternalError`, as on the command line).
 pub fn discrete(e: cpnav_discrete::DiscreteError) -> PyErr {
-    input(e)
+    let io = match &e {
+        cpnav_discrete::DiscreteError::Io { source, .. } => Some(source.kind()),
+        _ => None,
+    };
+    io_or_input(e, io)
 }
 
 /// Predictor errors: bad input unless the machine failed (I/O), as `cpnav calibrate`.

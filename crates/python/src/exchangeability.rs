@@ -8,7 +8,7 @@ use cpnav_exchangeability::{
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::Mutex;
 
 /// The two-sample Kolmogorov-Smirnov distance ``sup_x |F_a(x) - F_b(x)|`` of the empirical
 /// CDFs, computed exactly (ties included).
@@ -45,6 +45,16 @@ fn test_error(e: ExchangeabilityError) -> PyErr {
     match e {
         ExchangeabilityError::ZeroBlock => errors::input(format!("block 0: {e}")),
         ExchangeabilityError::ZeroPermutations => errors::input(format!("permutations 0: {e}")),
+        ExchangeabilityError::ZeroWarmup => errors::input(format!("warmup 0: {e}")),
+        ExchangeabilityError::TooManyPermutations { value, .. } => {
+            errors::input(format!("permutations {value}: {e} (see docs/limits.md)"))
+        }
+        ExchangeabilityError::TooMuchWork { permutations, .. } => errors::input(format!(
+            "permutations {permutations}: {e} (see docs/limits.md)"
+        )),
+        ExchangeabilityError::LevelOutOfRange(level) => {
+            errors::input(format!("level {level}: {e}"))
+        }
         other => errors::input(other),
     }
 }
@@ -88,20 +98,24 @@ pub fn gate<'py>(
     let test = BlockPermutationTest::new(block, permutations, seed).map_err(test_error)?;
     let calibration = arrays::vector(calibration, "calibration")?;
     let new = arrays::vector(new, "new")?;
-    // as `cpnav gate` reads its files: scores, so none negative, and none empty (checked
-    // before the warning about the test's power, which would be about nothing)
+    // as `cpnav gate` reads its files: scores, so finite, none negative and none empty
+    // (checked before the warning about the test's power, which would be about nothing)
     for (name, scores) in [("calibration", &calibration), ("new", &new)] {
         if scores.is_empty() {
             return Err(errors::input(format!("{name}: no scores")));
+        }
+        if let Some((i, x)) = scores.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(errors::input(format!("{name}[{i}] = {x}: must be finite")));
         }
         non_negative(name, 0, scores)?;
     }
     if let Some(w) = test.cannot_reject(level, calibration.len() + new.len()) {
         errors::warn(py, &w)?;
     }
+    // the work cap names --permutations, as the command line's
     let outcome = py
         .detach(|| test.run(&calibration, &new))
-        .map_err(errors::exchangeability)?;
+        .map_err(test_error)?;
     let out = PyDict::new(py);
     out.set_item("ks", outcome.ks)?;
     out.set_item("p_value", outcome.p_value)?;
@@ -167,11 +181,27 @@ pub struct PyGate {
     inner: Mutex<ExchangeabilityGate>,
 }
 
+/// Why a push failed, found with the GIL released and turned into a Python exception only
+/// once the lock is given back and the GIL is held again: building an exception needs the GIL,
+/// and a thread holding the GIL may be waiting on the lock (a deadlock).
+enum PushFailure {
+    /// A negative score, at this index among the pushed ones.
+    Negative(usize),
+    /// The gate refused it (a NaN or infinite score).
+    Gate(ExchangeabilityError),
+}
+
 impl PyGate {
-    fn lock(&self) -> PyResult<MutexGuard<'_, ExchangeabilityGate>> {
-        self.inner
-            .lock()
-            .map_err(|_| errors::internal("the gate was poisoned by a panic"))
+    /// Runs `f` on the gate with the GIL released: the lock may be held by a `push` whose
+    /// permutation test runs for a while, and waiting for it with the GIL held would stop
+    /// every Python thread.
+    fn with_gate<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut ExchangeabilityGate) -> T + Send,
+    ) -> PyResult<T> {
+        py.detach(|| self.inner.lock().map(|mut g| f(&mut g)).map_err(|_| ()))
+            .map_err(|()| errors::internal("the gate was poisoned by a panic"))
     }
 }
 
@@ -211,33 +241,42 @@ impl PyGate {
     /// "needed"}`` while collecting, then ``{"state": "exchangeable" | "not_exchangeable",
     /// "ks", "p_value", "n_calibration", "n_new"}``.
     fn push<'py>(&self, py: Python<'py>, score: f64) -> PyResult<Bound<'py, PyAny>> {
-        // the test runs without the GIL, and the lock is released before Python turns the
-        // decision into a dict (json.loads may hand the GIL to a thread that waits on it)
-        let decision = py.detach(|| -> PyResult<_> {
-            let mut gate = self.lock()?;
-            non_negative("new", gate.pushed(), &[score])?;
-            Ok(gate.push(score).map_err(errors::exchangeability)?.clone())
-        })?;
+        // the test runs without the GIL, and the lock is released before Python builds an
+        // exception or turns the decision into a dict (json.loads may hand the GIL to a
+        // thread that waits on the lock)
+        let decision = self
+            .with_gate(py, |gate| {
+                if score < 0.0 {
+                    return Err(PushFailure::Negative(gate.pushed()));
+                }
+                gate.push(score).cloned().map_err(PushFailure::Gate)
+            })?
+            .map_err(|f| match f {
+                PushFailure::Negative(i) => {
+                    errors::input(format!("new[{i}] {score}: a score must be >= 0"))
+                }
+                PushFailure::Gate(e) => errors::exchangeability(e),
+            })?;
         arrays::json(py, &decision)
     }
 
     /// The current decision (as :meth:`push` returns it).
     #[getter]
     fn decision<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let decision = self.lock()?.decision().clone();
+        let decision = self.with_gate(py, |g| g.decision().clone())?;
         arrays::json(py, &decision)
     }
 
     /// Whether to use the calibrated quantiles: true while undecided or exchangeable, false
     /// once the gate has rejected (then use adaptive CP).
     #[getter]
-    fn uses_calibrated_cp(&self) -> PyResult<bool> {
-        Ok(self.lock()?.uses_calibrated_cp())
+    fn uses_calibrated_cp(&self, py: Python<'_>) -> PyResult<bool> {
+        self.with_gate(py, |g| g.uses_calibrated_cp())
     }
 
     /// How many finite scores have been pushed, including those after the decision.
     #[getter]
-    fn pushed(&self) -> PyResult<usize> {
-        Ok(self.lock()?.pushed())
+    fn pushed(&self, py: Python<'_>) -> PyResult<usize> {
+        self.with_gate(py, |g| g.pushed())
     }
 }

@@ -91,6 +91,14 @@ fn method_error(e: ConformalError, method: Method, a: Miscoverage) -> PyErr {
                 errors::input(format!("{arg} {value}: {reason}"))
             }
         }
+        // the gate's horizon is what sizes the layer here (the library names its count)
+        ConformalError::BadParameter {
+            name: "horizons",
+            value,
+            reason,
+        } if matches!(method, Method::Gate { .. }) => {
+            errors::input(format!("horizon {value}: {reason}"))
+        }
         e => errors::conformal(e),
     }
 }

@@ -35,7 +35,7 @@ fn form(paper_confidence: bool) -> ConfidenceForm {
 /// Args:
 ///     passable: the map: an ``(H, W)`` boolean array (``True`` = free; row ``y``, column
 ///         ``x``) or a list of ``H`` MovingAI rows (``.``, ``G``, ``S`` are free).
-///     start, goal: cells ``(x, y)``.
+///     start, goal: cells ``(x, y)``: any pair of indices (a tuple, a list, a numpy row).
 ///     horizon: ``T``: the goal must be reached at some ``t <= T``.
 ///     scores: ``(n, K)`` calibration scores in cell units; time ``t`` uses column
 ///         ``min(t, K)``.

@@ -128,6 +128,14 @@ impl PyPredictor {
         observed: &[Vec<[f64; 2]>],
         horizon: usize,
     ) -> PyResult<Vec<Vec<[f64; 2]>>> {
+        // the horizon's own check, which a batch of no pedestrians never reaches (a horizon
+        // of 0 gave an empty array, 2^62 an InternalError from numpy's shape)
+        if !(1..=cpnav_predict::MAX_HORIZON).contains(&horizon) {
+            return Err(errors::input(format!(
+                "horizon {horizon}: must be in 1..={}",
+                cpnav_predict::MAX_HORIZON
+            )));
+        }
         let model = &self.model;
         py.detach(|| model.as_predictor().predict_batch(observed, horizon))
             .map_err(|e| errors::input(format!("predictor {}: {e}", self.name)))

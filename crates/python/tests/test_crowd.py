@@ -98,7 +98,7 @@ def test_egocentric_errors():
         cpnav.crowd("eth", "acp-mpc", score="ego")
     with pytest.raises(cpnav.InputError, match="score_window"):
         cpnav.crowd("eth", "acp-mpc", score_window=20)
-    with pytest.raises(cpnav.InputError, match="score-window"):
+    with pytest.raises(cpnav.InputError, match="^score_window 0: "):
         cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=0)
     with pytest.raises(cpnav.InputError, match="score_window -1"):
         cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=-1)
@@ -114,8 +114,10 @@ def test_ecp_mpc_is_the_cli_json_with_its_own_score(cli):
     assert 0.0 <= got["candidate_miscoverage"] <= 1.0
     with pytest.raises(cpnav.InputError, match="ecp-mpc"):
         cpnav.crowd("hotel", "ecp-mpc", score="max")
-    with pytest.raises(cpnav.InputError, match="unicycle"):
+    with pytest.raises(cpnav.InputError, match="^holonomic=True: .*unicycle"):
         cpnav.crowd("hotel", "ecp-mpc", holonomic=True)
+    with pytest.raises(cpnav.InputError, match="^max_steps 1000: "):
+        cpnav.crowd("hotel", "acp-mpc", max_steps=1000)
 
 
 def test_predictions_for_another_scene_are_warned_about(datasets):

@@ -211,3 +211,59 @@ def test_gate_refuses_what_cpnav_gate_refuses_before_it_warns():
         warnings.simplefilter("error")  # no warning about the power of a test on nothing
         with pytest.raises(cpnav.InputError, match="calibration: no scores"):
             cpnav.gate([], [1.0], permutations=9)
+
+
+def test_a_start_or_goal_is_any_pair_of_indices():
+    grid = np.ones((3, 3), bool)
+    want = cpnav.Scenario(grid, (0, 0), (2, 2), 5, [[0.1]], [])
+    for start, goal in [([0, 0], [2, 2]), (np.array([0, 0]), np.array([2, 2]))]:
+        got = cpnav.Scenario(grid, start, goal, 5, [[0.1]], [])
+        assert repr(got) == repr(want)
+    for bad in [(0,), (0, 1, 2), "ab", 3]:
+        with pytest.raises(TypeError, match="start: expected a pair"):
+            cpnav.Scenario(grid, bad, (2, 2), 5, [[0.1]], [])
+
+
+def test_a_horizon_is_checked_for_no_pedestrians_too():
+    for h in [0, 2**62]:
+        with pytest.raises(cpnav.InputError, match=f"^horizon {h}: must be in 1..=10000$"):
+            cpnav.predict(np.zeros((0, 8, 2)), horizon=h)
+
+
+def test_the_gate_refuses_a_non_finite_score_before_it_warns_and_names_its_caps():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(cpnav.InputError, match=r"^calibration\[0\] = NaN: must be finite$"):
+            cpnav.gate([float("nan"), 1.0], [2.0], permutations=9)
+    with pytest.raises(cpnav.InputError, match="^permutations 2000000: "):
+        cpnav.gate([1.0, 2.0], [3.0], permutations=2_000_000)
+    with pytest.raises(cpnav.InputError, match="^warmup 0: "):
+        cpnav.ExchangeabilityGate([1.0, 2.0], warmup=0)
+    with pytest.raises(cpnav.InputError, match="^horizon 10001: "):
+        cpnav.Method.gate(horizon=10001)
+    with pytest.raises(cpnav.InternalError):
+        # not a folder: the command line's exit 1
+        cpnav.plan("datasets/scenarios/room-32-32-4.toml/x")
+
+
+def test_a_gate_pushed_from_one_thread_and_read_from_another_does_not_deadlock():
+    import threading
+
+    gate = cpnav.ExchangeabilityGate(np.arange(100) / 100, warmup=1000)
+    stop = threading.Event()
+
+    def pushes():
+        while not stop.is_set():
+            try:
+                gate.push(-1.0)
+            except cpnav.InputError:
+                pass
+            gate.push(0.5)
+
+    worker = threading.Thread(target=pushes, daemon=True)
+    worker.start()
+    for _ in range(20_000):
+        gate.pushed, gate.uses_calibrated_cp
+    stop.set()
+    worker.join(timeout=10)
+    assert not worker.is_alive()
