@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 /// The packages with criterion benches.
 const PACKAGES: &[&str] = &[
     "cpnav-conformal",
+    "cpnav-crowd",
     "cpnav-exchangeability",
     "cpnav-discrete",
     "cpnav-predict",

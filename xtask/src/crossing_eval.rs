@@ -71,7 +71,12 @@ pub fn run(args: Args) -> Result<()> {
             "success_rate": runs.iter().filter(|r| r.success).count() as f64 / n,
             "collision_rate": runs.iter().filter(|r| r.collisions > 0).count() as f64 / n,
             "reach_rate": runs.iter().filter(|r| r.reached).count() as f64 / n,
-            "median_replan_ms": ms.get(ms.len() / 2),
+            // of an even count, the mean of the two middle runs
+            "median_replan_ms": match ms.len() {
+                0 => None,
+                n if n % 2 == 1 => Some(ms[n / 2]),
+                n => Some(0.5 * (ms[n / 2 - 1] + ms[n / 2])),
+            },
             "failed_seeds": failed,
         });
         eprintln!("{name}: {row}");

@@ -113,6 +113,9 @@ fn problems(
 
 /// Runs one shard: (parameters, records).
 pub fn run_shard(args: &Args, shard: Shard) -> Result<(Value, Vec<Value>)> {
+    if args.seeds == 0 {
+        anyhow::bail!("planner-table: --seeds 0: must be >= 1");
+    }
     let root = crate::results::workspace_root();
     let scores = ScoreTable::read_csv(root.join("datasets/scenarios/room-32-32-4-scores.csv"))?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -245,31 +248,36 @@ pub fn markdown(rows: &[Value]) -> String {
 }
 
 /// Writes the table and `metrics.json` of merged shards.
-pub fn summarise(merged: Merged, out: Option<&Path>) -> Result<()> {
+pub fn summarise(merged: Merged, out: Option<&Path>, started: std::time::Instant) -> Result<()> {
     let rows = summary(&merged)?;
     let md = markdown(&rows);
     eprint!("{md}");
-    let mut w = Results::create("planner-table", out)?;
+    let mut w = Results::create("planner-table", out)?.since(started);
     w.write_text("table.md", &md)?;
+    let shards = merged.register(&mut w);
     w.finish(
         None,
         merged.parameters.clone(),
         json!({"arrival": "time steps", "time": "ms", "union_bound": "probability"}),
-        json!({"rows": rows}),
+        json!({"rows": rows, "shards": shards}),
     )?;
     Ok(())
 }
 
 /// Runs the task.
 pub fn run(args: Args) -> Result<()> {
+    let started = std::time::Instant::now();
     let shard = args.shard.unwrap_or(Shard::ALL);
     let (parameters, records) = run_shard(&args, shard)?;
-    let dir = user_or_default(args.out.as_deref(), "results/planner-table");
+    let dir = user_or_default(
+        args.out.as_deref(),
+        &crate::sweep::default_dir("planner-table", &args.shard),
+    );
     let file = dir.join(shard.file_name());
     write_shard(&file, "planner-table", &parameters, shard, &records)?;
     if args.shard.is_none() {
         let merged = crate::sweep::read_shards(&[file])?;
-        summarise(merged, Some(&dir))?;
+        summarise(merged, Some(&dir), started)?;
     }
     Ok(())
 }

@@ -42,12 +42,8 @@ pub fn run(scenario: &Path, out: &Path) -> Result<()> {
         .iter()
         .map(|s| serde_json::json!({"x": s.x, "y": s.y, "t": s.t, "confidence": s.confidence, "level": s.level}))
         .collect();
-    let rev = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .and_then(|o| String::from_utf8(o.stdout).ok())
-        .map(|s| s.trim().to_string());
+    // the revision metrics.json records (with `-dirty` for uncommitted changes)
+    let rev = crate::results::git_revision();
     let meta = serde_json::json!({
         "figure": "frames.png",
         "animation": "run.gif",

@@ -112,6 +112,14 @@ impl Results {
         })
     }
 
+    /// Counts `wall_time_s` from `started` (the task's start) rather than from [`Results::create`],
+    /// for a task that opens its folder only after it has computed everything.
+    #[must_use]
+    pub fn since(mut self, started: Instant) -> Self {
+        self.started = started;
+        self
+    }
+
     /// The folder.
     pub fn dir(&self) -> &Path {
         &self.dir

@@ -14,7 +14,7 @@
 
 use crate::results::{Results, display_path, user_or_default, user_path};
 use crate::sweep::{Merged, Shard, write_shard};
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use cpnav_sampling::{
     PlannerKind, RunDigest, RunOptions, RunSummary, StreamDigest, StreamSummary, load_scenario,
     run_closed_loop, run_conformal_stream,
@@ -57,6 +57,15 @@ const STREAM_SEED_OFFSET: u64 = 10_000;
 
 /// Runs one shard's seeds and returns (parameters, records).
 pub fn run_shard(args: &Args, shard: Shard) -> Result<(Value, Vec<Value>)> {
+    // refused before any run: 0 seeds summarised nothing and exited 0; 0 stream seeds
+    // failed only after the whole closed-loop sweep
+    if args.seeds == 0 || args.stream_seeds == 0 {
+        bail!(
+            "rrt-eval: --seeds {} and --stream-seeds {} must both be >= 1",
+            args.seeds,
+            args.stream_seeds
+        );
+    }
     let path = user_or_default(
         args.scenario.as_deref(),
         "datasets/scenarios/acp-rrt-paper.toml",
@@ -143,9 +152,10 @@ pub fn summary(merged: &Merged) -> Result<Value> {
     Ok(json!({"planners": planners, "coverage_under_shift": coverage}))
 }
 
-/// Writes `metrics.json` of merged shards.
-pub fn summarise(merged: Merged, out: Option<&Path>) -> Result<()> {
-    let results = summary(&merged)?;
+/// Writes `metrics.json` of merged shards; `started` is when the work began (the sweep's
+/// start for an unsharded run, the merge's for `cargo xtask merge`).
+pub fn summarise(merged: Merged, out: Option<&Path>, started: std::time::Instant) -> Result<()> {
+    let mut results = summary(&merged)?;
     let p = &results["planners"];
     eprintln!(
         "acp-rrt: success {} collision {} | rrt: success {} collision {}",
@@ -161,7 +171,8 @@ pub fn summarise(merged: Merged, out: Option<&Path>) -> Result<()> {
         results["coverage_under_shift"]["max_abs_gap_acp_over_horizons"],
         results["coverage_under_shift"]["pooled_calibrated_only"],
     );
-    let w = Results::create("rrt-eval", out)?;
+    let mut w = Results::create("rrt-eval", out)?.since(started);
+    results["shards"] = merged.register(&mut w);
     w.finish(
         None,
         merged.parameters.clone(),
@@ -176,7 +187,10 @@ pub fn run(args: Args) -> Result<()> {
     let shard = args.shard.unwrap_or(Shard::ALL);
     let started = std::time::Instant::now();
     let (parameters, records) = run_shard(&args, shard)?;
-    let dir = user_or_default(args.out.as_deref(), "results/rrt-eval");
+    let dir = user_or_default(
+        args.out.as_deref(),
+        &crate::sweep::default_dir("rrt-eval", &args.shard),
+    );
     let file = dir.join(shard.file_name());
     write_shard(&file, "rrt-eval", &parameters, shard, &records)?;
     eprintln!(
@@ -189,7 +203,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     if args.shard.is_none() {
         let merged = crate::sweep::read_shards(&[file])?;
-        summarise(merged, Some(&user_path(&dir)))?;
+        summarise(merged, Some(&user_path(&dir)), started)?;
     }
     Ok(())
 }

@@ -31,7 +31,8 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     sweep_args: String,
-    /// Seconds to wait for the array.
+    /// Seconds the array may run: its Slurm time limit (`sbatch --time`), at which Slurm ends
+    /// its jobs and the wait for them returns.
     #[arg(long, default_value_t = 900)]
     timeout: u64,
 }
@@ -184,6 +185,8 @@ pub fn run(args: Args) -> Result<()> {
             .args([
                 "--parsable",
                 "--wait",
+                // whole minutes, at least one (the option was read by nothing before)
+                &format!("--time={}", args.timeout.div_ceil(60).max(1)),
                 &format!("--array=0-{}", args.shards - 1),
                 &format!("--output={}/shard-%a.out", work.join("logs").display()),
                 "deploy/slurm/sweep.sbatch",

@@ -70,8 +70,11 @@ pub fn write_shard(
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
     );
+    // where and from what it ran: `merge` refuses shards of different revisions
     let header = json!({"kind": "header", "task": task, "parameters": parameters,
-                        "shard": [shard.index, shard.count]});
+                        "shard": [shard.index, shard.count],
+                        "git_revision": crate::results::git_revision(),
+                        "host": crate::results::host()});
     writeln!(f, "{}", serde_json::to_string(&header)?)?;
     for r in records {
         writeln!(f, "{}", serde_json::to_string(r)?)?;
@@ -89,6 +92,38 @@ pub struct Merged {
     pub parameters: Value,
     /// The records of all shards.
     pub records: Vec<Value>,
+    /// Per shard file (in the order read): the file, its shard index, the git revision and
+    /// host it ran at.
+    pub shards: Vec<ShardOrigin>,
+}
+
+/// Where one shard file came from.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ShardOrigin {
+    /// The file.
+    #[serde(skip)]
+    pub file: PathBuf,
+    /// Its shard index.
+    pub shard: u64,
+    /// The git revision it ran at (`unknown` for a header without one).
+    pub git_revision: String,
+    /// The host it ran on.
+    pub host: String,
+}
+
+impl Merged {
+    /// Records the shard files that lie in `w`'s folder among its `files`, and returns the
+    /// shards' origins for `metrics.json`.
+    pub fn register(&self, w: &mut crate::results::Results) -> Value {
+        for s in &self.shards {
+            if s.file.parent() == Some(w.dir())
+                && let Some(name) = s.file.file_name().and_then(|n| n.to_str())
+            {
+                w.file(name);
+            }
+        }
+        json!(self.shards)
+    }
 }
 
 /// Reads shard files (or every `shard-*.jsonl` in a folder), checking that they come from the
@@ -116,7 +151,8 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<Merged> {
     }
     let mut task: Option<(String, Value, u64)> = None;
     let mut seen = Vec::new();
-    let mut records = Vec::new();
+    let mut records: Vec<Value> = Vec::new();
+    let mut shards: Vec<ShardOrigin> = Vec::new();
     for f in &files {
         let reader = std::io::BufReader::new(
             std::fs::File::open(f).with_context(|| format!("opening {}", f.display()))?,
@@ -151,6 +187,32 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<Merged> {
             bail!("{}: shard {i} given twice", f.display());
         }
         seen.push(i);
+        let text = |key: &str| header[key].as_str().unwrap_or("unknown").to_string();
+        let origin = ShardOrigin {
+            file: f.clone(),
+            shard: i,
+            git_revision: text("git_revision"),
+            host: text("host"),
+        };
+        if let Some(first) = shards.first()
+            && first.git_revision != origin.git_revision
+        {
+            bail!(
+                "{}: shard {i} ran at revision {}, shard {} at {}: merge shards of one revision",
+                f.display(),
+                origin.git_revision,
+                first.shard,
+                first.git_revision
+            );
+        }
+        if origin.git_revision.ends_with("-dirty") {
+            eprintln!(
+                "merge: warning: {}: shard {i} ran on a tree with uncommitted changes ({})",
+                f.display(),
+                origin.git_revision
+            );
+        }
+        shards.push(origin);
         for (k, line) in lines.enumerate() {
             let line = line?;
             if line.trim().is_empty() {
@@ -167,10 +229,27 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<Merged> {
     if seen != (0..count).collect::<Vec<_>>() {
         bail!("shards {seen:?} given, the sweep has shards 0..{count}");
     }
+    // every seed 0..seeds has a record (a file cut at a line boundary lost some)
+    if let Some(n) = parameters["seeds"].as_u64() {
+        let mut have = vec![false; usize::try_from(n).unwrap_or(0)];
+        for r in &records {
+            // a record's seed: planner-table's own, rrt-eval's in its run digest
+            let seed = r["seed"].as_u64().or_else(|| r["run"]["seed"].as_u64());
+            if let Some(slot) = seed.and_then(|s| have.get_mut(s as usize)) {
+                *slot = true;
+            }
+        }
+        if let Some(missing) = have.iter().position(|&h| !h) {
+            bail!(
+                "the shards hold no record of seed {missing} of 0..{n}: a shard file is incomplete"
+            );
+        }
+    }
     Ok(Merged {
         task,
         parameters,
         records,
+        shards,
     })
 }
 
@@ -185,8 +264,19 @@ pub struct MergeArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The default output folder of a sweep task: `results/<task>`, and for one shard of it
+/// `results/<task>/shards` (a folder of its own: the unsharded run leaves its
+/// `shard-0-of-1.jsonl` in `results/<task>`, which `merge` of that folder would mix in).
+pub fn default_dir(task: &str, shard: &Option<Shard>) -> String {
+    match shard {
+        Some(_) => format!("results/{task}/shards"),
+        None => format!("results/{task}"),
+    }
+}
+
 /// `cargo xtask merge`: joins shards and writes the task's summary.
 pub fn merge(args: MergeArgs) -> Result<()> {
+    let started = std::time::Instant::now();
     let paths: Vec<PathBuf> = args
         .shards
         .iter()
@@ -195,8 +285,8 @@ pub fn merge(args: MergeArgs) -> Result<()> {
     let merged = read_shards(&paths)?;
     let out = args.out.as_deref();
     match merged.task.as_str() {
-        "rrt-eval" => crate::rrt_eval::summarise(merged, out),
-        "planner-table" => crate::planner_table::summarise(merged, out),
+        "rrt-eval" => crate::rrt_eval::summarise(merged, out, started),
+        "planner-table" => crate::planner_table::summarise(merged, out, started),
         other => bail!("merge: unknown task {other:?} in the shard header"),
     }
 }
@@ -230,13 +320,48 @@ mod tests {
     #[test]
     fn read_shards_checks_completeness() {
         let dir = std::env::temp_dir().join(format!("cpnav-shards-{}", std::process::id()));
-        let p = json!({"seeds": 4});
+        let p = json!({"seeds": 2});
         for i in 0..2 {
             let s = Shard { index: i, count: 2 };
             write_shard(&dir.join(s.file_name()), "t", &p, s, &[json!({"seed": i})]).unwrap();
         }
         let m = read_shards(std::slice::from_ref(&dir)).unwrap();
         assert_eq!(m.records.len(), 2);
+        assert_eq!(m.shards.len(), 2);
+        assert_eq!(m.shards[0].git_revision, crate::results::git_revision());
+        // a sweep of 3 seeds whose records stop at seed 1: a file cut short
+        let cut = dir.join("cut");
+        for i in 0..2 {
+            let s = Shard { index: i, count: 2 };
+            write_shard(
+                &cut.join(s.file_name()),
+                "t",
+                &json!({"seeds": 3}),
+                s,
+                &[json!({"seed": i})],
+            )
+            .unwrap();
+        }
+        let e = read_shards(std::slice::from_ref(&cut))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no record of seed 2 of 0..3"), "{e}");
+        // shards of two revisions
+        let mixed = dir.join("mixed");
+        for (i, rev) in [(0, "aaa"), (1, "bbb")] {
+            let line = json!({"kind": "header", "task": "t", "parameters": {}, "shard": [i, 2],
+                              "git_revision": rev, "host": "h"});
+            std::fs::create_dir_all(&mixed).unwrap();
+            std::fs::write(
+                mixed.join(format!("shard-{i}-of-2.jsonl")),
+                format!("{line}\n"),
+            )
+            .unwrap();
+        }
+        let e = read_shards(std::slice::from_ref(&mixed))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ran at revision bbb, shard 0 at aaa"), "{e}");
         assert!(read_shards(&[dir.join("shard-0-of-2.jsonl")]).is_err());
         let other = dir.join("other");
         let s = Shard { index: 1, count: 2 };
