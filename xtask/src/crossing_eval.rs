@@ -82,12 +82,14 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("{name}: {row}");
         table.insert(name.to_string(), row);
     }
-    crate::results::Results::create("crossing-eval", args.out.as_deref())?.finish(
-        None,
-        json!({"problems": args.seeds, "threads": args.threads,
+    crate::results::Results::create("crossing-eval", args.out.as_deref())?
+        .since(started)
+        .finish(
+            None,
+            json!({"problems": args.seeds, "threads": args.threads,
                "variants": ["acp-rrt", "acp-rrt+gate", "rrt"]}),
-        json!({"rates": "fraction", "replan": "ms"}),
-        json!({"wall_s": started.elapsed().as_secs_f64(), "planners": table}),
-    )?;
+            json!({"rates": "fraction", "replan": "ms"}),
+            json!({"wall_s": started.elapsed().as_secs_f64(), "planners": table}),
+        )?;
     Ok(())
 }

@@ -149,7 +149,8 @@ pub fn run(args: Args) -> Result<()> {
             }));
         }
     }
-    let mut w = crate::results::Results::create("online-report", args.out.as_deref())?;
+    let mut w =
+        crate::results::Results::create("online-report", args.out.as_deref())?.since(started);
     w.write_text("table.md", &md)?;
     w.finish(
         None,

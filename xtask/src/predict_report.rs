@@ -86,6 +86,7 @@ fn within_scene(rows: &[Vec<f64>], args: &Args, salt: u64) -> Result<Value> {
 
 /// Runs the task.
 pub fn run(args: Args) -> Result<()> {
+    let started = Instant::now();
     let spec = SampleSpec::default();
     let mut ade_table = Vec::new();
     let mut per_scene = serde_json::Map::new();
@@ -185,18 +186,20 @@ pub fn run(args: Args) -> Result<()> {
     )?
     .rows;
     let trajectron = json!({"frames": trows.len(), "coverage": within_scene(&trows, &args, 999)?});
-    crate::results::Results::create("predict-report", None)?.finish(
-        Some(args.seed),
-        json!({"random_splits": args.splits, "observe": 8, "horizon": 12, "frame_step": 10}),
-        json!({"error": "m", "time": "ms"}),
-        json!({
-            "ade_fde": ade_table,
-            "average": average,
-            "scenes": per_scene,
-            "drift": drift,
-            "trajectron_eth": trajectron,
-        }),
-    )?;
+    crate::results::Results::create("predict-report", None)?
+        .since(started)
+        .finish(
+            Some(args.seed),
+            json!({"random_splits": args.splits, "observe": 8, "horizon": 12, "frame_step": 10}),
+            json!({"error": "m", "time": "ms"}),
+            json!({
+                "ade_fde": ade_table,
+                "average": average,
+                "scenes": per_scene,
+                "drift": drift,
+                "trajectron_eth": trajectron,
+            }),
+        )?;
     eprintln!("average: {average}");
     Ok(())
 }
