@@ -128,6 +128,13 @@ mod tests {
         let huge = weighted_quantile(&scores, &[f64::MAX; 4], f64::MAX, a).unwrap();
         assert_eq!(small, huge);
         assert_eq!(small, Quantile::Finite(3.0));
+        // unequal, so not the equal-weights shortcut: ratios 4 : 1 : 1 : 1 with a test weight
+        // of 1 (total 8): the 0.5 quantile is the first score, whose weight is half the total
+        let m = f64::MAX / 4.0;
+        let skew = weighted_quantile(&scores, &[f64::MAX, m, m, m], m, a).unwrap();
+        assert_eq!(skew, Quantile::Finite(1.0));
+        let unit = weighted_quantile(&scores, &[4.0, 1.0, 1.0, 1.0], 1.0, a).unwrap();
+        assert_eq!(skew, unit);
     }
 
     #[test]

@@ -118,3 +118,69 @@ fn aci_starts_at_the_exact_split_rank() {
         AdaptiveConformalInference::new(Miscoverage::new(0.7).unwrap(), 0.05, &history).unwrap();
     assert_eq!(aci.threshold(), Quantile::Finite(3.0));
 }
+
+#[test]
+fn aci_issues_the_working_level_s_order_statistic_at_every_step() {
+    // the tolerance tests above are met by any threshold rule (Gibbs and Candes' bound,
+    // (max(a_1, 1 - a_1) + g) / (g T), is below 0.01 here): this recomputes each threshold
+    // from a sorted copy of the history, the level a_t by its update, the rank as the docs
+    // give it (exact at the target, ceil((n + 1)(1 - a_t)) off it)
+    let a = Miscoverage::new(0.1).expect("ok");
+    let step = 0.05;
+    let scores = &stream(40, true)[..3000];
+    let mut aci = AdaptiveConformalInference::new(a, step, &[]).expect("ok");
+    let (mut history, mut level, mut misses) = (Vec::<f64>::new(), 0.1_f64, 0usize);
+    let mut finite = 0;
+    for &s in scores {
+        let n = history.len();
+        let want = if level >= 1.0 {
+            Quantile::Finite(f64::NEG_INFINITY)
+        } else if level <= 0.0 {
+            Quantile::Infinite
+        } else {
+            let rank = if level == 0.1 {
+                // ceil((n + 1) 9 / 10) in integers
+                ((n + 1) * 9).div_ceil(10)
+            } else {
+                ((n as f64 + 1.0) * (1.0 - level)).ceil() as usize
+            };
+            if rank > n {
+                Quantile::Infinite
+            } else {
+                Quantile::Finite(history[rank - 1])
+            }
+        };
+        assert_eq!(aci.threshold(), want, "step {n}, a_t {level}");
+        finite += usize::from(want.is_finite());
+        let miss = want.to_f64() < s;
+        assert_eq!(aci.update(s).expect("finite"), miss, "step {n}");
+        misses += usize::from(miss);
+        level += step * (0.1 - if miss { 1.0 } else { 0.0 });
+        assert_eq!(aci.working_miscoverage(), level, "step {n}");
+        let at = history.partition_point(|&x| x < s);
+        history.insert(at, s);
+    }
+    assert_eq!(
+        aci.realized_miscoverage(),
+        misses as f64 / scores.len() as f64
+    );
+    assert!(finite > 2000, "{finite} finite thresholds");
+}
+
+#[test]
+fn acp_thresholds_are_lambda_times_a_changing_base() {
+    // base 1 everywhere above would hide a base used wrongly (lambda / base, or ignored)
+    let a = Miscoverage::new(0.1).expect("ok");
+    let mut acp = AdaptiveCp::new(a, 0.05).expect("ok");
+    let scores = stream(41, true);
+    let mut lambda = 1.0_f64;
+    for (t, &s) in scores.iter().take(2000).enumerate() {
+        let base = 0.5 + (t % 7) as f64 * 0.25;
+        assert_eq!(acp.threshold(base), lambda * base, "step {t}");
+        let miss = s > lambda * base;
+        assert_eq!(acp.update(s, base).expect("finite"), miss, "step {t}");
+        let e: f64 = if miss { 1.0 } else { 0.0 };
+        lambda = (lambda * (0.05 * (e - 0.1)).exp()).clamp(0.01, 100.0);
+        assert_eq!(acp.lambda(), lambda, "step {t}");
+    }
+}

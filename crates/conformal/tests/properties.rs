@@ -84,6 +84,34 @@ proptest! {
     }
 
     #[test]
+    fn weighted_cp_is_the_exact_weighted_quantile(
+        cells in prop::collection::vec((0u32..40, 1u64..=20), 1..200),
+        test_weight in 0u64..=20,
+        num in 1u64..1000,
+    ) {
+        // integer scores (ties on purpose) and unequal integer weights: the oracle is exact,
+        // the smallest score s with 1000 W(<= s) >= (1000 - num) (sum w + w_test), else +inf
+        let scores: Vec<f64> = cells.iter().map(|&(x, _)| f64::from(x) / 4.0).collect();
+        let weights: Vec<f64> = cells.iter().map(|&(_, w)| w as f64).collect();
+        let total: u64 = cells.iter().map(|&(_, w)| w).sum::<u64>() + test_weight;
+        let mut values: Vec<u32> = cells.iter().map(|&(x, _)| x).collect();
+        values.sort_unstable();
+        values.dedup();
+        let want = values
+            .iter()
+            .find(|&&v| {
+                let below: u64 = cells.iter().filter(|&&(x, _)| x <= v).map(|&(_, w)| w).sum();
+                1000 * u128::from(below) >= u128::from(1000 - num) * u128::from(total)
+            })
+            .map_or(Quantile::Infinite, |&v| Quantile::Finite(f64::from(v) / 4.0));
+        let a = Miscoverage::from_ratio(num, 1000).expect("ok");
+        prop_assert_eq!(
+            weighted_quantile(&scores, &weights, test_weight as f64, a).expect("ok"),
+            want
+        );
+    }
+
+    #[test]
     fn confidence_is_a_count_and_radius_is_its_inverse(
         rows in prop::collection::vec(prop::collection::vec(0.0f64..5.0, 3), 1..60),
         d in -1.0f64..6.0,
