@@ -1,6 +1,9 @@
 //! One ACP-RRT replan on the paper's setup (H = 50, three moving obstacles): predict the
-//! obstacles (constant velocity), take the 50 conformal radii at the scheduled confidences, grow the tree with
-//! the scenario's iteration budget (1500). Target: median <= 5 ms.
+//! obstacles (constant velocity) and grow the tree with the scenario's iteration budget
+//! (1500) against them, inflated by the 50 conformal radii at the scheduled confidences. The
+//! radii are issued once, before the timed loop (issuing them is a table lookup, timed by
+//! cpnav-conformal's benches). Target: median <= 5 ms, read off criterion's report (a
+//! benchmark measures; nothing asserts it).
 
 use cpnav_predict::{ConstantVelocity, Predictor};
 use cpnav_sampling::{
