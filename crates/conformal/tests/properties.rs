@@ -60,7 +60,8 @@ proptest! {
         let a = Miscoverage::from_ratio(num, 100).expect("ok");
         let mut sorted = scores.clone();
         sorted.sort_by(f64::total_cmp);
-        let r = a.rank(scores.len());
+        // the rank from the exact rational oracle, not the crate's own
+        let r = rational_rank(scores.len(), num * 10, 3);
         let expected = if r > scores.len() { Quantile::Infinite } else { Quantile::Finite(sorted[r - 1]) };
         prop_assert_eq!(split_conformal_quantile(&scores, a).expect("ok"), expected);
         // the quantile covers at least ceil((n+1)(1-a)) of the calibration scores
@@ -114,13 +115,17 @@ proptest! {
     #[test]
     fn confidence_is_a_count_and_radius_is_its_inverse(
         rows in prop::collection::vec(prop::collection::vec(0.0f64..5.0, 3), 1..60),
-        d in -1.0f64..6.0,
+        free in -1.0f64..6.0,
+        tie in any::<Option<prop::sample::Index>>(),
         t in 0usize..6,
         level in 0.01f64..1.0,
     ) {
         let table = ScoreTable::from_rows(&rows).expect("valid");
         let cal = CalibratedScores::new(&table);
         let col = table.column(t.max(1));
+        // half the time the clearance equals one of the scores: a score equal to the
+        // clearance is covered (`<=`), which continuous draws never tried
+        let d = tie.map_or(free, |i| col[i.index(col.len())]);
         let count = col.iter().filter(|&&x| x <= d).count();
         for form in [ConfidenceForm::FiniteSample, ConfidenceForm::Paper] {
             let c = cal.confidence(t, d, form);
