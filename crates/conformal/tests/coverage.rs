@@ -42,10 +42,21 @@ fn coverage_run<D: Distribution<f64>>(
     (mean, (var / reps as f64).sqrt())
 }
 
+/// `k / (n + 1)` with `k = ceil((n + 1)(1 - a))` for the decimal `a_text`, in integers (not
+/// the crate's rank): the exact expected coverage of split CP on continuous scores.
+fn exact_coverage(n: usize, a_text: &str) -> f64 {
+    let decimals = a_text.split_once('.').map_or(0, |(_, f)| f.len()) as u32;
+    let den = 10usize.pow(decimals);
+    let num: usize = a_text.replace('.', "").parse().expect("a decimal");
+    let k = ((n + 1) * (den - num)).div_ceil(den);
+    k.min(n + 1) as f64 / (n as f64 + 1.0)
+}
+
 fn check_band(n: usize, m: usize, reps: usize, a_text: &str, seed: u64) {
     let a: Miscoverage = a_text.parse().expect("valid");
     let lower = 1.0 - a.value();
     let upper = 1.0 - a.value() + 1.0 / (n as f64 + 1.0);
+    let exact = exact_coverage(n, a_text);
     for (name, mean, se) in [
         (
             "exp",
@@ -69,6 +80,12 @@ fn check_band(n: usize, m: usize, reps: usize, a_text: &str, seed: u64) {
         assert!(
             mean >= lower - tol && mean <= upper + tol,
             "{name}: n={n} a={a_text}: mean coverage {mean:.4} outside [{lower:.4} - {tol:.4}, {upper:.4} + {tol:.4}]"
+        );
+        // and the exact value inside the theorem's band: a rank off by one moves it by
+        // 1 / (n + 1), several sd at these sizes but n = 500
+        assert!(
+            (mean - exact).abs() <= tol,
+            "{name}: n={n} a={a_text}: mean coverage {mean:.4}, exactly k/(n+1) = {exact:.4} +- {tol:.4}"
         );
     }
 }
