@@ -31,6 +31,34 @@ fn obstacle_strategy(horizon: usize) -> impl Strategy<Value = PredictedObstacle>
         })
 }
 
+/// The least clearance (distance to the obstacle's centre minus its inflated radius) over
+/// 2000 samples of the motion: the dense oracle's margin.
+fn dense_margin(
+    fp: &Footprint,
+    obstacles: &[PredictedObstacle],
+    radii: &[f64],
+    a: ([f64; 2], f64),
+    b: ([f64; 2], f64),
+) -> f64 {
+    let n = 2000;
+    (0..=n)
+        .flat_map(|i| {
+            let s = i as f64 / n as f64;
+            let t = a.1 + s * (b.1 - a.1);
+            let x = lerp(a.0, b.0, s);
+            let k = (t.ceil() as usize).max(1);
+            obstacles.iter().map(move |o| {
+                let centre = o.at(t);
+                let d = match fp {
+                    Footprint::Disc { radius } => distance(x, centre) - radius,
+                    Footprint::Polygon { .. } => fp.signed_distance_to_point(x, centre),
+                };
+                d - (o.radius + radii[k - 1])
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Independent oracle: signed distance of the footprint to the obstacle centre, sampled.
 fn dense_rejects(
     fp: &Footprint,
@@ -78,8 +106,16 @@ proptest! {
             obstacles: &obstacles, radii: &radii,
             schedule: ConfidenceSchedule::new(0.9, 0.8, 6.0).unwrap(),
         };
-        if motion_avoids_predictions(&problem, a, b) {
+        let accepted = motion_avoids_predictions(&problem, a, b);
+        if accepted {
             prop_assert!(!dense_rejects(&fp, &obstacles, &radii, a, b));
+        }
+        // and not more conservative than it needs to be: a motion the dense samples find
+        // clear by a margin (far above what 2000 samples can miss between them at these
+        // speeds) is accepted (a check that rejected everything passed the line above)
+        let step = distance(a.0, b.0) / 2000.0 + 20.0 * dt / 2000.0;
+        if dense_margin(&fp, &obstacles, &radii, a, b) > 0.05 + step {
+            prop_assert!(accepted, "clear by the dense samples, refused");
         }
     }
 
