@@ -106,8 +106,21 @@ fn split_synthetic(n: usize, a_text: &str, reps: usize, z: f64, seed: u64) -> Re
         let cal = CalibratedScores::new(&ScoreTable::from_rows(&rows)?);
         covered += usize::from(cal.quantiles(m)[0].covers(exp(&mut rng)));
     }
-    let band = RateBand::split_coverage(n, m, reps, 1, z)?;
-    let k = m.rank(n) as f64;
+    // k from the decimal text in integers, not from the crate's rank, which the quantiles
+    // measured use: a wrong rank must move the measurement away from the band, not both
+    let (whole, decimals) = a_text.split_once('.').unwrap_or((a_text, ""));
+    let den = 10usize.pow(decimals.len() as u32);
+    let num: usize = format!("{whole}{decimals}").parse()?;
+    let k_exact = ((n + 1) * (den - num)).div_ceil(den);
+    if k_exact != m.rank(n) {
+        bail!(
+            "split-synthetic n = {n}, a = {a_text}: the crate's rank {} is not ceil((n+1)(1-a)) = {k_exact}",
+            m.rank(n)
+        );
+    }
+    let p = k_exact.min(n + 1) as f64 / (n + 1) as f64;
+    let band = RateBand::binomial(p, p, reps, z)?;
+    let k = k_exact as f64;
     let wrong = (k / n as f64).min(1.0);
     if !band.excludes(wrong) {
         bail!("split-synthetic n = {n}: the band {band:?} cannot tell k/(n+1) from k/n");

@@ -8,9 +8,10 @@
 //!    `stream_steps` steps over `stream_seeds` seeds: the realised miscoverage at the target
 //!    level of calibrated-only CP and of ACP, per horizon and pooled.
 //!
-//! `--shard i/n` runs the seeds `s % n == i` and writes `results/rrt-eval/shard-i-of-n.jsonl`
-//! (one `cpnav_sampling::RunDigest` or `StreamDigest` per line); `cargo xtask merge` joins
-//! them. The statistics are `cpnav_sampling::{RunSummary, StreamSummary}`.
+//! `--shard i/n` runs the seeds `s % n == i` and writes
+//! `results/rrt-eval/shards/shard-i-of-n.jsonl` (one `cpnav_sampling::RunDigest` or
+//! `StreamDigest` per line); `cargo xtask merge` joins them. The statistics are
+//! `cpnav_sampling::{RunSummary, StreamSummary}`.
 
 use crate::results::{Results, display_path, user_or_default, user_path};
 use crate::sweep::{Merged, Shard, write_shard};

@@ -79,6 +79,13 @@ pub fn write_shard(
     for r in records {
         writeln!(f, "{}", serde_json::to_string(r)?)?;
     }
+    // the count, last: `merge` refuses a file cut short (at a line boundary, every line
+    // before the cut still parses)
+    writeln!(
+        f,
+        "{}",
+        serde_json::to_string(&json!({"kind": "end", "records": records.len()}))?
+    )?;
     f.flush()?;
     Ok(())
 }
@@ -101,7 +108,7 @@ pub struct Merged {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ShardOrigin {
     /// The file.
-    #[serde(skip)]
+    #[serde(serialize_with = "shown_path")]
     pub file: PathBuf,
     /// Its shard index.
     pub shard: u64,
@@ -109,6 +116,11 @@ pub struct ShardOrigin {
     pub git_revision: String,
     /// The host it ran on.
     pub host: String,
+}
+
+/// A path as the results show it (relative to the workspace root where it lies inside).
+fn shown_path<S: serde::Serializer>(path: &Path, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&crate::results::display_path(path))
 }
 
 impl Merged {
@@ -213,37 +225,45 @@ pub fn read_shards(paths: &[PathBuf]) -> Result<Merged> {
             );
         }
         shards.push(origin);
+        let mut end = None;
+        let mut held = 0usize;
         for (k, line) in lines.enumerate() {
             let line = line?;
             if line.trim().is_empty() {
                 continue;
             }
-            records.push(
-                serde_json::from_str(&line)
-                    .with_context(|| format!("{}: line {} is not JSON", f.display(), k + 2))?,
-            );
+            let record: Value = serde_json::from_str(&line)
+                .with_context(|| format!("{}: line {} is not JSON", f.display(), k + 2))?;
+            if end.is_some() {
+                bail!(
+                    "{}: line {}: a record after the end line",
+                    f.display(),
+                    k + 2
+                );
+            }
+            if record["kind"] == "end" {
+                end = Some(record["records"].as_u64().unwrap_or(u64::MAX));
+                continue;
+            }
+            held += 1;
+            records.push(record);
+        }
+        match end {
+            Some(n) if n == held as u64 => {}
+            Some(n) => bail!(
+                "{}: the end line counts {n} records, the file holds {held}",
+                f.display()
+            ),
+            None => bail!(
+                "{}: no end line: the file was cut short (or written before shards had one)",
+                f.display()
+            ),
         }
     }
     let (task, parameters, count) = task.expect("at least one file");
     seen.sort_unstable();
     if seen != (0..count).collect::<Vec<_>>() {
         bail!("shards {seen:?} given, the sweep has shards 0..{count}");
-    }
-    // every seed 0..seeds has a record (a file cut at a line boundary lost some)
-    if let Some(n) = parameters["seeds"].as_u64() {
-        let mut have = vec![false; usize::try_from(n).unwrap_or(0)];
-        for r in &records {
-            // a record's seed: planner-table's own, rrt-eval's in its run digest
-            let seed = r["seed"].as_u64().or_else(|| r["run"]["seed"].as_u64());
-            if let Some(slot) = seed.and_then(|s| have.get_mut(s as usize)) {
-                *slot = true;
-            }
-        }
-        if let Some(missing) = have.iter().position(|&h| !h) {
-            bail!(
-                "the shards hold no record of seed {missing} of 0..{n}: a shard file is incomplete"
-            );
-        }
     }
     Ok(Merged {
         task,
@@ -329,23 +349,34 @@ mod tests {
         assert_eq!(m.records.len(), 2);
         assert_eq!(m.shards.len(), 2);
         assert_eq!(m.shards[0].git_revision, crate::results::git_revision());
-        // a sweep of 3 seeds whose records stop at seed 1: a file cut short
+        // a file cut short at a line boundary: every line before the cut parses
         let cut = dir.join("cut");
         for i in 0..2 {
             let s = Shard { index: i, count: 2 };
-            write_shard(
-                &cut.join(s.file_name()),
-                "t",
-                &json!({"seeds": 3}),
-                s,
-                &[json!({"seed": i})],
-            )
-            .unwrap();
+            let records: Vec<Value> = (0..3).map(|r| json!({"seed": r})).collect();
+            write_shard(&cut.join(s.file_name()), "t", &p, s, &records).unwrap();
         }
+        let file = cut.join("shard-1-of-2.jsonl");
+        let text = std::fs::read_to_string(&file).unwrap();
+        let kept: Vec<&str> = text.lines().take(3).collect();
+        std::fs::write(&file, kept.join("\n") + "\n").unwrap();
         let e = read_shards(std::slice::from_ref(&cut))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("no record of seed 2 of 0..3"), "{e}");
+        assert!(e.contains("no end line: the file was cut short"), "{e}");
+        // an end line that counts more than the file holds
+        std::fs::write(
+            &file,
+            kept.join("\n") + "\n{\"kind\":\"end\",\"records\":3}\n",
+        )
+        .unwrap();
+        let e = read_shards(std::slice::from_ref(&cut))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("the end line counts 3 records, the file holds 2"),
+            "{e}"
+        );
         // shards of two revisions
         let mixed = dir.join("mixed");
         for (i, rev) in [(0, "aaa"), (1, "bbb")] {
@@ -354,7 +385,7 @@ mod tests {
             std::fs::create_dir_all(&mixed).unwrap();
             std::fs::write(
                 mixed.join(format!("shard-{i}-of-2.jsonl")),
-                format!("{line}\n"),
+                format!("{line}\n{{\"kind\":\"end\",\"records\":0}}\n"),
             )
             .unwrap();
         }

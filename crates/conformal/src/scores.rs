@@ -266,12 +266,14 @@ fn csv_reader_error(
 /// A reader that notes, as the bytes go through it, the 1-based number of every line the csv
 /// crate reads as a record: not blank (`\n`, `\r\n`) and not a `#` comment. The csv crate
 /// places a record at the line where it started looking for it, before the blank and comment
-/// lines it skipped (and, after a `\r\n`, on the line before); a numeric CSV has one record a
-/// line, so the `k`-th record is on the `k`-th line noted here.
+/// lines it skipped (and, after a `\r\n`, on the line before); so the `k`-th record starts on
+/// the `k`-th line noted here. A line end inside a quoted field does not start a line of its
+/// own (the field goes on).
 struct RecordLines<R> {
     inner: R,
     line: u64,
     at_start: bool,
+    in_quotes: bool,
     kept: std::collections::VecDeque<u64>,
 }
 
@@ -281,6 +283,7 @@ impl<R> RecordLines<R> {
             inner,
             line: 1,
             at_start: true,
+            in_quotes: false,
             kept: std::collections::VecDeque::new(),
         }
     }
@@ -296,9 +299,13 @@ impl<R: Read> Read for RecordLines<R> {
                 }
                 self.at_start = false;
             }
+            // a doubled quote inside a quoted field toggles twice: still inside
+            if b == b'"' {
+                self.in_quotes = !self.in_quotes;
+            }
             if b == b'\n' {
                 self.line += 1;
-                self.at_start = true;
+                self.at_start = !self.in_quotes;
             }
         }
         Ok(n)
@@ -448,6 +455,8 @@ mod tests {
             ("h1,h2\r\n0.1,0.2\r\n\r\n# c\r\n0.3,zz\r\n", 5),
             ("# a\n\nh1,h2\n# b\n0.1,0.2\n0.3,zz\n", 6),
             ("h1,h2\n0.1,0.2\n0.3,zz\n", 3),
+            // a line end inside a quoted field continues the record
+            ("h1,h2\n\"0.1\n\",0.2\n0.3,zz\n", 4),
         ] {
             let err = ScoreTable::from_csv_reader(text.as_bytes(), "s.csv").unwrap_err();
             let msg = err.to_string();

@@ -102,7 +102,7 @@ pub fn read_obstacles_csv(path: impl AsRef<Path>) -> Result<Vec<DiscObstacle>> {
 /// The bytes of a source that cannot be read again from an offset, as the parallel parts
 /// are (a pipe: `/dev/stdin`, a FIFO, `<(...)`), read once under the size cap and the line
 /// cap; `None` for a file that can (or that cannot be opened: the streamed read reports it).
-fn read_unseekable(path: &Path) -> io::Result<Option<Vec<u8>>> {
+pub(crate) fn read_unseekable(path: &Path) -> io::Result<Option<Vec<u8>>> {
     if path.is_dir() {
         return Ok(None);
     }

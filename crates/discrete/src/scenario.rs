@@ -35,7 +35,7 @@
 
 use crate::error::{DiscreteError, Result};
 use crate::grid::{Connectivity, Grid, read_text};
-use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source};
+use crate::obstacle_csv::{CSV_CHUNK_BYTES, CsvJob, Source, read_unseekable};
 use crate::problem::{DiscObstacle, GoalMode, MinConfidence, Problem};
 use cpnav_conformal::{CalibratedScores, ConfidenceForm, ConfidenceLevels, ScoreTable};
 use serde::Deserialize;
@@ -302,9 +302,19 @@ pub fn parse_scenario(
     // The obstacles CSV, often by far the largest input, is parsed in chunks by helper threads
     // (one per further core) while the map and the scores are read here; then this thread helps
     // with the chunks left. A fault in the map or the scores is still reported first.
-    let csv_job = csv_file
-        .as_deref()
-        .map(|f| CsvJob::open(Source::File(f), f, CSV_CHUNK_BYTES));
+    // a pipe (`obstacles_csv = "/dev/stdin"`, a FIFO) cannot be read again from an offset
+    // as the parts are: it is read once, under the same caps, and its bytes are parsed
+    let piped = match csv_file.as_deref() {
+        Some(f) => read_unseekable(f).map_err(|source| DiscreteError::Io {
+            file: f.to_path_buf(),
+            source,
+        })?,
+        None => None,
+    };
+    let csv_job = csv_file.as_deref().map(|f| match &piped {
+        Some(bytes) => CsvJob::open(Source::Bytes(bytes), f, CSV_CHUNK_BYTES),
+        None => CsvJob::open(Source::File(f), f, CSV_CHUNK_BYTES),
+    });
     let (problem, csv_obstacles) = std::thread::scope(|scope| {
         let job = csv_job.as_ref().and_then(|job| job.as_ref().ok());
         let helpers = job.map(|job| (job, job.start_helpers(scope)));

@@ -387,3 +387,37 @@ fn an_endless_or_too_long_line_names_the_csv_and_the_line() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A scenario's `obstacles_csv` may be a pipe: read once and parsed in memory (the parts'
+/// seek failed with "Illegal seek", exit 1), the same problem as from a file.
+#[cfg(unix)]
+#[test]
+fn a_scenario_s_obstacles_csv_may_be_a_fifo() {
+    let dir = temp_dir("fifo");
+    let text = "id,radius,t,x,y\n0,0.5,0,6,0\n0,0.5,1,6,1\n";
+    write(&dir, "o.csv", text);
+    let from_file = load(&write(
+        &dir,
+        "file.toml",
+        &format!("obstacles_csv = \"o.csv\"\n{HEAD}"),
+    ))
+    .expect("from a file");
+    let fifo = dir.join("o.fifo");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        return; // no mkfifo here
+    }
+    let scenario = write(
+        &dir,
+        "fifo.toml",
+        &format!("obstacles_csv = \"o.fifo\"\n{HEAD}"),
+    );
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::write(fifo, text).unwrap())
+    };
+    let from_fifo = load(&scenario).expect("from a pipe");
+    writer.join().unwrap();
+    assert_same_problem(&from_file, &from_fifo);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

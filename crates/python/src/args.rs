@@ -119,13 +119,14 @@ macro_rules! unsigned_arguments {
         pub fn $f(obj: &Bound<'_, PyAny>) -> PyResult<($t, $t)> {
             // any sequence of two: a tuple, a list as a scenario file writes it, a row of a
             // numpy array (a plan's last position)
-            let items: Vec<Bound<'_, PyAny>> = if obj.is_instance_of::<pyo3::types::PyString>() {
-                Vec::new()
-            } else {
-                match obj.try_iter() {
-                    Ok(it) => it.collect::<PyResult<_>>()?,
-                    Err(_) => Vec::new(),
-                }
+            // at most three items are read (an endless iterator is no pair); text, bytes and
+            // mappings are no pairs of indices
+            let sequence = !(obj.is_instance_of::<pyo3::types::PyString>()
+                || obj.is_instance_of::<pyo3::types::PyBytes>()
+                || obj.is_instance_of::<pyo3::types::PyDict>());
+            let items: Vec<Bound<'_, PyAny>> = match obj.try_iter() {
+                Ok(it) if sequence => it.take(3).collect::<PyResult<_>>()?,
+                _ => Vec::new(),
             };
             let [a, b] = <[Bound<'_, PyAny>; 2]>::try_from(items).map_err(|_| {
                 pyo3::exceptions::PyTypeError::new_err(format!(

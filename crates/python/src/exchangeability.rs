@@ -228,7 +228,13 @@ impl PyGate {
             seed,
         };
         let pooled = calibration.len().saturating_add(warmup);
-        let gate = ExchangeabilityGate::new(calibration, config).map_err(test_error)?;
+        let gate = ExchangeabilityGate::new(calibration, config).map_err(|e| match e {
+            // the warm-up sizes the test's work as much as the permutations do
+            ExchangeabilityError::TooMuchWork { permutations, .. } => errors::input(format!(
+                "permutations {permutations}, warmup {warmup}: {e} (see docs/limits.md)"
+            )),
+            other => test_error(other),
+        })?;
         if let Some(w) = config.test().cannot_reject(level, pooled) {
             errors::warn(py, &w)?;
         }

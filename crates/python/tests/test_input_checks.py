@@ -219,7 +219,9 @@ def test_a_start_or_goal_is_any_pair_of_indices():
     for start, goal in [([0, 0], [2, 2]), (np.array([0, 0]), np.array([2, 2]))]:
         got = cpnav.Scenario(grid, start, goal, 5, [[0.1]], [])
         assert repr(got) == repr(want)
-    for bad in [(0,), (0, 1, 2), "ab", 3]:
+    import itertools
+
+    for bad in [(0,), (0, 1, 2), "ab", b"\x01\x02", {0: 0, 1: 1}, 3, itertools.count()]:
         with pytest.raises(TypeError, match="start: expected a pair"):
             cpnav.Scenario(grid, bad, (2, 2), 5, [[0.1]], [])
 
@@ -253,11 +255,14 @@ def test_a_gate_pushed_from_one_thread_and_read_from_another_does_not_deadlock()
     stop = threading.Event()
 
     def pushes():
+        # a NaN is refused by the gate itself (the path that deadlocked: its exception was
+        # built with the lock held), a negative score by the binding
         while not stop.is_set():
-            try:
-                gate.push(-1.0)
-            except cpnav.InputError:
-                pass
+            for bad in (float("nan"), -1.0):
+                try:
+                    gate.push(bad)
+                except cpnav.InputError:
+                    pass
             gate.push(0.5)
 
     worker = threading.Thread(target=pushes, daemon=True)

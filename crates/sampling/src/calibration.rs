@@ -311,6 +311,7 @@ fn simulate_samples(
         o.validate(&format!("obstacles[{i}]"))?;
     }
     let nominal: Vec<MovingObstacle> = obstacles.iter().map(MovingObstacle::nominal).collect();
+    let window = crate::obstacles::predictor_window(history, Some(predictor));
     let mut rows = Vec::with_capacity(samples);
     let span = prediction_span(&nominal, grouping.map(|(max_steps, _)| max_steps));
     for j in 0..samples {
@@ -328,7 +329,7 @@ fn simulate_samples(
             if grouping.is_some() {
                 pasts.push(tr.history_until(s).to_vec());
             }
-            let past = tr.window_until(s);
+            let past = tr.window_until(s, window);
             let pred = if past.len() < 2 {
                 vec![past[past.len() - 1]; horizon]
             } else {

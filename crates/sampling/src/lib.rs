@@ -99,7 +99,8 @@ pub use conformal::{
 pub use crossing::{crossing_scenario, crossing_scenario_text};
 pub use error::{Result, SamplingError};
 pub use obstacles::{
-    MovingObstacle, ObstacleMotion, ReplaySource, Shift, TrueTrajectory, replay_track,
+    MovingObstacle, ObstacleMotion, ReplaySource, Shift, TrueTrajectory, predictor_window,
+    replay_track,
 };
 pub use robot::{
     CIRCLE_SIDES, Footprint, Robot, footprint_from_urdf, footprint_from_urdf_file,

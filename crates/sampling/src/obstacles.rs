@@ -83,6 +83,16 @@ pub struct TrueTrajectory {
     positions: Vec<Point2>,
 }
 
+/// How many observed positions a predictor is given: `history + 1`, or fewer for a
+/// predictor trained on fewer (the LSTM learned from 8: `Predictor::trained_observe`), so a
+/// model sees the length of past it was trained on, in the run and in its calibration alike.
+pub fn predictor_window(history: usize, predictor: Option<&dyn cpnav_predict::Predictor>) -> usize {
+    let all = history + 1;
+    predictor
+        .and_then(|p| p.trained_observe())
+        .map_or(all, |n| n.clamp(1, all))
+}
+
 impl TrueTrajectory {
     /// Position at step `t` (clamped to the simulated range).
     pub fn at(&self, t: i64) -> Point2 {
@@ -102,15 +112,15 @@ impl TrueTrajectory {
         &self.positions[..end]
     }
 
-    /// What a predictor sees at step `t`: the latest `history + 1` observed positions, steps
-    /// `t - history ..= t` (fewer only at the start of the simulated range). The closed loop
-    /// and the simulated calibration both predict from this window, so their errors are
-    /// those of the same predictor on the same length of past; the whole history (which
-    /// grows with `t`) made `linear` fit, and the LSTM run over, pasts no calibration sample
-    /// had, and cost O(t) a step.
-    pub fn window_until(&self, t: i64) -> &[Point2] {
+    /// What a predictor sees at step `t`: the latest `len` observed positions up to and
+    /// including `t` (at least one; [`predictor_window`] says how many). The closed loop and
+    /// the simulated calibration both predict from this window, so their errors are those of
+    /// the same predictor on the same length of past; the whole history (which grows with
+    /// `t`) made `linear` fit, and the LSTM run over, pasts no calibration sample had, and
+    /// cost O(t) a step.
+    pub fn window_until(&self, t: i64, len: usize) -> &[Point2] {
         let all = self.history_until(t);
-        &all[all.len().saturating_sub(self.history + 1)..]
+        &all[all.len().saturating_sub(len.max(1))..]
     }
 
     /// Last simulated step.

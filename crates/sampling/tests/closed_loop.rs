@@ -127,33 +127,44 @@ noise = 0.2
 
 #[test]
 fn the_predictor_sees_the_calibration_s_window_of_history_plus_one_positions() {
-    // the simulated calibration predicts every sample from `history + 1` positions; the
-    // loop gave the predictor its whole past (history + 1 + t positions), so a linear fit
-    // spanned the run so far and no calibration score was of the predictions it made
-    use cpnav_predict::{LinearFit, Predictor};
+    // the simulated calibration predicts every sample from `history + 1` positions (or the
+    // LSTM's trained 8, if fewer); the loop gave the predictor its whole past (history + 1 +
+    // t positions), so a linear fit spanned the run so far and no calibration score was of
+    // the predictions it made
+    use cpnav_predict::{LinearFit, Predictor, Scene, lstm::LstmPredictor};
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml");
-    let text = std::fs::read_to_string(&path).expect("paper scenario")
-        + "\n[predictor]\nname = \"linear\"\n";
-    let mut s = parse_scenario(&text, &path).expect("valid");
-    s.planner.iterations = 200;
-    s.max_steps = 30;
-    let r = run_closed_loop(&s, PlannerKind::AcpRrt, 0, recorded()).expect("runs");
-    let h = s.planner.horizon;
-    let window = s.history + 1;
-    let mut checked = 0;
-    for t in window..r.log.len() {
-        let pred = r.log[t].predictions.as_ref().expect("recorded");
-        for (i, p) in pred.iter().enumerate() {
-            let past: Vec<Point2> = (t + 1 - window..=t)
-                .map(|u| r.log[u].obstacles[i])
+    let lstm = LstmPredictor::shipped(Scene::Eth);
+    let cases: [(&str, &dyn Predictor, usize); 2] = [("linear", &LinearFit, 9), ("lstm", &lstm, 8)];
+    for (name, model, window) in cases {
+        let text = std::fs::read_to_string(&path).expect("paper scenario")
+            + &format!("\n[predictor]\nname = \"{name}\"\n");
+        let mut s = parse_scenario(&text, &path).expect("valid");
+        assert_eq!(s.history, 8);
+        s.planner.iterations = 200;
+        s.max_steps = 30;
+        let r = run_closed_loop(&s, PlannerKind::AcpRrt, 0, recorded()).expect("runs");
+        let h = s.planner.horizon;
+        let mut checked = 0;
+        for t in window..r.log.len() {
+            let pred = r.log[t].predictions.as_ref().expect("recorded");
+            // one batch of every obstacle, as the loop predicts them (an LSTM row alone is a
+            // matrix-vector product in faer, summed in another order than the batch's GEMM)
+            let pasts: Vec<Vec<Point2>> = (0..pred.len())
+                .map(|i| {
+                    (t + 1 - window..=t)
+                        .map(|u| r.log[u].obstacles[i])
+                        .collect()
+                })
                 .collect();
-            let want = LinearFit.predict(&past, h).expect("predicts");
-            assert_eq!(p, &want, "step {t}, obstacle {i}");
-            checked += 1;
+            let want = model.predict_batch(&pasts, h).expect("predicts");
+            for (i, (p, w)) in pred.iter().zip(&want).enumerate() {
+                assert_eq!(p, w, "{name}: step {t}, obstacle {i}");
+                checked += 1;
+            }
         }
+        assert!(checked > 30, "{name}: {checked}");
     }
-    assert!(checked > 30, "{checked}");
 }
 
 #[test]

@@ -98,7 +98,7 @@ pub struct Args {
     /// Predictor: `cv`, `linear`, `lstm` (the shipped model trained without the scene),
     /// `lstm:MODEL` (a safetensors file), or `oracle` (the pedestrians' true future positions:
     /// a bound on what any predictor can give, not a predictor).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long)]
     predictor: Option<String>,
     /// Predictions CSV `frame,ped,horizon,x,y` (e.g. the Trajectron++ predictions on ETH)
     /// instead of a predictor; a pedestrian it lacks is predicted by constant velocity.

@@ -158,7 +158,8 @@ fn predict_step(
     t: i64,
 ) -> Result<(Vec<Vec<Point2>>, Vec<PredictedObstacle>, usize)> {
     let h = scenario.planner.horizon;
-    let histories: Vec<&[Point2]> = truth.iter().map(|tr| tr.window_until(t)).collect();
+    let window = predictor.window(scenario.history);
+    let histories: Vec<&[Point2]> = truth.iter().map(|tr| tr.window_until(t, window)).collect();
     let (raw, fallbacks) = predictor.predict(scenario, &histories, t, h)?;
     let predicted = scenario
         .obstacles

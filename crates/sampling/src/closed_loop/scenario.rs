@@ -236,6 +236,11 @@ impl<'a> ScenarioPredictor<'a> {
         }
     }
 
+    /// How many observed positions the predictor is given ([`crate::obstacles::predictor_window`]).
+    pub(crate) fn window(&self, history: usize) -> usize {
+        crate::obstacles::predictor_window(history, self.model.as_deref())
+    }
+
     /// Predicts every obstacle `1..=h` steps after `t` from its history; returns the
     /// predictions and how many obstacles fell back to constant velocity (no external
     /// prediction) or to standing still (a single observed position).
