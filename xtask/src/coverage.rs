@@ -249,10 +249,14 @@ const RECORDED_TOLERANCE: f64 = 5e-5;
 /// decimals. Split CP across scenes has no guarantee: UNIV, calibrated on the sparser scenes,
 /// covers only half its frames at a = 0.1.
 fn across_reference(scene: Scene, level: &str) -> Option<f64> {
-    let table: &[(&str, &str, f64)] = &ACROSS_REFERENCE;
+    recorded(&ACROSS_REFERENCE, scene.name(), level)
+}
+
+/// The recorded value of the row `(a, b)` of a table of deterministic checks.
+fn recorded(table: &[(&str, &str, f64)], a: &str, b: &str) -> Option<f64> {
     table
         .iter()
-        .find(|(s, l, _)| *s == scene.name() && *l == level)
+        .find(|(x, y, _)| *x == a && *y == b)
         .map(|t| t.2)
 }
 
@@ -327,10 +331,7 @@ fn online(z: f64) -> Result<Vec<Row>> {
                 let r = replay(&cal.frames, &cal.rows, warmup, method, target, 10)?;
                 let measured = r.realized.iter().sum::<f64>() / r.realized.len() as f64;
                 let tolerance = RateBand::binomial(target.value(), target.value(), r.scored, z)?;
-                let reference = ONLINE_REFERENCE
-                    .iter()
-                    .find(|(f, m, _)| f == file && *m == r.method)
-                    .map(|t| t.2)
+                let reference = recorded(&ONLINE_REFERENCE, file, r.method)
                     .ok_or_else(|| anyhow!("no online reference for {} on {file}", r.method))?;
                 out.push(row(
                     "online",

@@ -98,7 +98,7 @@ fn init_logging() {
 
 /// Writes one line on stderr; a closed stderr is ignored (there is nowhere left to say it).
 fn say(line: std::fmt::Arguments<'_>) {
-    let _ = writeln!(std::io::stderr(), "cpnav: {line}");
+    cmd::write_err_line(format_args!("cpnav: {line}"));
 }
 
 /// The last line of defence: a panic (a bug, never an input) prints one line and exits 1

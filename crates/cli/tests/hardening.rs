@@ -39,6 +39,19 @@ fn p(path: &Path) -> &str {
     path.to_str().unwrap()
 }
 
+/// `cpnav gate`'s options after the two files: 9 permutations, which cannot reject at 0.05
+/// (a warning on stderr).
+const GATE_OPTIONS: [&str; 8] = [
+    "--block",
+    "1",
+    "--permutations",
+    "9",
+    "--seed",
+    "0",
+    "--level",
+    "0.05",
+];
+
 /// One invocation of every command with a text summary on stdout.
 fn text_commands(dir: &Path) -> Vec<Vec<String>> {
     let scores = corpus("good/scores.csv");
@@ -68,21 +81,11 @@ fn text_commands(dir: &Path) -> Vec<Vec<String>> {
             "--miscoverage",
             "0.1",
         ],
-        vec![
-            "gate",
-            "--calibration",
-            &s(&scores),
-            "--new",
-            &s(&scores),
-            "--block",
-            "1",
-            "--permutations",
-            "9",
-            "--seed",
-            "0",
-            "--level",
-            "0.05",
-        ],
+        [
+            vec!["gate", "--calibration", &s(&scores), "--new", &s(&scores)],
+            GATE_OPTIONS.to_vec(),
+        ]
+        .concat(),
         vec![
             "acp",
             "--stream",
@@ -165,16 +168,7 @@ fn a_warning_to_a_full_stderr_loses_nothing() {
         .arg(&scores)
         .arg("--new")
         .arg(&scores)
-        .args([
-            "--block",
-            "1",
-            "--permutations",
-            "9",
-            "--seed",
-            "0",
-            "--level",
-            "0.05",
-        ])
+        .args(GATE_OPTIONS)
         .arg("--json")
         .stderr(full)
         .output()
@@ -394,22 +388,9 @@ fn negative_scores_or_bases_in_acp_and_gate_are_refused() {
     let good = corpus("good/scores.csv");
     let neg = corpus("scores-csv/negative.csv");
     for (cal, new) in [(&neg, &good), (&good, &neg)] {
+        let files = ["gate", "--calibration", p(cal), "--new", p(new)];
         bad_input(
-            &[
-                "gate",
-                "--calibration",
-                p(cal),
-                "--new",
-                p(new),
-                "--block",
-                "1",
-                "--permutations",
-                "9",
-                "--seed",
-                "0",
-                "--level",
-                "0.05",
-            ],
+            &[&files[..], &GATE_OPTIONS[..]].concat(),
             &["negative.csv: line 3, column 1", "a score must be >= 0"],
         );
     }

@@ -23,16 +23,12 @@ fn crowd_error(e: CrowdError) -> PyErr {
         CrowdError::Sampling(s) => errors::sampling(s),
         e @ CrowdError::StartPastData { .. } => errors::input(format!("start_index: {e}")),
         CrowdError::BadParameter {
-            name,
-            value,
-            reason,
-        } => match argument(&name, &value) {
+            ref name,
+            ref value,
+            ref reason,
+        } => match argument(name, value) {
             Some(arg) => errors::input(format!("{arg}: {reason}")),
-            None => errors::input(CrowdError::BadParameter {
-                name,
-                value,
-                reason,
-            }),
+            None => errors::input(e),
         },
     }
 }

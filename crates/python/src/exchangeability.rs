@@ -34,9 +34,7 @@ fn sample(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     if v.is_empty() {
         return Err(errors::input(format!("{name}: the sample is empty")));
     }
-    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(errors::input(format!("{name}[{i}] = {x}: must be finite")));
-    }
+    finite(name, &v)?;
     Ok(v)
 }
 
@@ -104,9 +102,7 @@ pub fn gate<'py>(
         if scores.is_empty() {
             return Err(errors::input(format!("{name}: no scores")));
         }
-        if let Some((i, x)) = scores.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(errors::input(format!("{name}[{i}] = {x}: must be finite")));
-        }
+        finite(name, scores)?;
         non_negative(name, 0, scores)?;
     }
     if let Some(w) = test.cannot_reject(level, calibration.len() + new.len()) {
@@ -129,10 +125,22 @@ pub fn gate<'py>(
 /// nonconformity scores, as `cpnav gate` reads them.
 fn non_negative(name: &str, first: usize, scores: &[f64]) -> PyResult<()> {
     match scores.iter().position(|&x| x < 0.0) {
+        Some(i) => Err(negative(name, first + i, scores[i])),
+        None => Ok(()),
+    }
+}
+
+/// The error of a negative score `x` at `name[index]`.
+fn negative(name: &str, index: usize, x: f64) -> PyErr {
+    errors::input(format!("{name}[{index}] {x}: a score must be >= 0"))
+}
+
+/// Refuses a NaN or infinite value of `values`, named `name[i]`.
+fn finite(name: &str, values: &[f64]) -> PyResult<()> {
+    match values.iter().position(|x| !x.is_finite()) {
         Some(i) => Err(errors::input(format!(
-            "{name}[{}] {}: a score must be >= 0",
-            first + i,
-            scores[i]
+            "{name}[{i}] = {}: must be finite",
+            values[i]
         ))),
         None => Ok(()),
     }
@@ -258,9 +266,7 @@ impl PyGate {
                 gate.push(score).cloned().map_err(PushFailure::Gate)
             })?
             .map_err(|f| match f {
-                PushFailure::Negative(i) => {
-                    errors::input(format!("new[{i}] {score}: a score must be >= 0"))
-                }
+                PushFailure::Negative(i) => negative("new", i, score),
                 PushFailure::Gate(e) => errors::exchangeability(e),
             })?;
         arrays::json(py, &decision)

@@ -31,35 +31,33 @@ fn obstacle_strategy(horizon: usize) -> impl Strategy<Value = PredictedObstacle>
         })
 }
 
-/// The least clearance (distance to the obstacle's centre minus its inflated radius) over
-/// 2000 samples of the motion: the dense oracle's margin.
-fn dense_margin(
-    fp: &Footprint,
-    obstacles: &[PredictedObstacle],
-    radii: &[f64],
+/// Independent oracle: the clearance (signed distance of the footprint to an obstacle's
+/// centre minus its inflated radius) at 2000 samples along the motion, every obstacle.
+fn dense_clearances<'a>(
+    fp: &'a Footprint,
+    obstacles: &'a [PredictedObstacle],
+    radii: &'a [f64],
     a: ([f64; 2], f64),
     b: ([f64; 2], f64),
-) -> f64 {
+) -> impl Iterator<Item = f64> + 'a {
     let n = 2000;
-    (0..=n)
-        .flat_map(|i| {
-            let s = i as f64 / n as f64;
-            let t = a.1 + s * (b.1 - a.1);
-            let x = lerp(a.0, b.0, s);
-            let k = (t.ceil() as usize).max(1);
-            obstacles.iter().map(move |o| {
-                let centre = o.at(t);
-                let d = match fp {
-                    Footprint::Disc { radius } => distance(x, centre) - radius,
-                    Footprint::Polygon { .. } => fp.signed_distance_to_point(x, centre),
-                };
-                d - (o.radius + radii[k - 1])
-            })
+    (1..=n).flat_map(move |i| {
+        let s = i as f64 / n as f64;
+        let t = a.1 + s * (b.1 - a.1);
+        let x = lerp(a.0, b.0, s);
+        let k = (t.ceil() as usize).max(1);
+        obstacles.iter().map(move |o| {
+            let centre = o.at(t);
+            let d = match fp {
+                Footprint::Disc { radius } => distance(x, centre) - radius,
+                Footprint::Polygon { .. } => fp.signed_distance_to_point(x, centre),
+            };
+            d - (o.radius + radii[k - 1])
         })
-        .fold(f64::INFINITY, f64::min)
+    })
 }
 
-/// Independent oracle: signed distance of the footprint to the obstacle centre, sampled.
+/// Whether a dense sample touches an inflated obstacle.
 fn dense_rejects(
     fp: &Footprint,
     obstacles: &[PredictedObstacle],
@@ -67,21 +65,18 @@ fn dense_rejects(
     a: ([f64; 2], f64),
     b: ([f64; 2], f64),
 ) -> bool {
-    let n = 2000;
-    (1..=n).any(|i| {
-        let s = i as f64 / n as f64;
-        let t = a.1 + s * (b.1 - a.1);
-        let x = lerp(a.0, b.0, s);
-        let k = (t.ceil() as usize).max(1);
-        obstacles.iter().any(|o| {
-            let centre = o.at(t);
-            let d = match fp {
-                Footprint::Disc { radius } => distance(x, centre) - radius,
-                Footprint::Polygon { .. } => fp.signed_distance_to_point(x, centre),
-            };
-            d <= o.radius + radii[k - 1]
-        })
-    })
+    dense_clearances(fp, obstacles, radii, a, b).any(|c| c <= 0.0)
+}
+
+/// The least clearance over the dense samples: the oracle's margin.
+fn dense_margin(
+    fp: &Footprint,
+    obstacles: &[PredictedObstacle],
+    radii: &[f64],
+    a: ([f64; 2], f64),
+    b: ([f64; 2], f64),
+) -> f64 {
+    dense_clearances(fp, obstacles, radii, a, b).fold(f64::INFINITY, f64::min)
 }
 
 proptest! {

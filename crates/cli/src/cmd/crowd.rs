@@ -168,16 +168,12 @@ fn crowd_error(e: CrowdError, predictor: Option<&str>, tracks: &std::path::Path)
         CrowdError::Discrete(d) => d.into(),
         CrowdError::StartPastData { .. } => CliError::input(format!("--start-index: {e}")),
         CrowdError::BadParameter {
-            name,
-            value,
-            reason,
-        } => match crowd_flag(&name, &value) {
+            ref name,
+            ref value,
+            ref reason,
+        } => match crowd_flag(name, value) {
             Some(flag) => CliError::input(format!("{flag}: {reason}")),
-            None => CliError::input(CrowdError::BadParameter {
-                name,
-                value,
-                reason,
-            }),
+            None => CliError::input(e),
         },
     }
 }

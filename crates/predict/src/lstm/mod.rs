@@ -525,13 +525,7 @@ impl LstmPredictor {
     /// a tensor of another shape or type, or a non-finite weight.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes =
-            cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES)
-                .map_err(|source| PredictError::Io {
-                    file: path.to_path_buf(),
-                    source,
-                })?;
-        Self::from_bytes(&bytes, path)
+        Self::from_bytes(&read_model_file(path)?, path)
     }
 
     /// Loads a model from safetensors bytes; `label` names it in errors.
@@ -776,6 +770,17 @@ impl Predictor for LstmPredictor {
         }
         Ok(out)
     }
+}
+
+/// A model file's bytes, read whole under the file cap (`cpnav_conformal::input`): the one
+/// read of both loaders, this crate's and the `train` feature's burn one.
+pub(crate) fn read_model_file(path: &Path) -> Result<Vec<u8>> {
+    cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES).map_err(
+        |source| PredictError::Io {
+            file: path.to_path_buf(),
+            source,
+        },
+    )
 }
 
 /// The safetensors file `bytes` with its JSON header's keys in sorted order, the

@@ -324,12 +324,7 @@ impl BurnLstm {
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         // under the same cap as the faer loader (a model file is read whole)
-        let bytes =
-            cpnav_conformal::input::read_bounded(path, cpnav_conformal::input::MAX_FILE_BYTES)
-                .map_err(|source| PredictError::Io {
-                    file: path.to_path_buf(),
-                    source,
-                })?;
+        let bytes = super::read_model_file(path)?;
         // the architecture from the metadata (the faer loader validates it)
         let arch = LstmPredictor::from_bytes(&bytes, path)?.architecture();
         let device = Device::flex();
