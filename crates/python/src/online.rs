@@ -8,7 +8,7 @@ use cpnav_conformal::online::{
 };
 use cpnav_conformal::{ConformalError, Miscoverage};
 use pyo3::prelude::*;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::Mutex;
 
 /// An online conformal method and its parameters; build one with the static methods
 /// :meth:`split`, :meth:`aci`, :meth:`acp`, :meth:`pid` or :meth:`gate`.
@@ -275,12 +275,32 @@ struct Online {
     observed: Vec<Option<i64>>,
 }
 
+/// Why a call on [`Online`] failed, found with the GIL released and raised only once the lock
+/// is given back and the GIL is held again (building a Python exception takes the GIL, and a
+/// thread holding the GIL may be waiting on the lock: a deadlock; as `PyGate`'s pushes).
+#[derive(Debug)]
+enum Fail {
+    /// Bad input, with its message.
+    Input(String),
+    /// A refusal of the regions.
+    Conformal(ConformalError),
+}
+
+impl Fail {
+    fn raise(self) -> PyErr {
+        match self {
+            Fail::Input(message) => errors::input(message),
+            Fail::Conformal(e) => errors::conformal(e),
+        }
+    }
+}
+
 impl Online {
-    fn check_h(&self, h: usize) -> PyResult<usize> {
+    fn check_h(&self, h: usize) -> Result<usize, Fail> {
         if (1..=self.oc.horizons()).contains(&h) {
             Ok(h)
         } else {
-            Err(errors::input(format!(
+            Err(Fail::Input(format!(
                 "h {h}: must be in 1..={}",
                 self.oc.horizons()
             )))
@@ -288,19 +308,19 @@ impl Online {
     }
 
     /// Hands out this step's radii, once.
-    fn issue(&mut self) -> PyResult<&[f64]> {
+    fn issue(&mut self) -> Result<&[f64], Fail> {
         if self.issued.is_none() {
-            let issued = self.oc.issue(self.now).map_err(errors::conformal)?;
+            let issued = self.oc.issue(self.now).map_err(Fail::Conformal)?;
             self.issued = issued.radii.into_iter().next();
         }
         Ok(self.issued.as_deref().unwrap_or_default())
     }
 
     /// Adds the calibration scores of the argument `name`.
-    fn calibrate(&mut self, table: &[Vec<f64>], name: &str) -> PyResult<()> {
+    fn calibrate(&mut self, table: &[Vec<f64>], name: &str) -> Result<(), Fail> {
         let k = self.oc.horizons();
         if let Some(row) = table.iter().find(|r| r.len() != k) {
-            return Err(errors::input(format!(
+            return Err(Fail::Input(format!(
                 "{name}: {} columns, the regions have {k} horizons",
                 row.len()
             )));
@@ -309,14 +329,38 @@ impl Online {
         // they were (a bad score in column 2 had already added column 1)
         if !table.is_empty() {
             cpnav_conformal::ScoreTable::from_rows(table)
-                .map_err(|e| errors::input(format!("{name}: {e}")))?;
+                .map_err(|e| Fail::Input(format!("{name}: {e}")))?;
         }
         for h in 1..=k {
             let column: Vec<f64> = table.iter().map(|r| r[h - 1]).collect();
             self.oc
                 .calibrate(h, &column)
-                .map_err(|e| errors::input(format!("{name}: {e}")))?;
+                .map_err(|e| Fail::Input(format!("{name}: {e}")))?;
         }
+        Ok(())
+    }
+
+    /// Records the score of horizon `h` of the prediction made `h` steps before now.
+    fn observe(&mut self, score: f64, h: usize) -> Result<(), Fail> {
+        let h = self.check_h(h)?;
+        if self.observed[h - 1] == Some(self.now) {
+            return Err(Fail::Input(format!(
+                "h {h}: the score of this horizon was already observed at step {}",
+                self.now
+            )));
+        }
+        let made_at = self.now - h as i64;
+        self.oc.record(made_at, h, score).map_err(Fail::Conformal)?;
+        self.observed[h - 1] = Some(self.now);
+        Ok(())
+    }
+
+    /// Moves the clock one step on, delivering the scores whose truth exists then.
+    fn step(&mut self) -> Result<(), Fail> {
+        let next = self.now + 1;
+        self.oc.advance(next).map_err(Fail::Conformal)?;
+        self.now = next;
+        self.issued = None;
         Ok(())
     }
 
@@ -368,10 +412,24 @@ pub struct PyOnline {
 }
 
 impl PyOnline {
-    fn lock(&self) -> PyResult<MutexGuard<'_, Online>> {
-        self.inner
-            .lock()
-            .map_err(|_| errors::internal("the regions were poisoned by a panic"))
+    /// Runs `f` on the regions with the GIL released: a `step` or `observe` may run the
+    /// gate's permutation tests for a while, and neither that nor waiting for the lock held by
+    /// another thread's call may stop every Python thread. Every method goes through here, so
+    /// no thread waits on the lock with the GIL held (a deadlock with one that holds the lock
+    /// and waits for the GIL).
+    fn with<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut Online) -> Result<T, Fail> + Send,
+    ) -> PyResult<T> {
+        py.detach(|| self.inner.lock().map(|mut s| f(&mut s)).map_err(|_| ()))
+            .map_err(|()| errors::internal("the regions were poisoned by a panic"))?
+            .map_err(Fail::raise)
+    }
+
+    /// [`PyOnline::with`] for a read that cannot fail.
+    fn read<T: Send>(&self, py: Python<'_>, f: impl FnOnce(&Online) -> T + Send) -> PyResult<T> {
+        self.with(py, |s| Ok(f(s)))
     }
 }
 
@@ -397,7 +455,10 @@ impl PyOnline {
             observed: vec![None; horizons],
         };
         if let Some(c) = calibration {
-            online.calibrate(&arrays::rows(c, "calibration", "(n, K)")?, "calibration")?;
+            let rows = arrays::rows(c, "calibration", "(n, K)")?;
+            online
+                .calibrate(&rows, "calibration")
+                .map_err(Fail::raise)?;
         }
         Ok(PyOnline {
             inner: Mutex::new(online),
@@ -405,23 +466,28 @@ impl PyOnline {
     }
 
     /// Adds ``(n, K)`` calibration scores known from the start (historical data).
-    fn calibrate(&self, scores: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn calibrate(&self, py: Python<'_>, scores: &Bound<'_, PyAny>) -> PyResult<()> {
         let rows = arrays::rows(scores, "scores", "(n, K)")?;
-        self.lock()?.calibrate(&rows, "scores")
+        self.with(py, |s| s.calibrate(&rows, "scores"))
     }
 
     /// The radius of horizon ``h`` handed out for the prediction made at the current step
     /// (``inf`` when no finite radius is valid yet).
-    fn radius(&self, #[pyo3(from_py_with = crate::args::h)] h: usize) -> PyResult<f64> {
-        let mut s = self.lock()?;
-        let h = s.check_h(h)?;
-        Ok(s.issue()?[h - 1])
+    fn radius(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = crate::args::h)] h: usize,
+    ) -> PyResult<f64> {
+        self.with(py, |s| {
+            let h = s.check_h(h)?;
+            Ok(s.issue()?[h - 1])
+        })
     }
 
     /// The radii of horizons ``1..K`` handed out for the prediction made at the current step.
     fn radii<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         // the lock is released before Python builds the array
-        let v = self.lock()?.issue()?.to_vec();
+        let v = self.with(py, |s| Ok(s.issue()?.to_vec()))?;
         Ok(arrays::to_vector(py, v))
     }
 
@@ -431,110 +497,104 @@ impl PyOnline {
     /// Raises:
     ///     InputError: a NaN, infinite or negative score, ``h`` outside ``1..K``, or a second
     ///         score for the same horizon in one step.
-    fn observe(&self, score: f64, #[pyo3(from_py_with = crate::args::h)] h: usize) -> PyResult<()> {
-        let mut s = self.lock()?;
-        let h = s.check_h(h)?;
-        if s.observed[h - 1] == Some(s.now) {
-            return Err(errors::input(format!(
-                "h {h}: the score of this horizon was already observed at step {}",
-                s.now
-            )));
-        }
-        let made_at = s.now - h as i64;
-        s.oc.record(made_at, h, score).map_err(errors::conformal)?;
-        s.observed[h - 1] = Some(s.now);
-        Ok(())
+    fn observe(
+        &self,
+        py: Python<'_>,
+        score: f64,
+        #[pyo3(from_py_with = crate::args::h)] h: usize,
+    ) -> PyResult<()> {
+        self.with(py, |s| s.observe(score, h))
     }
 
     /// Moves the clock one step on (``t -> t + 1``).
-    fn step(&self) -> PyResult<()> {
-        let mut s = self.lock()?;
-        let next = s.now + 1;
-        s.oc.advance(next).map_err(errors::conformal)?;
-        s.now = next;
-        s.issued = None;
-        Ok(())
+    fn step(&self, py: Python<'_>) -> PyResult<()> {
+        self.with(py, Online::step)
     }
 
     /// Sets the ACP base of horizon ``h`` for the regions handed out from now on (methods
     /// with ``base="external"``; ignored otherwise).
-    fn set_base(&self, #[pyo3(from_py_with = crate::args::h)] h: usize, base: f64) -> PyResult<()> {
-        let mut s = self.lock()?;
-        let h = s.check_h(h)?;
-        s.oc.set_base(0, h, base).map_err(errors::conformal)
+    fn set_base(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = crate::args::h)] h: usize,
+        base: f64,
+    ) -> PyResult<()> {
+        self.with(py, |s| {
+            let h = s.check_h(h)?;
+            s.oc.set_base(0, h, base).map_err(Fail::Conformal)
+        })
     }
 
     /// The clock: the current step ``t``.
     #[getter]
-    fn t(&self) -> PyResult<i64> {
-        Ok(self.lock()?.now)
+    fn t(&self, py: Python<'_>) -> PyResult<i64> {
+        self.read(py, |s| s.now)
     }
 
     /// The number of horizons ``K``.
     #[getter]
-    fn horizons(&self) -> PyResult<usize> {
-        Ok(self.lock()?.oc.horizons())
+    fn horizons(&self, py: Python<'_>) -> PyResult<usize> {
+        self.read(py, |s| s.oc.horizons())
     }
 
     /// The target miscoverage.
     #[getter]
-    fn miscoverage(&self) -> PyResult<f64> {
-        Ok(self.lock()?.miscoverage.value())
+    fn miscoverage(&self, py: Python<'_>) -> PyResult<f64> {
+        self.read(py, |s| s.miscoverage.value())
     }
 
     /// The method.
     #[getter]
-    fn method(&self) -> PyResult<PyMethod> {
-        Ok(PyMethod(self.lock()?.oc.method()))
+    fn method(&self, py: Python<'_>) -> PyResult<PyMethod> {
+        self.read(py, |s| PyMethod(s.oc.method()))
     }
 
     /// Whether the regions in use are ACP's (always for ``acp``, after the switch for
     /// ``gate``).
     #[getter]
-    fn adaptive(&self) -> PyResult<bool> {
-        Ok(self.lock()?.oc.adaptive())
+    fn adaptive(&self, py: Python<'_>) -> PyResult<bool> {
+        self.read(py, |s| s.oc.adaptive())
     }
 
     /// Per horizon, the realised miscoverage of the handed-out regions whose score is known
     /// (``nan`` before the first).
     #[getter]
     fn realized<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let v = self
-            .lock()?
-            .tallies()
-            .iter()
-            .map(|t| t.realized().unwrap_or(f64::NAN))
-            .collect();
+        let v = self.read(py, |s| {
+            s.tallies()
+                .iter()
+                .map(|t| t.realized().unwrap_or(f64::NAN))
+                .collect()
+        })?;
         Ok(arrays::to_vector(py, v))
     }
 
     /// Per horizon, the number of handed-out regions whose score is known.
     #[getter]
-    fn scored(&self) -> PyResult<Vec<usize>> {
-        Ok(self.lock()?.tallies().iter().map(|t| t.scored).collect())
+    fn scored(&self, py: Python<'_>) -> PyResult<Vec<usize>> {
+        self.read(py, |s| s.tallies().iter().map(|t| t.scored).collect())
     }
 
     /// Per horizon, the mean finite radius handed out (``nan`` if none was finite).
     #[getter]
     fn mean_radius<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let v = self
-            .lock()?
-            .tallies()
-            .iter()
-            .map(|t| t.mean_radius().unwrap_or(f64::NAN))
-            .collect();
+        let v = self.read(py, |s| {
+            s.tallies()
+                .iter()
+                .map(|t| t.mean_radius().unwrap_or(f64::NAN))
+                .collect()
+        })?;
         Ok(arrays::to_vector(py, v))
     }
 
     /// Per horizon, ACP's current ``lambda`` (``acp`` and ``gate``; ``None`` otherwise).
     #[getter]
     fn lambdas<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let lambdas: Option<Vec<f64>> = {
-            let s = self.lock()?;
+        let lambdas: Option<Vec<f64>> = self.read(py, |s| {
             let regions = s.oc.acp_regions();
             let row = regions.first().filter(|r| !r.is_empty());
             row.map(|r| r.iter().map(|x| x.lambda()).collect())
-        };
+        })?;
         Ok(lambdas.map(|v| arrays::to_vector(py, v)))
     }
 
@@ -542,19 +602,20 @@ impl PyOnline {
     /// [ks, p_value] or None, "switched_at": step or None}``.
     #[getter]
     fn gate<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let state = self.lock()?.oc.gate_state();
+        let state = self.read(py, |s| s.oc.gate_state())?;
         state.map(|g| arrays::json(py, &g)).transpose()
     }
 
-    fn __repr__(&self) -> PyResult<String> {
-        let s = self.lock()?;
-        Ok(format!(
-            "cpnav.OnlineConformal({}, miscoverage={}, horizons={}, t={})",
-            s.oc.method().name(),
-            s.miscoverage.value(),
-            s.oc.horizons(),
-            s.now
-        ))
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        self.read(py, |s| {
+            format!(
+                "cpnav.OnlineConformal({}, miscoverage={}, horizons={}, t={})",
+                s.oc.method().name(),
+                s.miscoverage.value(),
+                s.oc.horizons(),
+                s.now
+            )
+        })
     }
 }
 

@@ -166,11 +166,12 @@ def test_methods_compare_by_their_settings_and_predictors_show_their_scene():
     assert repr(cpnav.Predictor("cv")) == 'cpnav.Predictor("cv")'
 
 
-def test_long_calls_let_other_threads_run():
+def assert_other_threads_run_during(call):
+    """Runs `call` while another thread ticks every 5 ms: holding the GIL, the call would stop
+    the ticks."""
     import threading
     import time
 
-    x = np.cumsum(np.random.default_rng(0).normal(size=300_000))
     ticks = []
     stop = threading.Event()
 
@@ -179,24 +180,25 @@ def test_long_calls_let_other_threads_run():
             ticks.append(time.perf_counter())
             time.sleep(0.005)
 
-    for call in (
-        lambda: cpnav.automatic_block_length(x),
-        lambda: cpnav.crowd("univ", "acp-mpc", start_index=100, max_steps=120, log=False),
-    ):
-        ticks.clear()
-        stop.clear()
-        t = threading.Thread(target=tick)
-        t.start()
-        time.sleep(0.02)
-        start = time.perf_counter()
-        call()
-        end = time.perf_counter()
-        stop.set()
-        t.join()
-        # holding the GIL, the ticker could not tick while the call runs
-        assert end - start > 0.05, "the call is too quick to tell"
-        inside = [x for x in ticks if start + 0.01 < x < end - 0.01]
-        assert len(inside) >= 3, (len(inside), end - start)
+    t = threading.Thread(target=tick)
+    t.start()
+    time.sleep(0.02)
+    start = time.perf_counter()
+    call()
+    end = time.perf_counter()
+    stop.set()
+    t.join()
+    assert end - start > 0.05, "the call is too quick to tell"
+    inside = [x for x in ticks if start + 0.01 < x < end - 0.01]
+    assert len(inside) >= 3, (len(inside), end - start)
+
+
+def test_long_calls_let_other_threads_run():
+    x = np.cumsum(np.random.default_rng(0).normal(size=300_000))
+    assert_other_threads_run_during(lambda: cpnav.automatic_block_length(x))
+    assert_other_threads_run_during(
+        lambda: cpnav.crowd("univ", "acp-mpc", start_index=100, max_steps=120, log=False)
+    )
 
 
 def test_plan_of_something_that_is_no_scenario_is_a_type_error():
@@ -272,3 +274,55 @@ def test_a_gate_pushed_from_one_thread_and_read_from_another_does_not_deadlock()
     stop.set()
     worker.join(timeout=10)
     assert not worker.is_alive()
+
+
+def test_online_regions_let_other_threads_run_while_the_gate_tests():
+    rng = np.random.default_rng(0)
+    calibration = rng.random((50_000, 1))
+    oc = cpnav.OnlineConformal(
+        cpnav.Method.gate(window=50, permutations=999, block=1), 0.1, 1, calibration=calibration
+    )
+    for _ in range(49):
+        oc.radii()
+        oc.step()
+        oc.observe(float(rng.random()) + 0.5, 1)
+    oc.radii()
+    oc.step()
+    # the 50th known score: the gate's first test runs now
+    assert_other_threads_run_during(lambda: oc.observe(1.5, 1))
+    assert oc.gate["tests"] == 1 and oc.adaptive
+
+
+def test_online_regions_stepped_from_one_thread_and_read_from_another_do_not_deadlock():
+    import threading
+
+    oc = cpnav.OnlineConformal(
+        cpnav.Method.gate(window=5, permutations=99), 0.1, 2, calibration=np.ones((20, 2))
+    )
+    stop = threading.Event()
+
+    def steps():
+        while not stop.is_set():
+            oc.radii()
+            oc.step()
+            # refusals build their exception after the lock is given back
+            for bad in (float("nan"), -1.0):
+                try:
+                    oc.observe(bad, 1)
+                except cpnav.InputError:
+                    pass
+            oc.observe(2.0, 1)
+            oc.observe(2.0, 2)
+
+    worker = threading.Thread(target=steps, daemon=True)
+    worker.start()
+    for _ in range(5_000):
+        oc.t, oc.realized, oc.gate, repr(oc)
+        try:
+            oc.radius(3)
+        except cpnav.InputError:
+            pass
+    stop.set()
+    worker.join(timeout=10)
+    assert not worker.is_alive()
+    assert oc.gate["tests"] >= 1
