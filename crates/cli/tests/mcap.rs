@@ -127,10 +127,21 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
     // an existing file that is no MCAP log (a copy of the scenario: an input) is kept
     let input = dir.path().join("scenario.toml");
     std::fs::copy(&scenario, &input).expect("copy");
-    let cases: [(&Path, &str); 3] = [
+    // a device: the writer seeks back to finish the log (it overflowed on /dev/null)
+    // and a pipe with no reader blocked the run for good
+    let device = Path::new("/dev/null");
+    let fifo = dir.path().join("pipe.mcap");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo");
+    assert!(made.success());
+    let cases: [(&Path, &str); 5] = [
         (&missing, "does not exist"),
         (dir.path(), "is a folder"),
         (&input, "not an MCAP log"),
+        (device, "not a regular file"),
+        (&fifo, "not a regular file"),
     ];
     for (path, why) in cases {
         for command in [

@@ -554,3 +554,55 @@ fn bad_input_exits_2_naming_the_fault() {
         "nonexistent",
     );
 }
+
+#[test]
+fn calibrate_never_writes_over_one_of_its_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let tracks = dir.path().join("tracks.txt");
+    std::fs::copy(data("eth-ucy/biwi_eth.txt"), &tracks).unwrap();
+    let model = dir.path().join("model.safetensors");
+    std::fs::copy(
+        common::workspace_root().join("crates/predict/models/lstm-eth.safetensors"),
+        &model,
+    )
+    .unwrap();
+    let predictions = dir.path().join("predictions.csv");
+    std::fs::write(&predictions, "frame,ped,horizon,x,y\n").unwrap();
+    // another name of the tracks file: a hard link (a path comparison missed it) and a
+    // symbolic link
+    let hard = dir.path().join("hard.csv");
+    std::fs::hard_link(&tracks, &hard).unwrap();
+    let soft = dir.path().join("soft.csv");
+    std::os::unix::fs::symlink(&tracks, &soft).unwrap();
+    let before = |p: &Path| std::fs::read(p).unwrap();
+    let (tracks_bytes, model_bytes) = (before(&tracks), before(&model));
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let model_name = format!("lstm:{}", s(&model));
+    for (predictor, out) in [
+        (["--predictor", "cv"], &tracks),
+        (["--predictor", "cv"], &hard),
+        (["--predictor", "cv"], &soft),
+        // the model of lstm:MODEL was overwritten by the scores
+        (["--predictor", model_name.as_str()], &model),
+    ] {
+        let mut args = vec!["calibrate".to_string(), "--tracks".into(), s(&tracks)];
+        args.extend(predictor.iter().map(|a| a.to_string()));
+        args.extend(["--out".to_string(), s(out)]);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails_with(&args, "is an input file");
+    }
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            &s(&tracks),
+            "--predictions",
+            &s(&predictions),
+            "--out",
+            &s(&predictions),
+        ],
+        "is an input file",
+    );
+    assert_eq!(before(&tracks), tracks_bytes);
+    assert_eq!(before(&model), model_bytes);
+}

@@ -3,7 +3,7 @@
 use super::source::SourceArgs;
 use super::{outln, print_json};
 use crate::error::CliError;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `cpnav calibrate`.
 #[derive(Debug, clap::Args)]
@@ -28,17 +28,23 @@ struct Output {
 
 /// Runs the command.
 pub fn run(args: Args) -> Result<(), CliError> {
-    let same = |a: &std::path::Path, b: &std::path::Path| match (a.canonicalize(), b.canonicalize())
-    {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    };
-    if same(&args.out, &args.source.tracks)
-        || args
-            .source
-            .predictions
-            .as_deref()
-            .is_some_and(|p| same(&args.out, p))
+    // the model of `lstm:MODEL` is an input too
+    let model =
+        args.source.predictor.as_deref().and_then(|name| {
+            match super::source::predictor_name(name) {
+                Ok(cpnav_predict::PredictorName::Lstm(Some(path))) => Some(path),
+                _ => None,
+            }
+        });
+    let inputs = [
+        Some(args.source.tracks.as_path()),
+        args.source.predictions.as_deref(),
+        model.as_deref(),
+    ];
+    if inputs
+        .into_iter()
+        .flatten()
+        .any(|i| same_file(&args.out, i))
     {
         return Err(CliError::input(format!(
             "--out {} is an input file; it would be overwritten",
@@ -67,4 +73,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Whether two paths name one existing file: the same device and inode on Unix, so a hard
+/// link or a symbolic one is caught as well as a second spelling of the path.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
 }

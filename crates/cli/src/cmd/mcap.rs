@@ -9,8 +9,9 @@ use std::path::Path;
 const MCAP_MAGIC: &[u8] = b"\x89MCAP";
 
 /// Refuses an `--mcap` path that cannot be a new file before any work is done: a folder, a
-/// file in a folder that does not exist, or an existing file that is not an MCAP log (an
-/// input, a scenario, anything the user would lose), exit 2 with one line naming the option.
+/// file in a folder that does not exist, a device or a pipe (the writer seeks), or an
+/// existing file that is not an MCAP log (an input, a scenario, anything the user would
+/// lose), exit 2 with one line naming the option.
 /// An earlier MCAP log is overwritten, and so is an empty file (`--mcap "$(mktemp)"`).
 pub fn check_path(path: &Path) -> Result<(), CliError> {
     let bad = |why: &str| CliError::input(format!("--mcap {}: {why}", path.display()));
@@ -25,6 +26,15 @@ pub fn check_path(path: &Path) -> Result<(), CliError> {
         && !parent.is_dir()
     {
         return Err(bad(&format!("folder {} does not exist", parent.display())));
+    }
+    // the writer seeks back to finish the file: a device (`/dev/null`) or a FIFO cannot
+    // hold a log (the writer overflowed on one, and a FIFO with no reader blocked the run)
+    if let Ok(m) = std::fs::metadata(path)
+        && !m.is_file()
+    {
+        return Err(bad(
+            "exists and is not a regular file (a device or a pipe?)",
+        ));
     }
     let empty = std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
     if path.is_file() && !empty {
