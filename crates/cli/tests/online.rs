@@ -261,3 +261,37 @@ fn a_gate_past_the_tests_that_can_reject_warns_once_on_stderr() {
     assert_eq!(j["gate"]["tests"], 4);
     assert!(err.is_empty(), "{err}");
 }
+
+#[test]
+fn a_mean_of_radii_near_the_largest_float_is_finite() {
+    // PID with a step of 1e308 issues radii near f64::MAX: their plain sum overflowed, and
+    // the mean radius was null (as if no radius were finite) while none was infinite
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let j = json(&[
+        "online",
+        "--tracks",
+        tracks.to_str().unwrap(),
+        "--predictor",
+        "cv",
+        "--miscoverage",
+        "0.1",
+        "--method",
+        "pid",
+        "--pid-lr",
+        "1e308",
+        "--json",
+    ]);
+    let infinite = j["infinite"].as_array().unwrap();
+    let mean = j["mean_radius"].as_array().unwrap();
+    let finite_somewhere = infinite
+        .iter()
+        .zip(mean)
+        .filter(|(inf, _)| inf.as_u64() == Some(0))
+        .inspect(|(_, m)| assert!(m.as_f64().is_some_and(f64::is_finite), "{j}"))
+        .count();
+    assert!(finite_somewhere > 0, "{j}");
+    assert!(
+        mean.iter().any(|m| m.as_f64().is_some_and(|m| m > 1e300)),
+        "{j}"
+    );
+}

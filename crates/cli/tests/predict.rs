@@ -606,3 +606,39 @@ fn calibrate_never_writes_over_one_of_its_inputs() {
     assert_eq!(before(&tracks), tracks_bytes);
     assert_eq!(before(&model), model_bytes);
 }
+
+#[test]
+fn positions_too_far_apart_for_a_finite_error_are_named_by_frame_and_horizon() {
+    let dir = tempfile::tempdir().unwrap();
+    // one pedestrian jumps from +1e308 to -1e308 m: the constant-velocity forecast and the
+    // truth are too far apart for their distance to be finite
+    let tracks = dir.path().join("jump.txt");
+    let rows: String = (0..20)
+        .map(|i| {
+            let x = if i < 8 { 1e308 } else { -1e308 };
+            format!("{} 1 {x:e} 0\n", i * 10)
+        })
+        .collect();
+    std::fs::write(&tracks, rows).unwrap();
+    let tracks = tracks.to_str().unwrap();
+    let out = dir.path().join("o.csv");
+    // it said "score at sample 0, horizon 0 is inf", a horizon that does not exist
+    fails_with(
+        &[
+            "calibrate",
+            "--tracks",
+            tracks,
+            "--predictor",
+            "cv",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "frame 70, horizon 1: a prediction error is inf",
+    );
+    assert!(!out.exists());
+    // predict-eval printed "ADE inf" and exited 0
+    fails_with(
+        &["predict-eval", "--tracks", tracks, "--predictor", "cv"],
+        "horizon 1: the displacement error is inf",
+    );
+}

@@ -59,6 +59,7 @@ pub mod online;
 mod quantile;
 mod scores;
 mod sorted;
+mod sum;
 mod weighted;
 
 pub use adaptive::{AdaptiveConformalInference, AdaptiveCp};
@@ -73,6 +74,7 @@ pub use quantile::{Quantile, split_conformal_quantile};
 pub use scores::{
     NumericCsv, Point2, ScoreTable, nonconformity_score, read_numeric_csv, reader_label,
 };
+pub use sum::FiniteSum;
 pub use weighted::{recency_weights, weighted_quantile};
 
 /// The code examples of the crate's README, run as doctests.

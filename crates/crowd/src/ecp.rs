@@ -275,7 +275,7 @@ pub struct EcpMpc {
     issued_scored: Vec<usize>,
     issued_misses: Vec<usize>,
     used_misses: Vec<usize>,
-    radius_sum: Vec<f64>,
+    radius_sum: Vec<cpnav_conformal::FiniteSum>,
     planned: usize,
     candidate_scored: usize,
     candidate_misses: usize,
@@ -324,7 +324,7 @@ impl EcpMpc {
             issued_scored: vec![0; horizon],
             issued_misses: vec![0; horizon],
             used_misses: vec![0; horizon],
-            radius_sum: vec![0.0; horizon],
+            radius_sum: vec![cpnav_conformal::FiniteSum::default(); horizon],
             planned: 0,
             candidate_scored: 0,
             candidate_misses: 0,
@@ -456,7 +456,7 @@ impl EcpMpc {
         );
         let issued = step.issue.quantiles[step.issue.executed * h..][..h].to_vec();
         for (k, q) in issued.iter().enumerate() {
-            self.radius_sum[k] += q;
+            self.radius_sum[k].add(*q);
         }
         self.planned += 1;
         self.staged = Some(step.issue);
@@ -479,11 +479,7 @@ impl EcpMpc {
         let issued = RegionTally::of(self.issued_scored.clone(), self.issued_misses.clone());
         let used = RegionTally::of(self.issued_scored.clone(), self.used_misses.clone());
         let n = self.planned;
-        let mean_radius = self
-            .radius_sum
-            .iter()
-            .map(|s| (n > 0).then(|| s / n as f64))
-            .collect();
+        let mean_radius = self.radius_sum.iter().map(|s| s.mean(n)).collect();
         MiscoverageReport::of(
             self.target,
             issued,

@@ -128,7 +128,7 @@ pub struct EgocentricConformal {
     used_scored: Vec<usize>,
     used_misses: Vec<usize>,
     infinite: Vec<usize>,
-    radius_sum: Vec<f64>,
+    radius_sum: Vec<cpnav_conformal::FiniteSum>,
     radius_count: Vec<usize>,
 }
 
@@ -173,7 +173,7 @@ impl EgocentricConformal {
             used_scored: vec![0; horizon],
             used_misses: vec![0; horizon],
             infinite: vec![0; horizon],
-            radius_sum: vec![0.0; horizon],
+            radius_sum: vec![cpnav_conformal::FiniteSum::default(); horizon],
             radius_count: vec![0; horizon],
         })
     }
@@ -285,7 +285,7 @@ impl EgocentricConformal {
             }
             for (k, &r) in c.issued.iter().enumerate().take(self.horizon) {
                 if r.is_finite() {
-                    self.radius_sum[k] += r;
+                    self.radius_sum[k].add(r);
                     self.radius_count[k] += 1;
                 } else {
                     self.infinite[k] += 1;
@@ -308,7 +308,7 @@ impl EgocentricConformal {
             .radius_sum
             .iter()
             .zip(&self.radius_count)
-            .map(|(s, &n)| (n > 0).then(|| s / n as f64))
+            .map(|(s, &n)| s.mean(n))
             .collect();
         MiscoverageReport::of(
             self.target,

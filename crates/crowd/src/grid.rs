@@ -283,7 +283,12 @@ impl Searcher<'_> {
     /// A plan certified over `1..=h` with the radii `radii[..h]` (m), if one exists.
     fn plan(&mut self, radii: &[f64], h: usize) -> Result<Option<Vec<(usize, usize)>>> {
         let cell = self.grid.cell;
-        let row: Vec<f64> = radii[..h].iter().map(|r| r / cell).collect();
+        // a finite radius stays finite in cells (1e308 m over a cell of 0.25 m overflowed,
+        // and the table refused the infinite score it made): f64::MAX covers any clearance
+        let row: Vec<f64> = radii[..h]
+            .iter()
+            .map(|r| (r / cell).min(f64::MAX))
+            .collect();
         let table = ScoreTable::from_rows(&vec![row; self.rows])?;
         self.problem.scores = CalibratedScores::new(&table);
         self.problem.horizon = 2 * h + self.to_goal as usize;
@@ -293,7 +298,15 @@ impl Searcher<'_> {
             .map(|f| {
                 let mut path = Vec::with_capacity(h + 2);
                 path.push(FAR);
-                path.extend(f.path[..h].iter().map(|&p| self.grid.to_cells(p)));
+                // a forecast too far away for cells (1e308 m overflows) is far away
+                path.extend(f.path[..h].iter().map(|&p| {
+                    let c = self.grid.to_cells(p);
+                    if c.iter().all(|v| v.abs() < -FAR[0]) {
+                        c
+                    } else {
+                        FAR
+                    }
+                }));
                 path.push(FAR);
                 DiscObstacle {
                     radius: PEDESTRIAN_RADIUS / cell,
@@ -710,5 +723,38 @@ mod tests {
         let p =
             plan_sipp_step(&g, [1.0, 1.0], [9.0, 5.0], &[], &radii, &policy(&[])).expect("plan");
         assert_eq!((p.guarantee, p.certified), (Guarantee::Full, 3));
+    }
+
+    #[test]
+    fn radii_and_forecasts_too_large_for_cells_plan_as_huge_and_far() {
+        let g = SceneGrid::new(&area(), DEFAULT_CELL, [1.0, 1.0], [9.0, 5.0]).expect("grid");
+        // a forecast at 1e308 m overflowed to an infinite cell ("is not a finite point")
+        let far = Forecast {
+            ped: 1,
+            observed: [1.7e308, 3.0],
+            path: vec![[1.7e308, 3.0]; 12],
+            kind: ForecastKind::Model,
+        };
+        let p = plan_sipp_step(&g, [1.0, 1.0], [9.0, 5.0], &[far], &[0.1; 12], &policy(&[]))
+            .expect("a far pedestrian");
+        assert_eq!((p.guarantee, p.certified), (Guarantee::Full, 12));
+        // a radius of 1e308 m overflowed to an infinite score in cells ("score ... is inf");
+        // it covers every cell around a pedestrian in the area
+        let near = Forecast {
+            ped: 2,
+            observed: [5.0, 3.0],
+            path: vec![[5.0, 3.0]; 12],
+            kind: ForecastKind::Model,
+        };
+        let p = plan_sipp_step(
+            &g,
+            [1.0, 1.0],
+            [9.0, 5.0],
+            &[near],
+            &[1e308; 12],
+            &policy(&[]),
+        )
+        .expect("a huge radius");
+        assert_eq!(p.guarantee, Guarantee::Stuck);
     }
 }

@@ -257,9 +257,19 @@ pub fn frame_scores(
         .map(|t| {
             let pt: Vec<Point2> = predicted.iter().map(|p| p[t]).collect();
             let qt: Vec<Point2> = truth.iter().map(|q| q[t]).collect();
-            nonconformity_score(&pt, &qt)
+            nonconformity_score(&pt, &qt).map_err(|e| match e {
+                // the score function knows no frame or horizon: name them here
+                cpnav_conformal::ConformalError::BadScore { value, .. } => {
+                    PredictError::Options(format!(
+                        "frame {frame}, horizon {}: a prediction error is {value} (a prediction \
+                         and a true position too far apart for their distance to be finite)",
+                        t + 1
+                    ))
+                }
+                other => other.into(),
+            })
         })
-        .collect::<std::result::Result<Vec<f64>, _>>()?;
+        .collect::<Result<Vec<f64>>>()?;
     Ok(Some((row, truth.len())))
 }
 
@@ -406,8 +416,9 @@ pub fn evaluate(samples: &[Sample], predictor: &dyn Predictor) -> Result<Displac
             "samples have different horizons".into(),
         ));
     }
-    let mut per_horizon = vec![0.0; k];
-    for chunk in samples.chunks(512) {
+    // sums that cannot overflow: errors near f64::MAX gave a mean of inf and an ADE of null
+    let mut sums = vec![cpnav_conformal::FiniteSum::default(); k];
+    for (c, chunk) in samples.chunks(512).enumerate() {
         let obs: Vec<Vec<Point2>> = chunk.iter().map(|s| s.observed.clone()).collect();
         let pred = predictor.predict_batch(&obs, k)?;
         // a short batch would be averaged over samples it never predicted
@@ -418,18 +429,29 @@ pub fn evaluate(samples: &[Sample], predictor: &dyn Predictor) -> Result<Displac
                 chunk.len()
             )));
         }
-        for (s, p) in chunk.iter().zip(&pred) {
+        for (j, (s, p)) in chunk.iter().zip(&pred).enumerate() {
             check_output(p, k)?;
             for (t, (a, b)) in p.iter().zip(&s.future).enumerate() {
-                per_horizon[t] += (a[0] - b[0]).hypot(a[1] - b[1]);
+                let e = (a[0] - b[0]).hypot(a[1] - b[1]);
+                if !e.is_finite() {
+                    return Err(PredictError::Options(format!(
+                        "sample {}, horizon {}: the displacement error is {e} (a prediction and \
+                         a position too far apart for their distance to be finite)",
+                        c * 512 + j,
+                        t + 1
+                    )));
+                }
+                sums[t].add(e);
             }
         }
     }
-    let n = samples.len() as f64;
-    per_horizon.iter_mut().for_each(|e| *e /= n);
+    let n = samples.len();
+    let per_horizon: Vec<f64> = sums.iter().map(|s| s.mean(n).unwrap_or(0.0)).collect();
+    let mut ade = cpnav_conformal::FiniteSum::default();
+    per_horizon.iter().for_each(|&e| ade.add(e));
     Ok(DisplacementErrors {
-        samples: samples.len(),
-        ade: per_horizon.iter().sum::<f64>() / k as f64,
+        samples: n,
+        ade: ade.mean(k).unwrap_or(0.0),
         fde: per_horizon[k - 1],
         per_horizon,
     })

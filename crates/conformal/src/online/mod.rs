@@ -297,8 +297,8 @@ pub struct Tally {
     pub misses: usize,
     /// Regions issued.
     pub issued: usize,
-    /// Sum of the finite issued radii.
-    pub radius_sum: f64,
+    /// Sum of the finite issued radii (one that cannot overflow).
+    pub radius_sum: crate::FiniteSum,
     /// Issued radii that were infinite.
     pub infinite: usize,
 }
@@ -312,7 +312,7 @@ impl Tally {
     /// Mean finite issued radius, `None` if none was finite.
     pub fn mean_radius(&self) -> Option<f64> {
         let finite = self.issued - self.infinite;
-        (finite > 0).then(|| self.radius_sum / finite as f64)
+        self.radius_sum.mean(finite)
     }
 }
 
@@ -713,7 +713,7 @@ impl OnlineConformal {
             for (t, &r) in tl.iter_mut().zip(ul) {
                 t.issued += 1;
                 if r.is_finite() {
-                    t.radius_sum += r;
+                    t.radius_sum.add(r);
                 } else {
                     t.infinite += 1;
                 }
