@@ -244,6 +244,14 @@ fn bad_input_exits_2_with_one_line() {
     let elsewhere = dir.path().join("elsewhere.csv");
     std::fs::write(&elsewhere, "frame,ped,horizon,x,y\n5,1,1,0,0\n").expect("write");
     let elsewhere = elsewhere.to_str().unwrap();
+    let kalman = plain(&[
+        "--scene",
+        "eth",
+        "--planner",
+        "rrt",
+        "--predictor",
+        "kalman",
+    ]);
     let cases: Vec<Vec<String>> = vec![
         plain(&[
             "--scene",
@@ -255,14 +263,7 @@ fn bad_input_exits_2_with_one_line() {
         ]),
         plain(&["--scene", "mars", "--planner", "rrt", "--predictor", "cv"]),
         eth("astar", &[]),
-        plain(&[
-            "--scene",
-            "eth",
-            "--planner",
-            "rrt",
-            "--predictor",
-            "kalman",
-        ]),
+        kalman.clone(),
         plain(&["--scene", "eth", "--planner", "rrt"]),
         eth("rrt", &["--predictions", trajectron]),
         plain(&[
@@ -323,6 +324,12 @@ fn bad_input_exits_2_with_one_line() {
         (
             eth("rrt", &["--max-steps", "-3"]),
             "cpnav: invalid value '-3' for '--max-steps",
+        ),
+        // the list of predictors names the oracle, which the crowd takes
+        (
+            kalman,
+            "cpnav: --predictor: unknown predictor \"kalman\": expected cv, linear, lstm, \
+             lstm:MODEL or oracle",
         ),
     ] {
         let out = cpnav().arg("crowd").args(&case).assert().code(2);

@@ -216,6 +216,22 @@ fn bad_options_exit_2_naming_the_option() {
             vec!["--miscoverage", "0.1", "--method", "pid", "--pid-lr", "-1"],
             "--pid-lr",
         ),
+        // the fault is the range, not lambda0 in it
+        (
+            vec![
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "acp",
+                "--lambda-min",
+                "200",
+                "--lambda-max",
+                "100",
+                "--lambda0",
+                "150",
+            ],
+            "--lambda-max 100: must be >= --lambda-min 200",
+        ),
         (
             vec!["--miscoverage", "0.1", "--method", "aci", "--warmup", "-3"],
             "--warmup",

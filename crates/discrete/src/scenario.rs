@@ -343,11 +343,24 @@ pub fn parse_scenario(
             .collect(),
     };
     problem.validate().map_err(|e| match e {
-        DiscreteError::Invalid { key, message, .. } => DiscreteError::Invalid {
-            file: label.to_path_buf(),
-            key,
-            message,
-        },
+        DiscreteError::Invalid { key, message, .. } => {
+            // obstacles[i] of a CSV is no table of the scenario: say where it is
+            let message = match &csv_file {
+                Some(f) if key.starts_with("obstacles[") || message.contains("obstacles[") => {
+                    format!(
+                        "{message} (obstacles[i] is the (i + 1)-th id to appear in obstacles_csv \
+                         {})",
+                        f.display()
+                    )
+                }
+                _ => message,
+            };
+            DiscreteError::Invalid {
+                file: label.to_path_buf(),
+                key,
+                message,
+            }
+        }
         other => other,
     })?;
     Ok(problem)

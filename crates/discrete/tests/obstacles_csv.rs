@@ -421,3 +421,21 @@ fn a_scenario_s_obstacles_csv_may_be_a_fifo() {
     assert_same_problem(&from_file, &from_fifo);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_start_inside_a_csv_obstacle_says_where_obstacles_i_is() {
+    let dir = temp_dir("start-collision");
+    // ids 9 then 7: obstacles[1] is id 7, the second id to appear, at the start [0, 4]
+    let (e, msg) = csv_error(&dir, "start", "id,radius,t,x,y\n9,0.5,0,6,1\n7,0.5,0,0,4\n");
+    assert!(matches!(e, DiscreteError::Invalid { .. }), "{e:?}");
+    assert!(
+        msg.contains("robot.start") && msg.contains("obstacles[1]"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("(obstacles[i] is the (i + 1)-th id to appear in obstacles_csv")
+            && msg.contains("start.csv"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

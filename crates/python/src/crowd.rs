@@ -167,7 +167,14 @@ pub fn crowd<'py>(
         (None, Some("oracle")) => (Source::Oracle, "oracle".to_string()),
         (None, name) => {
             let name = name.unwrap_or("cv");
-            (Source::Named(predictor_name(name)?), name.to_string())
+            // the crowd takes the oracle too: the list names it
+            let parsed = predictor_name(name).map_err(|_| {
+                errors::input(format!(
+                    "predictor: unknown predictor {name:?}: expected cv, linear, lstm, \
+                     lstm:MODEL or oracle"
+                ))
+            })?;
+            (Source::Named(parsed), name.to_string())
         }
     };
     let mut settings = CrowdSettings::new(kind, a, &label);

@@ -302,15 +302,18 @@ fn simulate_samples(
     }
     if let Some(i) = obstacles.iter().position(|o| !o.is_simulable()) {
         return Err(SamplingError::bad(
-            format!("obstacles[{i}].motion"),
+            format!("obstacle[{i}].motion"),
             "replay",
             "replayed obstacles have no motion model: give conformal.scores instead",
         ));
     }
     for (i, o) in obstacles.iter().enumerate() {
-        o.validate(&format!("obstacles[{i}]"))?;
+        o.validate(&format!("obstacle[{i}]"))?;
     }
     let nominal: Vec<MovingObstacle> = obstacles.iter().map(MovingObstacle::nominal).collect();
+    let names: Vec<String> = (0..nominal.len())
+        .map(|i| format!("obstacle[{i}]"))
+        .collect();
     let window = crate::obstacles::predictor_window(history, Some(predictor));
     let mut rows = Vec::with_capacity(samples);
     let span = prediction_span(&nominal, grouping.map(|(max_steps, _)| max_steps));
@@ -324,8 +327,9 @@ fn simulate_samples(
         };
         let mut row = vec![0.0_f64; horizon];
         let mut pasts = Vec::new();
-        for o in &nominal {
-            let tr = o.simulate_valid(history, s as usize + horizon, Some(bounds), &mut rng)?;
+        for (o, name) in nominal.iter().zip(&names) {
+            let tr =
+                o.simulate_valid(name, history, s as usize + horizon, Some(bounds), &mut rng)?;
             if grouping.is_some() {
                 pasts.push(tr.history_until(s).to_vec());
             }

@@ -147,6 +147,22 @@ impl MovingObstacle {
                 ))
             }
         };
+        // a predictor differences consecutive positions: [1e308, 0] then [-1e308, 0] is a
+        // step of -inf, which reached the predictor's output check with no key named
+        let steps_finite = |key: &str, ps: &[Point2]| match ps
+            .windows(2)
+            .position(|w| !((w[1][0] - w[0][0]).is_finite() && (w[1][1] - w[0][1]).is_finite()))
+        {
+            None => Ok(()),
+            Some(k) => Err(SamplingError::bad(
+                format!("{name}.{key}[{}]", k + 1),
+                format!("{:?}", ps[k + 1]),
+                format!(
+                    "too far from the position before it, {:?}, for their difference to be finite",
+                    ps[k]
+                ),
+            )),
+        };
         match &self.motion {
             ObstacleMotion::Scripted { path } => {
                 if path.is_empty() {
@@ -156,7 +172,8 @@ impl MovingObstacle {
                         "needs at least one position",
                     ));
                 }
-                path.iter().try_for_each(|p| finite_pt("path", p))
+                path.iter().try_for_each(|p| finite_pt("path", p))?;
+                steps_finite("path", path)
             }
             ObstacleMotion::NoisyVelocity {
                 start,
@@ -188,7 +205,10 @@ impl MovingObstacle {
                         "the track is empty",
                     ));
                 }
-                positions.iter().try_for_each(|p| finite_pt("positions", p))
+                positions
+                    .iter()
+                    .try_for_each(|p| finite_pt("positions", p))?;
+                steps_finite("positions", positions)
             }
         }
     }
@@ -221,14 +241,27 @@ impl MovingObstacle {
         bounds: Option<&Bounds>,
         rng: &mut ChaCha8Rng,
     ) -> Result<TrueTrajectory> {
-        self.validate("obstacle")?;
-        self.simulate_valid(history, steps, bounds, rng)
+        self.simulate_named("obstacle", history, steps, bounds, rng)
+    }
+
+    /// [`MovingObstacle::simulate`] with the keys of its errors prefixed `name`.
+    pub(crate) fn simulate_named(
+        &self,
+        name: &str,
+        history: usize,
+        steps: usize,
+        bounds: Option<&Bounds>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<TrueTrajectory> {
+        self.validate(name)?;
+        self.simulate_valid(name, history, steps, bounds, rng)
     }
 
     /// [`MovingObstacle::simulate`] for an obstacle already validated (the calibration loop
     /// validates once, not once a sample); only the length is checked.
     pub(crate) fn simulate_valid(
         &self,
+        name: &str,
         history: usize,
         steps: usize,
         bounds: Option<&Bounds>,
@@ -270,6 +303,20 @@ impl MovingObstacle {
                 let mut p = [start[0] - h * velocity[0], start[1] - h * velocity[1]];
                 let mut v = *velocity;
                 let mut out = Vec::with_capacity(total);
+                // a velocity or noise near f64::MAX overflows the simulated positions
+                let overflow = |t: i64, p: Point2| {
+                    SamplingError::bad(
+                        format!("{name}.velocity"),
+                        format!("{velocity:?}"),
+                        format!(
+                            "the simulated position at step {t} is {p:?}: the velocity or the \
+                             noise is too large for finite positions"
+                        ),
+                    )
+                };
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(overflow(-(history as i64), p));
+                }
                 out.push(p);
                 for k in 1..total {
                     let t = k as i64 - history as i64; // the step being produced
@@ -298,6 +345,9 @@ impl MovingObstacle {
                                 v[i] = -v[i].abs();
                             }
                         }
+                    }
+                    if !(p[0].is_finite() && p[1].is_finite()) {
+                        return Err(overflow(t, p));
                     }
                     out.push(p);
                 }

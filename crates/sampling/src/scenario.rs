@@ -543,6 +543,11 @@ pub fn parse_scenario_with(
                         "{name}.scale = {scale}: must be finite and > 0"
                     )));
                 }
+                if !offset.iter().all(|v| v.is_finite()) {
+                    return Err(err(format!(
+                        "{name}.offset = {offset:?}: coordinates must be finite"
+                    )));
+                }
                 let file = rel(&tracks);
                 let scene = Scene::of_tracks_file(&file);
                 replay_scenes.push(scene);
@@ -558,6 +563,16 @@ pub fn parse_scenario_with(
                 };
                 let (positions, history_len) = replay_track(&data, &file, &source, history)
                     .map_err(|e| err(format!("{name}.ped: {e}")))?;
+                // the map into the world overflows for a scale or offset near f64::MAX
+                if let Some(q) = positions
+                    .iter()
+                    .find(|q| !(q[0].is_finite() && q[1].is_finite()))
+                {
+                    return Err(err(format!(
+                        "{name}.scale = {scale:?}, {name}.offset = {offset:?}: map a tracked \
+                         position to {q:?}, not a finite point"
+                    )));
+                }
                 ObstacleMotion::Replay {
                     positions,
                     history_len,

@@ -103,7 +103,8 @@ fn replay_cannot_be_simulated_for_calibration_and_errors_name_keys() {
     );
     let err =
         parse_scenario(&text, &dir.path().join("s.toml")).expect_err("replay is not simulable");
-    assert!(err.to_string().contains("obstacle"), "{err}");
+    // the table is [[obstacle]] (the message said obstacles[0])
+    assert!(err.to_string().contains("obstacle[0].motion"), "{err}");
     let bad = SCENARIO.replace(
         "tracks = \"tracks.txt\"",
         "tracks = \"tracks.txt\"\nspeed = 2",
@@ -114,6 +115,62 @@ fn replay_cannot_be_simulated_for_calibration_and_errors_name_keys() {
     std::fs::write(dir.path().join("tracks.txt"), bad_tracks).expect("write");
     let err = parse_scenario(SCENARIO, &dir.path().join("s.toml")).expect_err("bad tracks");
     assert!(err.to_string().contains("line 1"), "{err}");
+}
+
+#[test]
+fn positions_that_overflow_name_the_key_that_made_them() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(dir.path().join("tracks.txt"), TRACKS).expect("write");
+    let mut csv = String::from("h1,h2,h3\n");
+    for j in 0..30 {
+        csv.push_str(&format!("{},{},{}\n", 0.01 * j as f64, 0.02, 0.03));
+    }
+    std::fs::write(dir.path().join("scores.csv"), csv).expect("write");
+    let replay = |from: &str, to: &str| SCENARIO.replace(from, to);
+    let scripted = |path: &str| {
+        let start = SCENARIO.find("[[obstacle]]").expect("obstacle");
+        format!(
+            "{}[[obstacle]]\nradius = 0.3\nmotion = \"scripted\"\npath = {path}\n",
+            &SCENARIO[..start]
+        )
+    };
+    let noisy = |velocity: &str| {
+        let start = SCENARIO.find("[[obstacle]]").expect("obstacle");
+        format!(
+            "{}[[obstacle]]\nradius = 0.3\nmotion = \"noisy-velocity\"\nstart = [5.0, 5.0]\n\
+             velocity = {velocity}\nnoise = 0.0\n",
+            &SCENARIO[..start].replace(
+                "scores = \"scores.csv\"",
+                "[conformal.simulate]\nsamples = 10\nseed = 1"
+            )
+        )
+    };
+    for (text, key) in [
+        // the replayed positions were reported as obstacle[0].positions, not a key
+        (
+            replay("scale = 2.0", "scale = 1e308"),
+            "obstacle[0].scale = 1e308",
+        ),
+        (
+            replay("offset = [0.0, 2.0]", "offset = [nan, 2.0]"),
+            "obstacle[0].offset",
+        ),
+        // the step between the two points is -inf: a predictor output error named no key
+        (
+            scripted("[[1e308, 5.0], [-1e308, 5.0]]"),
+            "obstacle[0].path[1]",
+        ),
+        // the simulated positions overflow: a predictor input error named no key
+        (noisy("[0.0, 1e308]"), "obstacle[0].velocity"),
+    ] {
+        let path = dir.path().join("s.toml");
+        let err = match parse_scenario(&text, &path) {
+            Err(e) => e,
+            Ok(s) => run_closed_loop(&s, PlannerKind::AcpRrt, 1, RunOptions::default())
+                .expect_err("overflowing positions"),
+        };
+        assert!(err.to_string().contains(key), "{key}: {err}");
+    }
 }
 
 #[test]

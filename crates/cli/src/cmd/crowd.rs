@@ -245,7 +245,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let (forecaster, label) = match (&args.predictor, &args.predictions) {
         (Some(name), _) if name == "oracle" => (Forecaster::oracle(&crowd), name.clone()),
         (Some(name), _) => {
-            let parsed = predictor_name(name)?;
+            // the crowd takes the oracle too: the list names it
+            let parsed = predictor_name(name).map_err(|_| {
+                CliError::input(format!(
+                    "--predictor: unknown predictor {name:?}: expected cv, linear, lstm, \
+                     lstm:MODEL or oracle"
+                ))
+            })?;
             let model = parsed
                 .build_for_scene(scene)
                 .map_err(|e| CliError::input(format!("--predictor {name}: {e}")))?;

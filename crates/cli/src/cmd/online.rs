@@ -128,6 +128,12 @@ impl Args {
                     BaseName::Window => AcpBase::Window(self.acp_window),
                 },
             };
+            if s.lambda_max < s.lambda_min {
+                return Err(CliError::input(format!(
+                    "--lambda-max {}: must be >= --lambda-min {}",
+                    s.lambda_max, s.lambda_min
+                )));
+            }
             if !(s.lambda_min <= s.lambda0 && s.lambda0 <= s.lambda_max) {
                 return Err(CliError::input(format!(
                     "--lambda0 {} must lie in [--lambda-min {}, --lambda-max {}]",

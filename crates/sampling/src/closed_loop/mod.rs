@@ -87,8 +87,10 @@ pub fn simulate_obstacles(
     scenario
         .obstacles
         .iter()
-        .map(|o| {
-            o.simulate(
+        .enumerate()
+        .map(|(i, o)| {
+            o.simulate_named(
+                &format!("obstacle[{i}]"),
                 scenario.history,
                 steps,
                 Some(scenario.world.bounds()),
