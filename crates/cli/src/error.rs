@@ -104,7 +104,8 @@ pub fn flag(parameter: &str) -> Option<&'static str> {
 /// Rewrites the compound parameter names (`lambda_min`, `selection.end`) inside a library
 /// reason into their options.
 fn flags_in(reason: &str) -> String {
-    const NAMES: [&str; 6] = [
+    const NAMES: [&str; 7] = [
+        "gate.window",
         "lambda_min",
         "lambda_max",
         "selection.start",

@@ -216,6 +216,20 @@ fn bad_options_exit_2_naming_the_option() {
             vec!["--miscoverage", "0.1", "--method", "pid", "--pid-lr", "-1"],
             "--pid-lr",
         ),
+        // a test of one batch alone would pass the permutation work cap
+        (
+            vec![
+                "--miscoverage",
+                "0.1",
+                "--method",
+                "gate",
+                "--permutations",
+                "1000000",
+                "--gate-window",
+                "1000",
+            ],
+            "--permutations 1000000: times --gate-window + 1 exceeds",
+        ),
         // the fault is the range, not lambda0 in it
         (
             vec![

@@ -91,6 +91,22 @@ fn method_error(e: ConformalError, method: Method, a: Miscoverage) -> PyErr {
                 errors::input(format!("{arg} {value}: {reason}"))
             }
         }
+        // the permutation work of a test: both arguments size it
+        ConformalError::BadParameter {
+            name: "gate.permutations",
+            value,
+            ..
+        } if matches!(method, Method::Gate { .. }) => {
+            let window = match method {
+                Method::Gate { gate, .. } => gate.window,
+                _ => 0,
+            };
+            errors::input(format!(
+                "permutations {value}, window {window}: a test pools at least window + 1 \
+                 scores, and permutations x (window + 1) must be at most 10^9 (the permutation \
+                 work cap, see docs/limits.md)"
+            ))
+        }
         // the gate's horizon is what sizes the layer here (the library names its count)
         ConformalError::BadParameter {
             name: "horizons",
@@ -358,10 +374,12 @@ impl Online {
     /// Moves the clock one step on, delivering the scores whose truth exists then.
     fn step(&mut self) -> Result<(), Fail> {
         let next = self.now + 1;
-        self.oc.advance(next).map_err(Fail::Conformal)?;
+        // the library's clock moves even when a score it delivers is refused (the gate cannot
+        // take it yet: it is kept), so this one moves with it
+        let delivered = self.oc.advance(next);
         self.now = next;
         self.issued = None;
-        Ok(())
+        delivered.map(drop).map_err(Fail::Conformal)
     }
 
     fn tallies(&self) -> &[Tally] {

@@ -326,3 +326,28 @@ def test_online_regions_stepped_from_one_thread_and_read_from_another_do_not_dea
     worker.join(timeout=10)
     assert not worker.is_alive()
     assert oc.gate["tests"] >= 1
+
+
+def test_a_score_the_gate_cannot_take_yet_leaves_the_regions_as_they_were():
+    # three reference scores are too few for the automatic block length: the score that
+    # completes the first batch was counted before it was refused, and a retry was "a repeat"
+    oc = cpnav.OnlineConformal(
+        cpnav.Method.gate(window=5), 0.1, 1, calibration=[[0.1], [0.2], [0.3]]
+    )
+    for _ in range(4):
+        oc.radius(1)
+        oc.step()
+        oc.observe(0.5, 1)
+    oc.radius(1)
+    oc.step()
+    before = (list(oc.scored), oc.gate)
+    for _ in range(2):
+        with pytest.raises(cpnav.InputError, match="calibrate with more scores"):
+            oc.observe(0.5, 1)
+        assert (list(oc.scored), oc.gate) == before
+    oc.calibrate([[0.15], [0.25], [0.35], [0.12], [0.22]])
+    oc.observe(0.5, 1)
+    assert oc.scored == [5] and oc.gate["tests"] == 1
+    # a test of one batch alone past the work cap is refused when the method is made
+    with pytest.raises(cpnav.InputError, match=r"^permutations 1000000, window 1000: "):
+        cpnav.Method.gate(permutations=10**6, window=1000)

@@ -340,7 +340,7 @@ pub struct GateState {
     pub switched_at: Option<i64>,
 }
 
-#[derive(Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 struct Held {
     arrival: i64,
     made_at: i64,
@@ -391,6 +391,26 @@ struct Gate {
     calibration: Vec<f64>,
     batch: Vec<f64>,
     state: GateState,
+}
+
+impl Gate {
+    /// The most reference scores the gate keeps: a test pools them with a batch of
+    /// `window`, at most [`cpnav_exchangeability::MAX_PERMUTATION_WORK`] / permutations and
+    /// [`cpnav_exchangeability::MAX_POOLED`] scores in all.
+    fn reference_cap(&self) -> usize {
+        let work = cpnav_exchangeability::MAX_PERMUTATION_WORK / self.settings.permutations as u64;
+        let pooled = usize::try_from(work)
+            .unwrap_or(usize::MAX)
+            .min(cpnav_exchangeability::MAX_POOLED);
+        pooled.saturating_sub(self.settings.window)
+    }
+}
+
+/// Why a delivery was refused: a score that can never be delivered (a repeat) is dropped, a
+/// valid one the gate cannot take yet is kept for the next delivery.
+enum Refusal {
+    Drop(ConformalError),
+    Keep(ConformalError),
 }
 
 /// The most horizons an [`OnlineConformal`] holds (a mistyped count is an error, not an
@@ -525,6 +545,17 @@ impl OnlineConformal {
                         "must be in 1..=1000000 (the permutation cap, see docs/limits.md)",
                     ));
                 }
+                // a test pools at least one reference score with a batch of `window`
+                if (gate.permutations as u64).saturating_mul(gate.window as u64 + 1)
+                    > cpnav_exchangeability::MAX_PERMUTATION_WORK
+                {
+                    return Err(bad(
+                        "gate.permutations",
+                        gate.permutations as f64,
+                        "times gate.window + 1 exceeds the permutation work cap of 10^9 (see \
+                         docs/limits.md)",
+                    ));
+                }
                 Some(Gate {
                     settings: gate,
                     block: gate.block,
@@ -610,8 +641,11 @@ impl OnlineConformal {
     }
 
     fn add_calibration(&mut self, h: usize, score: f64) {
+        // the gate's reference sample stops growing where a test of it and one batch would
+        // exceed the permutation work cap (a test refused in the middle of a stream)
         if let Some(g) = self.gate.as_mut()
             && g.settings.horizon == h
+            && g.calibration.len() < g.reference_cap()
         {
             g.calibration.push(score);
         }
@@ -766,14 +800,23 @@ impl OnlineConformal {
             ));
         }
         let arrival = made_at.saturating_add((h as i64).saturating_mul(self.delay));
-        self.held.push(Reverse(Held {
+        let held = Held {
             arrival,
             made_at,
             h,
             bits: score.to_bits(),
-        }));
-        if let Some(now) = self.now {
-            self.advance(now)?;
+        };
+        self.held.push(Reverse(held));
+        if let Some(now) = self.now
+            && let Err(e) = self.advance(now)
+        {
+            // a refused score is not kept: the caller may give it again
+            let mut rest = std::mem::take(&mut self.held).into_vec();
+            if let Some(i) = rest.iter().position(|r| r.0 == held) {
+                rest.swap_remove(i);
+            }
+            self.held = rest.into();
+            return Err(e);
         }
         Ok(())
     }
@@ -782,8 +825,13 @@ impl OnlineConformal {
     /// by then, oldest arrival first. Returns how many were delivered.
     ///
     /// # Errors
-    /// A clock that goes back; an error of the gate's test; a repeated score of an issued
-    /// prediction and horizon.
+    /// A clock that goes back; a repeated score of an issued prediction and horizon (dropped);
+    /// a score that completes the gate's first batch while the gate has fewer than
+    /// [`MIN_BLOCK_LENGTH_SCORES`] reference scores for its automatic block length
+    /// ([`ConformalError::Gate`]): that score is kept, unchanged, and delivered by a later
+    /// `advance` or [`record`](Self::record) once [`calibrate`](Self::calibrate) has given
+    /// the gate enough scores. The clock has moved in every case but the first, and the
+    /// scores before the refused one were delivered; a refused score changes nothing.
     pub fn advance(&mut self, now: i64) -> Result<usize> {
         if self.now.is_some_and(|n| now < n) {
             return Err(bad("time", now as f64, "the clock cannot go back"));
@@ -794,31 +842,58 @@ impl OnlineConformal {
             let Some(Reverse(x)) = self.held.pop() else {
                 break;
             };
-            self.deliver(x.made_at, x.h, f64::from_bits(x.bits), x.arrival)?;
-            delivered += 1;
+            match self.deliver(x.made_at, x.h, f64::from_bits(x.bits), x.arrival) {
+                Ok(()) => delivered += 1,
+                Err(Refusal::Drop(e)) => return Err(e),
+                Err(Refusal::Keep(e)) => {
+                    // a valid score the gate cannot take yet stays for the next delivery
+                    self.held.push(Reverse(x));
+                    return Err(e);
+                }
+            }
         }
         Ok(delivered)
     }
 
-    fn deliver(&mut self, made_at: i64, h: usize, score: f64, arrival: i64) -> Result<()> {
+    /// Delivers one score. Every check that can refuse it runs before anything changes, so
+    /// a refused score leaves the regions, the tallies and the gate as they were.
+    fn deliver(
+        &mut self,
+        made_at: i64,
+        h: usize,
+        score: f64,
+        arrival: i64,
+    ) -> std::result::Result<(), Refusal> {
         let k = h - 1;
-        let Some(rec) = self.issued.get_mut(&made_at) else {
+        let Some(rec) = self.issued.get(&made_at) else {
             // never issued: warm-up data
             self.add_calibration(h, score);
             return Ok(());
         };
-        if std::mem::replace(&mut rec.delivered[k], true) {
-            return Err(bad(
+        if rec.delivered[k] {
+            return Err(Refusal::Drop(bad(
                 "made_at",
                 made_at as f64,
                 "this horizon's score was delivered already: a repeat",
-            ));
+            )));
         }
+        let gate_h = self.gate.as_ref().map(|g| g.settings.horizon);
+        if gate_h == Some(h) {
+            self.gate_ready(h).map_err(Refusal::Keep)?;
+        }
+        let Some(rec) = self.issued.get_mut(&made_at) else {
+            return Ok(());
+        };
+        rec.delivered[k] = true;
         for l in 0..self.levels.len() {
             let used_primary = rec.primary[l][k];
-            self.primary[l][k].update(score, used_primary)?;
+            self.primary[l][k]
+                .update(score, used_primary)
+                .map_err(Refusal::Drop)?;
             if let Some(sh) = self.shadow.get_mut(l) {
-                sh[k].update(score, rec.shadow[l][k])?;
+                sh[k]
+                    .update(score, rec.shadow[l][k])
+                    .map_err(Refusal::Drop)?;
             }
             let used = if rec.adaptive && !rec.shadow.is_empty() {
                 rec.shadow[l][k]
@@ -834,10 +909,38 @@ impl OnlineConformal {
             self.issued.remove(&made_at);
             self.closed.insert(made_at);
         }
-        let gate_h = self.gate.as_ref().map(|g| g.settings.horizon);
         if gate_h == Some(h) {
-            self.gate_push(score, arrival)?;
+            self.gate_push(score, arrival).map_err(Refusal::Drop)?;
         }
+        Ok(())
+    }
+
+    /// Chooses the automatic block length before the score that completes the gate's first
+    /// batch changes anything: the choice needs [`MIN_BLOCK_LENGTH_SCORES`] reference scores,
+    /// and a gate that cannot test yet must refuse the score, not half take it.
+    fn gate_ready(&mut self, h: usize) -> Result<()> {
+        let Some(gate) = self.gate.as_mut() else {
+            return Ok(());
+        };
+        if gate.state.switched_at.is_some()
+            || gate.block.is_some()
+            || gate.batch.len() + 1 < gate.settings.window
+            || gate.calibration.is_empty()
+        {
+            return Ok(());
+        }
+        // at least two blocks in every new batch, or the shuffle cannot move it
+        let b = cpnav_exchangeability::automatic_block_length(&gate.calibration)
+            .map_err(|e| {
+                ConformalError::Gate(format!(
+                    "the automatic block length of the gate's first test comes from its \
+                     reference scores, the calibration scores of horizon {h}: {e}; calibrate \
+                     with more scores, or give a block length"
+                ))
+            })?
+            .min(gate.settings.window / 2)
+            .max(1);
+        gate.block = Some(b);
         Ok(())
     }
 
@@ -857,17 +960,11 @@ impl OnlineConformal {
             gate.batch.clear();
             return Ok(());
         }
-        let block = match gate.block {
-            Some(b) => b,
-            None => {
-                // at least two blocks in every new batch, or the shuffle cannot move it
-                let b = cpnav_exchangeability::automatic_block_length(calibration)
-                    .map_err(|e| ConformalError::Gate(e.to_string()))?
-                    .min(gate.settings.window / 2)
-                    .max(1);
-                gate.block = Some(b);
-                b
-            }
+        let Some(block) = gate.block else {
+            // gate_ready chose it before this delivery
+            return Err(ConformalError::Gate(
+                "the automatic block length was not chosen before the first test".into(),
+            ));
         };
         gate.state.block = block;
         gate.state.tests += 1;

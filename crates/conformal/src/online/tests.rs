@@ -388,3 +388,89 @@ fn the_hindsight_radius_uses_the_exact_rank() {
     let r = replay(&times, &rows, 5, Method::Aci { step: 0.05 }, a(0.1), 1).unwrap();
     assert_eq!(r.hindsight_radius, vec![9.0]);
 }
+
+fn auto_gate(window: usize, permutations: usize) -> Method {
+    Method::Gate {
+        gate: GateSettings {
+            window,
+            level: 0.05,
+            block: None,
+            permutations,
+            seed: 3,
+            horizon: 1,
+        },
+        acp: AcpSettings::default(),
+    }
+}
+
+#[test]
+fn a_score_the_gate_cannot_take_yet_changes_nothing_and_is_kept() {
+    // three reference scores are too few for the automatic block length (8): the score that
+    // completes the first batch of 5 is refused; it counted, closed its prediction and moved
+    // the test count before, and a second try was "a repeat"
+    let mut oc = OnlineConformal::new(auto_gate(5, 99), &[a(0.1)], 1, 1).unwrap();
+    oc.calibrate(1, &[0.1, 0.2, 0.3]).unwrap();
+    oc.advance(0).unwrap();
+    for t in 0..5 {
+        oc.issue(t).unwrap();
+        oc.advance(t + 1).unwrap();
+        if t < 4 {
+            oc.record(t, 1, 0.5).unwrap();
+        }
+    }
+    let before = (oc.tallies()[0][0].clone(), oc.gate_state());
+    let e = oc.record(4, 1, 0.5).unwrap_err();
+    assert!(
+        matches!(&e, ConformalError::Gate(m) if m.contains("calibrate with more scores")),
+        "{e}"
+    );
+    assert_eq!((oc.tallies()[0][0].clone(), oc.gate_state()), before);
+    // the same score again is refused for the same reason, not as a repeat
+    let again = oc.record(4, 1, 0.5).unwrap_err();
+    assert_eq!(again.to_string(), e.to_string());
+    // with enough reference scores it is taken, and the gate tests its first batch
+    oc.calibrate(1, &[0.15, 0.25, 0.35, 0.12, 0.22]).unwrap();
+    oc.record(4, 1, 0.5).unwrap();
+    let t = &oc.tallies()[0][0];
+    assert_eq!((t.scored, before.0.scored + 1), (5, 5));
+    assert_eq!(oc.gate_state().unwrap().tests, 1);
+}
+
+#[test]
+fn a_kept_score_waits_for_the_next_delivery_after_a_refused_advance() {
+    // with a delay the refusal comes from advance: the clock moves, the score is kept
+    let mut oc = OnlineConformal::new(auto_gate(2, 99), &[a(0.1)], 1, 1).unwrap();
+    oc.calibrate(1, &[0.1, 0.2]).unwrap();
+    oc.advance(0).unwrap();
+    oc.issue(0).unwrap();
+    oc.record(0, 1, 0.5).unwrap();
+    oc.advance(1).unwrap();
+    oc.issue(1).unwrap();
+    oc.record(1, 1, 0.5).unwrap();
+    assert!(matches!(oc.advance(2), Err(ConformalError::Gate(_))));
+    assert_eq!(oc.tallies()[0][0].scored, 1);
+    assert!(matches!(oc.advance(3), Err(ConformalError::Gate(_))));
+    oc.calibrate(1, &[0.3; 6]).unwrap();
+    assert_eq!(oc.advance(3).unwrap(), 1);
+    assert_eq!(oc.tallies()[0][0].scored, 2);
+    assert_eq!(oc.gate_state().unwrap().tests, 1);
+}
+
+#[test]
+fn the_gate_reference_stops_where_a_test_would_pass_the_work_cap() {
+    // 10^6 permutations and batches of 100: a test may pool 1000 scores, so the reference
+    // keeps the first 900 of 2000 (a test of all of them was refused in mid-stream)
+    let method = auto_gate(100, 1_000_000);
+    let mut oc = OnlineConformal::new(method, &[a(0.1)], 1, 1).unwrap();
+    oc.calibrate(1, &lcg(5, 2000)).unwrap();
+    oc.advance(0).unwrap();
+    for t in 0..100 {
+        oc.issue(t).unwrap();
+        oc.advance(t + 1).unwrap();
+        oc.record(t, 1, 0.5).unwrap();
+    }
+    assert_eq!(oc.gate_state().unwrap().tests, 1);
+    // one reference score with a batch is already too much work: refused when built
+    let e = OnlineConformal::new(auto_gate(1000, 1_000_000), &[a(0.1)], 1, 1).unwrap_err();
+    assert!(e.to_string().contains("gate.permutations"), "{e}");
+}
