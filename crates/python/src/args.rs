@@ -54,14 +54,40 @@ fn integer<T: TryFrom<i128>>(
     }
 }
 
-/// `times` of `cpnav.replay`: integers in the `i64` range, each out-of-range one an
-/// `InputError` naming its index (PyO3's own `Vec<i64>` raised `OverflowError`).
-pub fn times(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
-    obj.try_iter()?
+/// The items of an iterable, at most `max` of them (an endless iterator is refused once it
+/// passes `max`, and Ctrl-C stops a long one: both hung, growing without bound).
+pub fn bounded<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    max: usize,
+    what: &str,
+) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let mut items = Vec::new();
+    for (i, item) in obj.try_iter()?.enumerate() {
+        if i == max {
+            return Err(crate::errors::input(format!(
+                "{name}: more than {max} {what}"
+            )));
+        }
+        if i % 4096 == 4095 {
+            obj.py().check_signals()?;
+        }
+        items.push(item?);
+    }
+    Ok(items)
+}
+
+/// `times` of `cpnav.replay`, one per score row (`rows`): integers in the `i64` range, each
+/// out-of-range one an `InputError` naming its index (PyO3's own `Vec<i64>` raised
+/// `OverflowError`).
+pub fn times(obj: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<i64>> {
+    let what = format!("values for {rows} score rows (one time per row)");
+    bounded(obj, "times", rows, &what)?
+        .iter()
         .enumerate()
         .map(|(i, item)| {
             integer(
-                &item?,
+                item,
                 &format!("times[{i}]"),
                 i64::MIN.into(),
                 i64::MAX.into(),
@@ -121,9 +147,12 @@ macro_rules! unsigned_arguments {
             // numpy array (a plan's last position)
             // at most three items are read (an endless iterator is no pair); text, bytes and
             // mappings are no pairs of indices
+            // nor sets, whose order is not the one written ({3, 2} iterated as (2, 3))
             let sequence = !(obj.is_instance_of::<pyo3::types::PyString>()
                 || obj.is_instance_of::<pyo3::types::PyBytes>()
-                || obj.is_instance_of::<pyo3::types::PyDict>());
+                || obj.is_instance_of::<pyo3::types::PyDict>()
+                || obj.is_instance_of::<pyo3::types::PySet>()
+                || obj.is_instance_of::<pyo3::types::PyFrozenSet>());
             let items: Vec<Bound<'_, PyAny>> = match obj.try_iter() {
                 Ok(it) if sequence => it.take(3).collect::<PyResult<_>>()?,
                 _ => Vec::new(),

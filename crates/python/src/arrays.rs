@@ -9,6 +9,15 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
+/// The most numbers an array a call returns may hold, 2^26 (512 MiB of `float64`; twice
+/// that while it is copied into numpy): a result sized by the product of arguments that are
+/// each within their caps is refused past it rather than aborting on allocation.
+pub const MAX_OUTPUT_VALUES: usize = 1 << 26;
+
+/// The most dimensions an array argument may have (numpy's own limit is 64; the reader
+/// behind every array argument panics past 32).
+const MAX_NDIM: usize = 32;
+
 /// Refuses what `numpy.asarray(value, float)` would read without a word but not as numbers:
 /// strings, complex numbers (their imaginary part dropped), dates, objects such as `None`
 /// (read as NaN), and a masked array with a masked entry (the mask dropped). Booleans and
@@ -27,7 +36,16 @@ pub fn check_numeric(value: &Bound<'_, PyAny>, name: &str) -> PyResult<()> {
         )));
     }
     let dtype = match np.call_method1("asarray", (value,)) {
-        Ok(array) => array.getattr("dtype")?,
+        Ok(array) => {
+            // numpy allows 64 dimensions, the array reader 32: more panicked inside it
+            let ndim: usize = array.getattr("ndim")?.extract()?;
+            if ndim > MAX_NDIM {
+                return Err(errors::input(format!(
+                    "{name}: an array of {ndim} dimensions (cpnav reads at most {MAX_NDIM})"
+                )));
+            }
+            array.getattr("dtype")?
+        }
         Err(e) => {
             return Err(errors::input(format!(
                 "{name}: not an array of numbers ({})",

@@ -95,9 +95,11 @@ pub fn quantile_table<'py>(
     miscoverages: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let table = score_table(scores, "scores")?;
-    if miscoverages.is_instance_of::<PyString>() {
+    if miscoverages.is_instance_of::<PyString>()
+        || miscoverages.is_instance_of::<pyo3::types::PyBytes>()
+    {
         return Err(PyTypeError::new_err(
-            "argument 'miscoverages': expected a sequence of levels, got a string (use [\"0.1\"])",
+            "argument 'miscoverages': expected a sequence of levels, got a string or bytes (use [\"0.1\"])",
         ));
     }
     // an endless iterator is read up to one level past the cap, not forever
@@ -112,6 +114,16 @@ pub fn quantile_table<'py>(
     if levels.len() > MAX_LEVELS {
         return Err(errors::input(format!(
             "miscoverages: more than {MAX_LEVELS} levels"
+        )));
+    }
+    // the table, not each of its sizes: 10,000 levels of 50,000 horizons asked for 4 GB twice
+    if levels.len().saturating_mul(table.horizons()) > arrays::MAX_OUTPUT_VALUES {
+        return Err(errors::input(format!(
+            "miscoverages: {} levels x {} horizons exceed the cap of {} quantiles (see \
+             docs/limits.md)",
+            levels.len(),
+            table.horizons(),
+            arrays::MAX_OUTPUT_VALUES
         )));
     }
     let cal = CalibratedScores::new(&table);

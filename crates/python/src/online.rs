@@ -665,7 +665,7 @@ impl PyOnline {
 #[pyo3(signature = (times, scores, method, miscoverage, *, warmup = 50, delay = 1))]
 pub fn replay_stream<'py>(
     py: Python<'py>,
-    #[pyo3(from_py_with = crate::args::times)] times: Vec<i64>,
+    times: &Bound<'py, PyAny>,
     scores: &Bound<'py, PyAny>,
     method: &Bound<'py, PyMethod>,
     miscoverage: &Bound<'py, PyAny>,
@@ -674,6 +674,7 @@ pub fn replay_stream<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let a = arrays::miscoverage(miscoverage, "miscoverage")?;
     let rows = arrays::rows(scores, "scores", "(n, K)")?;
+    let times = crate::args::times(times, rows.len())?;
     if warmup >= rows.len() {
         return Err(errors::input(format!(
             "warmup {warmup} leaves none of the {} samples to score",

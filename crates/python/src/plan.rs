@@ -84,9 +84,9 @@ fn grid(passable: &Bound<'_, PyAny>) -> PyResult<Grid> {
     let rows = arrays::rows(passable, "passable", "(H, W) boolean")?;
     let (height, width) = (rows.len(), rows.first().map_or(0, Vec::len));
     if height == 0 || width == 0 {
-        return Err(errors::input(format!(
-            "passable: the map is empty (shape ({height}, {width}))"
-        )));
+        return Err(errors::input(
+            "passable: the map is empty (no rows or no columns)",
+        ));
     }
     let mut grid = Grid::open(width, height).map_err(errors::discrete)?;
     for (y, row) in rows.iter().enumerate() {
@@ -117,13 +117,23 @@ enum MinArg {
     Text(String),
 }
 
-fn obstacles(paths: &Bound<'_, PyAny>, radius: Radius) -> PyResult<Vec<DiscObstacle>> {
-    let paths: Vec<Vec<[f64; 2]>> = paths
-        .try_iter()?
+fn obstacles(
+    paths: &Bound<'_, PyAny>,
+    radius: Radius,
+    horizon: usize,
+) -> PyResult<Vec<DiscObstacle>> {
+    // no more than the problem's check of obstacles x horizon lets through
+    let max = cpnav_discrete::MAX_OBSTACLE_STEPS / horizon.max(1);
+    let what = format!(
+        "obstacles over the horizon {horizon} (at most {} obstacle-steps, see docs/limits.md)",
+        cpnav_discrete::MAX_OBSTACLE_STEPS
+    );
+    let paths: Vec<Vec<[f64; 2]>> = crate::args::bounded(paths, "obstacles", max, &what)?
+        .iter()
         .enumerate()
         .map(|(i, p)| {
             let name = format!("obstacles[{i}]");
-            let rows = arrays::rows(&p?, &name, "(L, 2)")?;
+            let rows = arrays::rows(p, &name, "(L, 2)")?;
             rows.into_iter()
                 .map(|r| match r[..] {
                     [x, y] => Ok([x, y]),
@@ -210,7 +220,7 @@ impl PyScenario {
                     )));
                 }
             },
-            obstacles: self::obstacles(obstacles, obstacle_radius)?,
+            obstacles: self::obstacles(obstacles, obstacle_radius, horizon)?,
             form: form(paper_confidence),
         };
         problem.validate().map_err(errors::discrete)?;
@@ -310,17 +320,28 @@ impl PyScenario {
 
     /// The confidence ``c(s, t)`` of every cell at time ``t >= 1``, an ``(H, W)`` array (the
     /// planners' per-cell confidence, whether or not the cell is free).
+    ///
+    /// Raises:
+    ///     InputError: ``t = 0``, where no prediction is involved (a plan's report gives 1
+    ///         there).
     fn confidence<'py>(
         &self,
         py: Python<'py>,
         #[pyo3(from_py_with = crate::args::t)] t: usize,
-    ) -> Bound<'py, PyAny> {
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if t == 0 {
+            return Err(errors::input(
+                "t 0: c(s, t) is defined for t >= 1 (at t = 0 no prediction is involved)",
+            ));
+        }
         let p = &self.problem;
-        Array2::from_shape_fn((p.grid.height(), p.grid.width()), |(y, x)| {
-            p.confidence(x, y, t)
-        })
-        .into_pyarray(py)
-        .into_any()
+        Ok(
+            Array2::from_shape_fn((p.grid.height(), p.grid.width()), |(y, x)| {
+                p.confidence(x, y, t)
+            })
+            .into_pyarray(py)
+            .into_any(),
+        )
     }
 
     fn __repr__(&self) -> String {

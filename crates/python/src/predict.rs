@@ -136,6 +136,16 @@ impl PyPredictor {
                 cpnav_predict::MAX_HORIZON
             )));
         }
+        // the output, not each of its sizes: 20,000 pedestrians at horizon 10,000 (2.5 MB in)
+        // asked for 3.2 GB and aborted on allocation
+        if observed.len().saturating_mul(horizon) > crate::arrays::MAX_OUTPUT_VALUES / 2 {
+            return Err(errors::input(format!(
+                "horizon {horizon}: {} pedestrians x {horizon} positions exceed the cap of {} \
+                 predicted positions (see docs/limits.md); predict in parts",
+                observed.len(),
+                crate::arrays::MAX_OUTPUT_VALUES / 2
+            )));
+        }
         let model = &self.model;
         py.detach(|| model.as_predictor().predict_batch(observed, horizon))
             .map_err(|e| errors::input(format!("predictor {}: {e}", self.name)))

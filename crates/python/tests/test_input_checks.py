@@ -82,8 +82,10 @@ def test_a_map_is_booleans_or_zeros_and_ones():
     for bad, cell in ((np.full((3, 3), np.nan), "0, 0"), (np.array([[1.0, 0.5]]), "0, 1")):
         with pytest.raises(cpnav.InputError, match=rf"^passable\[{cell}\] = "):
             cpnav.Scenario(bad, (0, 0), (0, 0), 5, [[0.1]], [])
-    with pytest.raises(cpnav.InputError, match=r"^passable: the map is empty \(shape \(0, 0\)\)"):
-        cpnav.Scenario(np.ones((0, 0), bool), (0, 0), (0, 0), 5, [[0.1]], [])
+    # (0, 4) was reported as shape (0, 0)
+    for empty in (np.ones((0, 0), bool), np.ones((0, 4), bool)):
+        with pytest.raises(cpnav.InputError, match=r"^passable: the map is empty \(no rows or no"):
+            cpnav.Scenario(empty, (0, 0), (0, 0), 5, [[0.1]], [])
     with pytest.raises(cpnav.InputError, match=r"got shape \(5,\)$"):
         cpnav.Scenario(np.ones(5, bool), (0, 0), (0, 0), 5, [[0.1]], [])
 
@@ -351,3 +353,47 @@ def test_a_score_the_gate_cannot_take_yet_leaves_the_regions_as_they_were():
     # a test of one batch alone past the work cap is refused when the method is made
     with pytest.raises(cpnav.InputError, match=r"^permutations 1000000, window 1000: "):
         cpnav.Method.gate(permutations=10**6, window=1000)
+
+
+def test_arrays_of_more_dimensions_than_the_reader_takes_are_input_errors():
+    # 33 dimensions panicked inside the array reader (a PanicException, no Exception at all)
+    deep = np.zeros((1,) * 33)
+    for call in (
+        lambda: cpnav.quantiles(deep, 0.5),
+        lambda: cpnav.confidence([[0.1]], deep),
+        lambda: cpnav.predict(deep, "cv", horizon=2),
+    ):
+        with pytest.raises(cpnav.InputError, match="an array of 33 dimensions"):
+            call()
+
+
+def test_endless_iterables_are_refused_past_what_the_call_can_use():
+    import itertools
+
+    # an endless iterator of times or obstacles grew without bound (16 GB) and ignored Ctrl-C
+    with pytest.raises(cpnav.InputError, match=r"^times: more than 100 values for 100 score rows"):
+        cpnav.replay(itertools.count(), np.random.default_rng(0).random((100, 2)),
+                     cpnav.Method.aci(), 0.1)
+    with pytest.raises(cpnav.InputError, match=r"^obstacles: more than 5000000 obstacles"):
+        cpnav.Scenario(["...."], (0, 0), (3, 0), 10, [[0.1]], itertools.repeat([[0.0, 0.0]]))
+
+
+def test_outputs_past_the_cap_are_refused_before_they_are_allocated():
+    # 2.5 MB of input asked for 3.2 GB of predictions; 400 KB for two 4 GB quantile tables
+    observed = np.cumsum(np.full((20_000, 8, 2), 0.1), axis=1)
+    with pytest.raises(cpnav.InputError, match=r"^horizon 10000: 20000 pedestrians x 10000"):
+        cpnav.predict(observed, "cv", horizon=10_000)
+    with pytest.raises(cpnav.InputError, match=r"^miscoverages: 10000 levels x 50000 horizons"):
+        cpnav.quantile_table(np.zeros((1, 50_000)), np.full(10_000, 0.5))
+
+
+def test_unordered_or_byte_arguments_are_no_cells_or_levels():
+    grid = np.ones((3, 3), bool)
+    with pytest.raises(TypeError, match="start: expected a pair"):
+        cpnav.Scenario(grid, {2, 1}, (2, 2), 5, [[0.1]], [])
+    with pytest.raises(TypeError, match="got a string or bytes"):
+        cpnav.quantile_table([[0.1]], b"0.1")
+    s = cpnav.Scenario(grid, (0, 0), (2, 2), 5, [[0.1]], [])
+    with pytest.raises(cpnav.InputError, match="^t 0: "):
+        s.confidence(0)
+    assert s.confidence(1).shape == (3, 3)
