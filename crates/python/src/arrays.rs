@@ -110,12 +110,23 @@ pub fn vector(value: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
 
 /// A 2-D array of floats, row by row.
 pub fn rows(value: &Bound<'_, PyAny>, name: &str, shape: &str) -> PyResult<Vec<Vec<f64>>> {
+    rows_and_width(value, name, shape).map(|(rows, _)| rows)
+}
+
+/// [`rows`] and the array's number of columns (known even without a row).
+pub fn rows_and_width(
+    value: &Bound<'_, PyAny>,
+    name: &str,
+    shape: &str,
+) -> PyResult<(Vec<Vec<f64>>, usize)> {
     let a = float_array(value, name, 2, shape)?;
     let view = a.as_array();
-    Ok(view
+    let width = view.shape()[1];
+    let rows = view
         .outer_iter()
         .map(|row| row.iter().copied().collect())
-        .collect())
+        .collect();
+    Ok((rows, width))
 }
 
 /// A 3-D array of floats `(n, L, 2)` as `n` lists of points.

@@ -333,12 +333,12 @@ impl Online {
     }
 
     /// Adds the calibration scores of the argument `name`.
-    fn calibrate(&mut self, table: &[Vec<f64>], name: &str) -> Result<(), Fail> {
+    fn calibrate(&mut self, table: &[Vec<f64>], width: usize, name: &str) -> Result<(), Fail> {
         let k = self.oc.horizons();
-        if let Some(row) = table.iter().find(|r| r.len() != k) {
+        // the array's width, checked without a row too (a (0, 5) table for 1 horizon passed)
+        if width != k {
             return Err(Fail::Input(format!(
-                "{name}: {} columns, the regions have {k} horizons",
-                row.len()
+                "{name}: {width} columns, the regions have {k} horizons"
             )));
         }
         // every score checked before any is added: a refused table leaves the regions as
@@ -359,6 +359,12 @@ impl Online {
     /// Records the score of horizon `h` of the prediction made `h` steps before now.
     fn observe(&mut self, score: f64, h: usize) -> Result<(), Fail> {
         let h = self.check_h(h)?;
+        // named as the argument (the library's check says "score at sample 0")
+        if !(score.is_finite() && score >= 0.0) {
+            return Err(Fail::Input(format!(
+                "score {score}: must be finite and >= 0"
+            )));
+        }
         if self.observed[h - 1] == Some(self.now) {
             return Err(Fail::Input(format!(
                 "h {h}: the score of this horizon was already observed at step {}",
@@ -473,9 +479,9 @@ impl PyOnline {
             observed: vec![None; horizons],
         };
         if let Some(c) = calibration {
-            let rows = arrays::rows(c, "calibration", "(n, K)")?;
+            let (rows, width) = arrays::rows_and_width(c, "calibration", "(n, K)")?;
             online
-                .calibrate(&rows, "calibration")
+                .calibrate(&rows, width, "calibration")
                 .map_err(Fail::raise)?;
         }
         Ok(PyOnline {
@@ -485,8 +491,8 @@ impl PyOnline {
 
     /// Adds ``(n, K)`` calibration scores known from the start (historical data).
     fn calibrate(&self, py: Python<'_>, scores: &Bound<'_, PyAny>) -> PyResult<()> {
-        let rows = arrays::rows(scores, "scores", "(n, K)")?;
-        self.with(py, |s| s.calibrate(&rows, "scores"))
+        let (rows, width) = arrays::rows_and_width(scores, "scores", "(n, K)")?;
+        self.with(py, |s| s.calibrate(&rows, width, "scores"))
     }
 
     /// The radius of horizon ``h`` handed out for the prediction made at the current step
@@ -698,7 +704,11 @@ pub fn replay_stream<'py>(
     let method = method.get().0;
     let report = py
         .detach(|| replay(&times, &rows, warmup, method, a, delay))
-        .map_err(|e| method_error(e, method, a))?;
+        .map_err(|e| match e {
+            // the argument named, as quantiles() names it
+            ConformalError::BadScore { .. } => errors::input(format!("scores: {e}")),
+            e => method_error(e, method, a),
+        })?;
     // as the command line warns on stderr
     if let (Method::Gate { gate, .. }, Some(state)) = (method, &report.gate)
         && let Some(w) = gate.exhausted_warning(state)

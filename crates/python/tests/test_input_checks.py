@@ -130,6 +130,23 @@ def test_a_map_is_booleans_or_zeros_and_ones():
             ),
             "^calibration: score at sample 0",
         ),
+        # a table of no rows has its width too
+        (
+            lambda: cpnav.OnlineConformal(
+                cpnav.Method.split(), 0.1, 1, calibration=np.zeros((0, 5))
+            ),
+            "^calibration: 5 columns, the regions have 1 horizons$",
+        ),
+        # the argument is named ("score at sample 0, horizon 1 is NaN" named none)
+        (
+            lambda: cpnav.OnlineConformal(cpnav.Method.aci(), 0.1, 1).observe(float("nan"), 1),
+            "^score NaN: must be finite and >= 0$",
+        ),
+        (
+            lambda: cpnav.replay([0, 1, 2], [[0.1], [float("nan")], [0.2]], cpnav.Method.aci(), 0.1,
+                                 warmup=1),
+            "^scores: ",
+        ),
         (lambda: cpnav.Predictor("cv", scene="mars"), '^scene "mars"'),
         (
             lambda: cpnav.ExchangeabilityGate([0.5, -0.25], warmup=2),

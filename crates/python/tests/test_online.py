@@ -141,7 +141,7 @@ def test_radii_are_fixed_once_handed_out():
     with pytest.raises(cpnav.InputError, match="h 2"):
         oc.radius(2)
     oc.step()
-    with pytest.raises(cpnav.InputError, match="is -1"):
+    with pytest.raises(cpnav.InputError, match="^score -1: must be finite and >= 0$"):
         oc.observe(-1.0, 1)
 
 
