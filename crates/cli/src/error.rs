@@ -139,7 +139,8 @@ fn io_error(
     if is_input_io(kind) {
         CliError::input(e)
     } else {
-        CliError::Other(e.into())
+        // the message already ends with the OS error: as a chain it was printed twice
+        CliError::Other(anyhow::anyhow!("{e}"))
     }
 }
 

@@ -155,6 +155,23 @@ fn text_output_to_a_full_disk_is_exit_1_not_a_panic() {
 }
 
 #[test]
+fn a_scores_file_on_a_full_disk_names_the_os_error_once() {
+    // a machine failure (exit 1) printed its message and then its source again
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cpnav"))
+        .args(["calibrate", "--tracks"])
+        .arg(dataset("eth-ucy/biwi_eth.txt"))
+        .args(["--predictor", "cv", "--out", "/dev/full"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        stderr.trim_end(),
+        "cpnav: /dev/full: No space left on device (os error 28)"
+    );
+}
+
+#[test]
 fn a_warning_to_a_full_stderr_loses_nothing() {
     // 9 permutations cannot reject at 0.05: a warning on stderr, which panicked on a full
     // disk (exit 1, and the JSON was never printed)

@@ -221,4 +221,16 @@ fn bad_input_exits_2_naming_file_and_key() {
         .args(["--planner", "dijkstra"])
         .assert()
         .code(2);
+    // a negative budget names its option (clap read it as an unknown flag '-1')
+    let out = cpnav()
+        .arg("plan")
+        .arg(example())
+        .args(["--planner", "cp-sipp", "--max-states", "-1"])
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(
+        err.starts_with("cpnav: invalid value '-1' for '--max-states"),
+        "{err}"
+    );
 }

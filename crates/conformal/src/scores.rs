@@ -268,12 +268,15 @@ fn csv_reader_error(
 /// places a record at the line where it started looking for it, before the blank and comment
 /// lines it skipped (and, after a `\r\n`, on the line before); so the `k`-th record starts on
 /// the `k`-th line noted here. A line end inside a quoted field does not start a line of its
-/// own (the field goes on).
+/// own (the field goes on). A line ends at `\n`, `\r\n` or a lone `\r` (the csv crate ends
+/// a record at each; counting only `\n`, a fault on line 3 of a `\r` file was on line 1).
 struct RecordLines<R> {
     inner: R,
     line: u64,
     at_start: bool,
     in_quotes: bool,
+    /// The byte before was a `\r` (a `\n` after it ends the same line).
+    after_cr: bool,
     kept: std::collections::VecDeque<u64>,
 }
 
@@ -284,6 +287,7 @@ impl<R> RecordLines<R> {
             line: 1,
             at_start: true,
             in_quotes: false,
+            after_cr: false,
             kept: std::collections::VecDeque::new(),
         }
     }
@@ -303,10 +307,16 @@ impl<R: Read> Read for RecordLines<R> {
             if b == b'"' {
                 self.in_quotes = !self.in_quotes;
             }
-            if b == b'\n' {
+            let ends = match b {
+                b'\r' => true,
+                b'\n' => !self.after_cr,
+                _ => false,
+            };
+            if ends {
                 self.line += 1;
                 self.at_start = !self.in_quotes;
             }
+            self.after_cr = b == b'\r';
         }
         Ok(n)
     }
@@ -453,6 +463,9 @@ mod tests {
             ("h1,h2\n0.1,0.2\n# comment\n0.3,zz\n", 4),
             ("h1,h2\n0.1,0.2\n\n\n\n0.3,zz\n", 6),
             ("h1,h2\r\n0.1,0.2\r\n\r\n# c\r\n0.3,zz\r\n", 5),
+            // a lone \r ends a line too (it was counted as none: line 1)
+            ("h1,h2\r1,2\r3,zz\r", 3),
+            ("h1,h2\r1,2\r\r3,zz\r", 4),
             ("# a\n\nh1,h2\n# b\n0.1,0.2\n0.3,zz\n", 6),
             ("h1,h2\n0.1,0.2\n0.3,zz\n", 3),
             // a line end inside a quoted field continues the record

@@ -174,7 +174,15 @@ impl Grid {
                 }
             }
         }
-        let map_line = map_line.ok_or_else(|| parse_error(label, 0, 0, "no `map` line"))?;
+        // named at the line after the last, where it was still expected (line 0 named none)
+        let map_line = map_line.ok_or_else(|| {
+            parse_error(
+                label,
+                text.lines().count() + 1,
+                0,
+                "no `map` line before the end of the file",
+            )
+        })?;
         if !typed {
             return Err(parse_error(
                 label,
@@ -513,6 +521,18 @@ mod tests {
         let scen = "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\t2.0\n";
         let marked = parse_scen(&format!("\u{feff}{scen}"), "s.scen").unwrap();
         assert_eq!(marked, parse_scen(scen, "s.scen").unwrap());
+    }
+
+    #[test]
+    fn a_map_without_its_map_line_names_the_end_of_the_file() {
+        // an empty file said "line 0, column 0"
+        for (text, line) in [("", 1), ("type octile\nheight 2\nwidth 3\n", 4)] {
+            let e = Grid::parse_movingai(text, "m.map").unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("m.map: line {line}, column 0: no `map` line")),
+                "{text:?}: {e}"
+            );
+        }
     }
 
     #[test]

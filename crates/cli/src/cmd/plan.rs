@@ -33,7 +33,7 @@ pub struct Args {
     paper_confidence: bool,
     /// The most search states one search may store before it gives up with exit 2 (the
     /// memory budget, about 100 bytes a state; see docs/limits.md).
-    #[arg(long, default_value_t = cpnav_discrete::DEFAULT_MAX_STATES)]
+    #[arg(long, default_value_t = cpnav_discrete::DEFAULT_MAX_STATES, allow_hyphen_values = true)]
     max_states: usize,
     /// Report `field_ms` and `search_ms` as null, so that equal inputs give byte-identical
     /// output (the timings are the only part that varies between runs).
