@@ -228,7 +228,7 @@ fn bad_options_exit_2_naming_the_option() {
                 "--gate-window",
                 "1000",
             ],
-            "--permutations 1000000: times --gate-window + 1 exceeds",
+            "--permutations 1000000: times --gate-window + 8 (the reference scores an automatic",
         ),
         // the fault is the range, not lambda0 in it
         (

@@ -17,7 +17,7 @@
 /// t.add(0.2);
 /// assert_eq!(t.mean(2), Some((0.1 + 0.2) / 2.0));
 /// ```
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FiniteSum {
     sum: f64,
     exp: i32,
@@ -44,6 +44,18 @@ impl FiniteSum {
     pub fn mean(&self, n: usize) -> Option<f64> {
         (n > 0).then(|| self.sum / n as f64 * 2f64.powi(self.exp))
     }
+
+    /// The sum itself (infinite where it passes `f64::MAX`).
+    pub fn value(&self) -> f64 {
+        self.sum * 2f64.powi(self.exp)
+    }
+}
+
+/// Serialised as [`FiniteSum::value`], the number a plain sum field held.
+impl serde::Serialize for FiniteSum {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(self.value())
+    }
 }
 
 #[cfg(test)]
@@ -69,5 +81,7 @@ mod tests {
         }
         assert_eq!(plain.mean(1000), Some(sum / 1000.0));
         assert_eq!(FiniteSum::default().mean(0), None);
+        assert_eq!(plain.value(), sum);
+        assert_eq!(s.value(), f64::INFINITY);
     }
 }

@@ -149,6 +149,15 @@ impl RegionTally {
     }
 }
 
+/// Per horizon, the mean of the finite radii summed in `sums` (`counts` of them), `None`
+/// where there was none.
+pub(crate) fn mean_radii(
+    sums: &[cpnav_conformal::FiniteSum],
+    counts: &[usize],
+) -> Vec<Option<f64>> {
+    sums.iter().zip(counts).map(|(s, &n)| s.mean(n)).collect()
+}
+
 /// The miscoverage part of a run's report.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MiscoverageReport {

@@ -276,6 +276,8 @@ pub struct EcpMpc {
     issued_misses: Vec<usize>,
     used_misses: Vec<usize>,
     radius_sum: Vec<cpnav_conformal::FiniteSum>,
+    /// Per horizon, the finite quantiles in `radius_sum` (the sum skips an infinite one).
+    radius_count: Vec<usize>,
     planned: usize,
     candidate_scored: usize,
     candidate_misses: usize,
@@ -325,6 +327,7 @@ impl EcpMpc {
             issued_misses: vec![0; horizon],
             used_misses: vec![0; horizon],
             radius_sum: vec![cpnav_conformal::FiniteSum::default(); horizon],
+            radius_count: vec![0; horizon],
             planned: 0,
             candidate_scored: 0,
             candidate_misses: 0,
@@ -456,7 +459,10 @@ impl EcpMpc {
         );
         let issued = step.issue.quantiles[step.issue.executed * h..][..h].to_vec();
         for (k, q) in issued.iter().enumerate() {
-            self.radius_sum[k].add(*q);
+            if q.is_finite() {
+                self.radius_sum[k].add(*q);
+                self.radius_count[k] += 1;
+            }
         }
         self.planned += 1;
         self.staged = Some(step.issue);
@@ -478,15 +484,14 @@ impl EcpMpc {
     pub fn report(&self) -> MiscoverageReport {
         let issued = RegionTally::of(self.issued_scored.clone(), self.issued_misses.clone());
         let used = RegionTally::of(self.issued_scored.clone(), self.used_misses.clone());
-        let n = self.planned;
-        let mean_radius = self.radius_sum.iter().map(|s| s.mean(n)).collect();
-        MiscoverageReport::of(
-            self.target,
-            issued,
-            used,
-            vec![0; self.horizon],
-            mean_radius,
-        )
+        let mean_radius = crate::conformal::mean_radii(&self.radius_sum, &self.radius_count);
+        // an infinite quantile (scores past f64::MAX) is counted apart, not averaged as none
+        let infinite = self
+            .radius_count
+            .iter()
+            .map(|&n| self.planned - n)
+            .collect();
+        MiscoverageReport::of(self.target, issued, used, infinite, mean_radius)
     }
 }
 

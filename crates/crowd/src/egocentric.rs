@@ -304,12 +304,7 @@ impl EgocentricConformal {
     pub fn report(&self) -> MiscoverageReport {
         let issued = RegionTally::of(self.issued_scored.clone(), self.issued_misses.clone());
         let used = RegionTally::of(self.used_scored.clone(), self.used_misses.clone());
-        let mean_radius = self
-            .radius_sum
-            .iter()
-            .zip(&self.radius_count)
-            .map(|(s, &n)| s.mean(n))
-            .collect();
+        let mean_radius = crate::conformal::mean_radii(&self.radius_sum, &self.radius_count);
         MiscoverageReport::of(
             self.target,
             issued,

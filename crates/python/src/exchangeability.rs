@@ -241,6 +241,10 @@ impl PyGate {
             ExchangeabilityError::TooMuchWork { permutations, .. } => errors::input(format!(
                 "permutations {permutations}, warmup {warmup}: {e} (see docs/limits.md)"
             )),
+            // the warm-up sizes the pooled sample too
+            ExchangeabilityError::TooManyScores { .. } => {
+                errors::input(format!("warmup {warmup}: {e} (see docs/limits.md)"))
+            }
             other => test_error(other),
         })?;
         if let Some(w) = config.test().cannot_reject(level, pooled) {

@@ -95,16 +95,17 @@ fn method_error(e: ConformalError, method: Method, a: Miscoverage) -> PyErr {
         ConformalError::BadParameter {
             name: "gate.permutations",
             value,
-            ..
-        } if matches!(method, Method::Gate { .. }) => {
-            let window = match method {
-                Method::Gate { gate, .. } => gate.window,
-                _ => 0,
+            reason,
+        } if matches!(method, Method::Gate { .. }) && reason.starts_with("times gate.window") => {
+            let (window, least) = match method {
+                Method::Gate { gate, .. } if gate.block.is_none() => (gate.window, "8"),
+                Method::Gate { gate, .. } => (gate.window, "1"),
+                _ => (0, "1"),
             };
             errors::input(format!(
-                "permutations {value}, window {window}: a test pools at least window + 1 \
-                 scores, and permutations x (window + 1) must be at most 10^9 (the permutation \
-                 work cap, see docs/limits.md)"
+                "permutations {value}, window {window}: permutations x (window + {least}) must \
+                 be at most 10^9 (the permutation work cap, see docs/limits.md; a test pools \
+                 the batch with at least {least} reference scores)"
             ))
         }
         // the gate's horizon is what sizes the layer here (the library names its count)
@@ -380,8 +381,8 @@ impl Online {
     /// Moves the clock one step on, delivering the scores whose truth exists then.
     fn step(&mut self) -> Result<(), Fail> {
         let next = self.now + 1;
-        // the library's clock moves even when a score it delivers is refused (the gate cannot
-        // take it yet: it is kept), so this one moves with it
+        // the library's clock moves even when a delivery fails, so this one moves with it
+        // (observe delivers every score at once here: none is held past its step)
         let delivered = self.oc.advance(next);
         self.now = next;
         self.issued = None;

@@ -123,7 +123,8 @@ fn obstacles(
     horizon: usize,
 ) -> PyResult<Vec<DiscObstacle>> {
     // no more than the problem's check of obstacles x horizon lets through
-    let max = cpnav_discrete::MAX_OBSTACLE_STEPS / horizon.max(1);
+    // (a horizon past its own cap is refused by the problem's check, not here as 0 obstacles)
+    let max = cpnav_discrete::MAX_OBSTACLE_STEPS / horizon.clamp(1, cpnav_discrete::MAX_HORIZON);
     let what = format!(
         "obstacles over the horizon {horizon} (at most {} obstacle-steps, see docs/limits.md)",
         cpnav_discrete::MAX_OBSTACLE_STEPS

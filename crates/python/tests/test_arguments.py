@@ -93,7 +93,10 @@ def test_a_huge_warmup_reserves_nothing():
 def test_a_warmup_the_test_could_never_run_on_is_refused(warmup):
     # U64 overflowed calibration + warmup (a PanicException in a debug build); now both are
     # refused when the gate is built, not at the warmup-th push
-    with pytest.raises(cpnav.InputError, match="pooled scores exceed the supported maximum"):
+    # and the message names the argument
+    with pytest.raises(
+        cpnav.InputError, match=rf"^warmup {warmup}: .*pooled scores exceed the supported maximum"
+    ):
         cpnav.ExchangeabilityGate(SCORES, warmup=warmup)
 
 

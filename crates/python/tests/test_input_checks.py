@@ -299,7 +299,7 @@ def test_online_regions_let_other_threads_run_while_the_gate_tests():
     rng = np.random.default_rng(0)
     calibration = rng.random((50_000, 1))
     oc = cpnav.OnlineConformal(
-        cpnav.Method.gate(window=50, permutations=999, block=1), 0.1, 1, calibration=calibration
+        cpnav.Method.gate(window=50, permutations=1999, block=1), 0.1, 1, calibration=calibration
     )
     for _ in range(49):
         oc.radii()
@@ -367,9 +367,14 @@ def test_a_score_the_gate_cannot_take_yet_leaves_the_regions_as_they_were():
     oc.calibrate([[0.15], [0.25], [0.35], [0.12], [0.22]])
     oc.observe(0.5, 1)
     assert oc.scored == [5] and oc.gate["tests"] == 1
-    # a test of one batch alone past the work cap is refused when the method is made
-    with pytest.raises(cpnav.InputError, match=r"^permutations 1000000, window 1000: "):
-        cpnav.Method.gate(permutations=10**6, window=1000)
+    # a test of one batch alone past the work cap is refused when the method is made: with
+    # the automatic block length, one batch and the 8 reference scores its choice needs
+    with pytest.raises(cpnav.InputError, match=r"^permutations 1000000, window 995: .*\+ 8\)"):
+        cpnav.Method.gate(permutations=10**6, window=995)
+    cpnav.Method.gate(permutations=10**6, window=995, block=1)
+    # a permutation count outside its own range is not blamed on the work
+    with pytest.raises(cpnav.InputError, match="must be in 1..=1000000"):
+        cpnav.Method.gate(permutations=0)
 
 
 def test_arrays_of_more_dimensions_than_the_reader_takes_are_input_errors():

@@ -126,6 +126,8 @@ fn positions_that_overflow_name_the_key_that_made_them() {
         csv.push_str(&format!("{},{},{}\n", 0.01 * j as f64, 0.02, 0.03));
     }
     std::fs::write(dir.path().join("scores.csv"), csv).expect("write");
+    let swing = "0 1 1.0 0.0\n10 1 -1.0 0.0\n20 1 1.0 0.0\n30 1 -1.0 0.0\n40 1 1.0 0.0\n";
+    std::fs::write(dir.path().join("swing.txt"), swing).expect("write");
     let replay = |from: &str, to: &str| SCENARIO.replace(from, to);
     let scripted = |path: &str| {
         let start = SCENARIO.find("[[obstacle]]").expect("obstacle");
@@ -149,6 +151,13 @@ fn positions_that_overflow_name_the_key_that_made_them() {
         // the replayed positions were reported as obstacle[0].positions, not a key
         (
             replay("scale = 2.0", "scale = 1e308"),
+            "obstacle[0].scale = 1e308",
+        ),
+        // finite positions whose step overflows ([1e308, 0] after [-1e308, 0])
+        (
+            replay("scale = 2.0", "scale = 1e308")
+                .replace("tracks.txt", "swing.txt")
+                .replace("offset = [0.0, 2.0]", "offset = [0.0, 0.0]"),
             "obstacle[0].scale = 1e308",
         ),
         (

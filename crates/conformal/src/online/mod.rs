@@ -545,16 +545,25 @@ impl OnlineConformal {
                         "must be in 1..=1000000 (the permutation cap, see docs/limits.md)",
                     ));
                 }
-                // a test pools at least one reference score with a batch of `window`
-                if (gate.permutations as u64).saturating_mul(gate.window as u64 + 1)
-                    > cpnav_exchangeability::MAX_PERMUTATION_WORK
-                {
-                    return Err(bad(
-                        "gate.permutations",
-                        gate.permutations as f64,
+                // a test pools at least one reference score with a batch of `window`; with
+                // the automatic block length, the 8 scores its choice needs
+                let (least, why) = if gate.block.is_none() {
+                    (
+                        MIN_BLOCK_LENGTH_SCORES as u64,
+                        "times gate.window + 8 (the reference scores an automatic block length \
+                         needs) exceeds the permutation work cap of 10^9 (see docs/limits.md)",
+                    )
+                } else {
+                    (
+                        1,
                         "times gate.window + 1 exceeds the permutation work cap of 10^9 (see \
                          docs/limits.md)",
-                    ));
+                    )
+                };
+                if (gate.permutations as u64).saturating_mul(gate.window as u64 + least)
+                    > cpnav_exchangeability::MAX_PERMUTATION_WORK
+                {
+                    return Err(bad("gate.permutations", gate.permutations as f64, why));
                 }
                 Some(Gate {
                     settings: gate,
@@ -806,6 +815,10 @@ impl OnlineConformal {
             h,
             bits: score.to_bits(),
         };
+        // whatever is due goes first, so that an error below is this score's own
+        if let Some(now) = self.now {
+            self.advance(now)?;
+        }
         self.held.push(Reverse(held));
         if let Some(now) = self.now
             && let Err(e) = self.advance(now)
