@@ -60,10 +60,11 @@ pub fn min_count(level: f64, n: usize, form: ConfidenceForm) -> Option<usize> {
     while k > 0 && ok(k - 1) {
         k -= 1;
     }
-    while k <= n && !ok(k) {
+    // k < n: with n = usize::MAX, k + 1 past n overflowed
+    while k < n && !ok(k) {
         k += 1;
     }
-    (k <= n).then_some(k)
+    ok(k).then_some(k)
 }
 
 /// A validated set of confidence levels in (0, 1], kept in decreasing order without repeats.

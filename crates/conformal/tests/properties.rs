@@ -136,3 +136,23 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn extreme_public_values_give_answers_not_overflows() {
+    use cpnav_conformal::online::{Method, OnlineConformal, Tally};
+    use cpnav_conformal::{ConfidenceForm, Miscoverage, min_count};
+    // k + 1 past n = usize::MAX overflowed (a level above 1 is never reached)
+    assert_eq!(min_count(2.0, usize::MAX, ConfidenceForm::Paper), None);
+    assert_eq!(min_count(0.5, 9, ConfidenceForm::Paper), Some(5));
+    // more infinite radii than issued (public fields) underflowed
+    let t = Tally {
+        issued: 0,
+        infinite: 1,
+        ..Tally::default()
+    };
+    assert_eq!(t.mean_radius(), None);
+    // 10^6 levels x 2 horizons: every region is allocated up front
+    let levels = vec![Miscoverage::new(0.1).unwrap(); 1_000_000];
+    let e = OnlineConformal::new(Method::Split, &levels, 2, 1).unwrap_err();
+    assert!(e.to_string().contains("MAX_REGIONS"), "{e}");
+}

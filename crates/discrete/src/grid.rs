@@ -311,6 +311,11 @@ impl Grid {
         connectivity: Connectivity,
         mut f: impl FnMut(usize, bool),
     ) {
+        // a cell off the map has no neighbours (9 on a 3 x 3 map was given 6; usize::MAX
+        // overflowed)
+        if cell >= self.passable.len() {
+            return;
+        }
         let (x, y) = self.coords(cell);
         let (x, y) = (x as i64, y as i64);
         for (dx, dy) in SIDES {

@@ -141,7 +141,7 @@ impl serde::Serialize for PlanOutput {
             planner: self.planner.name(),
             objective: self.planner.objective(),
             min_confidence: self.min_confidence,
-            arrival_time: report.map(|r| r.steps.len() - 1),
+            arrival_time: report.map(|r| r.steps.len().saturating_sub(1)),
             cost: report.map(|r| r.cost),
             path: report.map(|r| {
                 r.steps

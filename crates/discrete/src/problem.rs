@@ -34,9 +34,14 @@ pub struct DiscObstacle {
 }
 
 impl DiscObstacle {
-    /// The predicted centre at time `t` (the last entry after the end of the path).
+    /// The predicted centre at time `t` (the last entry after the end of the path). An
+    /// obstacle without a path, which [`Problem::validate`] refuses, is nowhere (infinitely
+    /// far): a problem built by hand and queried unvalidated panicked here.
     pub fn position(&self, t: usize) -> [f64; 2] {
-        self.path[t.min(self.path.len() - 1)]
+        match self.path.len() {
+            0 => [f64::INFINITY; 2],
+            n => self.path[t.min(n - 1)],
+        }
     }
 }
 
@@ -284,12 +289,18 @@ impl Problem {
 
     /// The cell index of the start.
     pub fn start_cell(&self) -> usize {
-        self.start.1 * self.grid.width() + self.start.0
+        self.start
+            .1
+            .saturating_mul(self.grid.width())
+            .saturating_add(self.start.0)
     }
 
     /// The cell index of the goal.
     pub fn goal_cell(&self) -> usize {
-        self.goal.1 * self.grid.width() + self.goal.0
+        self.goal
+            .1
+            .saturating_mul(self.grid.width())
+            .saturating_add(self.goal.0)
     }
 
     /// `d(s, t)` by a direct scan of every obstacle (`+inf` without obstacles).
@@ -339,7 +350,7 @@ impl Problem {
         if path.last() != Some(&self.goal) {
             set_fault(&mut fault, "the path does not end at the goal".into());
         }
-        if path.len() > self.horizon + 1 {
+        if path.len() > self.horizon.saturating_add(1) {
             set_fault(&mut fault, "the path is longer than the horizon".into());
         }
         for (t, &(x, y)) in path.iter().enumerate() {
@@ -384,7 +395,8 @@ impl Problem {
         }
         if self.goal_mode == GoalMode::Stay && path.last() == Some(&self.goal) {
             let k = path.len().saturating_sub(1);
-            for t in k.max(1)..=self.horizon {
+            // an unvalidated horizon past the cap would loop for ever
+            for t in k.max(1)..=self.horizon.min(MAX_HORIZON) {
                 let ok = self
                     .level_index(self.goal.0, self.goal.1, t)
                     .is_some_and(|l| self.levels.get(l) >= c_min);
@@ -416,17 +428,21 @@ impl Problem {
 
     /// Whether `(x0, y0) -> (x1, y1)` is a wait or a legal move (no corner cutting).
     pub fn is_action(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> bool {
-        let (dx, dy) = (x1 as i64 - x0 as i64, y1 as i64 - y0 as i64);
         let g = &self.grid;
-        if !g.is_passable(x1 as i64, y1 as i64) {
+        // a coordinate past i64 is off the map (its difference overflowed)
+        let cell = |x: usize, y: usize| Some((i64::try_from(x).ok()?, i64::try_from(y).ok()?));
+        let (Some((x1i, y1i)), Some((x0i, y0i))) = (cell(x1, y1), cell(x0, y0)) else {
+            return false;
+        };
+        if !g.is_passable(x1i, y1i) {
             return false;
         }
-        match (dx.abs(), dy.abs()) {
+        match (x1.abs_diff(x0), y1.abs_diff(y0)) {
             (0, 0) | (1, 0) | (0, 1) => true,
             (1, 1) => {
                 self.connectivity == Connectivity::Eight
-                    && g.is_passable(x0 as i64 + dx, y0 as i64)
-                    && g.is_passable(x0 as i64, y0 as i64 + dy)
+                    && g.is_passable(x1i, y0i)
+                    && g.is_passable(x0i, y1i)
             }
             _ => false,
         }

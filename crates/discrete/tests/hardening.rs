@@ -396,3 +396,29 @@ fn a_moving_disc_over_a_long_horizon_hits_the_field_budget() {
     let out = plan(&p, Planner::CpSipp).unwrap();
     assert!(out.report.is_some_and(|r| r.fault.is_none()));
 }
+
+#[test]
+fn a_problem_built_by_hand_is_queried_without_a_panic_before_it_is_validated() {
+    let mut p = parse_scenario(BASE, "s.toml", ".", ConfidenceForm::default()).unwrap();
+    // an obstacle without a path (validate refuses it) indexed path[len - 1] and panicked
+    p.obstacles.push(DiscObstacle {
+        radius: 0.5,
+        path: vec![],
+    });
+    assert_eq!(p.obstacles[1].position(3), [f64::INFINITY; 2]);
+    let d = p.clearance(0, 0, 0);
+    assert!(d.is_finite(), "the other obstacle is still there: {d}");
+    assert!(p.validate().is_err());
+    // coordinates past i64 overflowed the move's difference
+    assert!(!p.is_action(1, 0, 1 << 63, 0));
+    assert!(p.is_action(0, 0, 1, 0));
+    // a horizon past every cap overflowed the length check
+    p.horizon = usize::MAX;
+    let report = p.evaluate(&[p.start], 0.5);
+    assert!(report.fault.is_some());
+    // a cell off the map has no neighbours (9 on a 3 x 3 map was given 6)
+    let g = Grid::open(3, 3).unwrap();
+    assert!(g.neighbours(9, Connectivity::Four).is_empty());
+    assert!(g.neighbours(usize::MAX, Connectivity::Eight).is_empty());
+    assert_eq!(g.neighbours(4, Connectivity::Four).len(), 4);
+}

@@ -73,7 +73,8 @@ impl ExactOutcome {
     /// The p-value `(1 + exceedances) / (N + 1)`.
     #[must_use]
     pub fn p_value(&self) -> f64 {
-        (1 + self.exceedances) as f64 / (self.permutations as f64 + 1.0)
+        // in floats: the fields are public, and 1 + usize::MAX overflowed
+        (self.exceedances as f64 + 1.0) / (self.permutations as f64 + 1.0)
     }
 
     /// The float summary.
@@ -169,7 +170,7 @@ impl BlockPermutationTest {
                 "permutations {}: the p-value is at least 1/{} = {floor}, never below level \
                  {level}; the test cannot reject ({advice})",
                 self.permutations,
-                self.permutations + 1,
+                self.permutations.saturating_add(1),
             ))
         } else {
             None

@@ -143,3 +143,24 @@ fn the_power_warning_advises_only_a_supported_permutation_count() {
         "{w}"
     );
 }
+
+#[test]
+fn extreme_public_fields_give_answers_not_overflows() {
+    // 1 + usize::MAX exceedances and permutations + 1 overflowed in debug builds
+    let o = BlockPermutationTest::new(1, 99, 0)
+        .unwrap()
+        .run_exact(&[0.1, 0.2, 0.3], &[0.4, 0.5])
+        .unwrap();
+    let huge = cpnav_exchangeability::ExactOutcome {
+        exceedances: usize::MAX,
+        permutations: usize::MAX,
+        ..o
+    };
+    assert_eq!(huge.p_value(), 1.0);
+    let t = BlockPermutationTest {
+        block: 1,
+        permutations: usize::MAX,
+        seed: 0,
+    };
+    assert!(t.cannot_reject(1e-30, 10).is_some());
+}

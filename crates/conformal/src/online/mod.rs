@@ -176,7 +176,7 @@ impl GateSettings {
                  reject (raise the permutations)",
                 state.tests,
                 self.level,
-                self.permutations + 1
+                self.permutations.saturating_add(1)
             )
         })
     }
@@ -311,7 +311,8 @@ impl Tally {
 
     /// Mean finite issued radius, `None` if none was finite.
     pub fn mean_radius(&self) -> Option<f64> {
-        let finite = self.issued - self.infinite;
+        // (the fields are public: a tally with more infinite radii than issued has none)
+        let finite = self.issued.saturating_sub(self.infinite);
         self.radius_sum.mean(finite)
     }
 }
@@ -406,6 +407,21 @@ impl Gate {
     }
 }
 
+/// The most regions (levels x horizons) an [`OnlineConformal`] holds: each is allocated up
+/// front, and 10^6 levels of 10^4 horizons asked for 10^10.
+pub const MAX_REGIONS: usize = 1_000_000;
+
+fn check_regions(levels: usize, horizons: usize) -> Result<()> {
+    if levels.saturating_mul(horizons) > MAX_REGIONS {
+        return Err(bad(
+            "levels",
+            levels as f64,
+            "times horizons exceeds MAX_REGIONS (10^6 regions, each allocated up front)",
+        ));
+    }
+    Ok(())
+}
+
 /// Why a delivery was refused: a score that can never be delivered (a repeat) is dropped, a
 /// valid one the gate cannot take yet is kept for the next delivery.
 enum Refusal {
@@ -449,6 +465,7 @@ impl OnlineConformal {
                 "must be at most MAX_HORIZONS (10000)",
             ));
         }
+        check_regions(levels.len(), horizons)?;
         let rows: Vec<Vec<Miscoverage>> = levels.iter().map(|&a| vec![a; horizons]).collect();
         Self::with_targets(method, &rows, delay)
     }
@@ -489,6 +506,7 @@ impl OnlineConformal {
                 "must be at most MAX_HORIZONS (10000)",
             ));
         }
+        check_regions(targets.len(), horizons)?;
         if delay < 1 {
             return Err(bad("delay", delay as f64, "must be >= 1"));
         }
