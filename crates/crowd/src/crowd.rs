@@ -260,7 +260,8 @@ impl Crowd {
     /// The consecutive observed positions of `ped` ending at `frame`, at most `max`, oldest
     /// first (empty if absent at `frame`).
     pub fn history(&self, ped: i64, frame: i64, max: usize) -> Vec<Point2> {
-        let mut out = Vec::with_capacity(max);
+        // reserved for what a track can hold, not `max` (usize::MAX overflowed the capacity)
+        let mut out = Vec::with_capacity(max.min(64));
         let mut f = frame;
         while out.len() < max {
             match self.tracks.position(ped, f) {

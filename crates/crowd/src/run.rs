@@ -457,7 +457,10 @@ pub fn run_crowd(
     }
     // every frame the run reads, to the forecasts' truth past its last step, is an i64
     if spec
-        .checked_frame_at(start_index, (cap + HORIZON + 1) as i64)
+        .checked_frame_at(
+            start_index,
+            i64::try_from(cap.saturating_add(HORIZON + 1)).unwrap_or(i64::MAX),
+        )
         .is_none()
     {
         return Err(CrowdError::bad(

@@ -337,7 +337,12 @@ fn simulate_samples(
             let pred = if past.len() < 2 {
                 vec![past[past.len() - 1]; horizon]
             } else {
-                predictor.predict(past, horizon).map_err(|e| {
+                // a predictor of the caller's own may answer with too few positions
+                let pred = predictor.predict(past, horizon).and_then(|p| {
+                    cpnav_predict::check_output(&p, horizon)?;
+                    Ok(p)
+                });
+                pred.map_err(|e| {
                     SamplingError::Predictor(format!("(calibration sample {j}): {e}"))
                 })?
             };

@@ -65,6 +65,18 @@ impl Bounds {
                     format!("must be > bounds.min.{axis} = {}", min[i]),
                 ));
             }
+            // finite corners can be an infinite width apart ([-1e308, 1e308]): sampling in it
+            // panicked in rand's range
+            if !(max[i] - min[i]).is_finite() {
+                return Err(SamplingError::bad(
+                    format!("bounds.max.{axis}"),
+                    max[i],
+                    format!(
+                        "is too far from bounds.min.{axis} = {} for a finite width",
+                        min[i]
+                    ),
+                ));
+            }
         }
         Ok(Self { min, max })
     }

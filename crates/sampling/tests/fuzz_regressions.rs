@@ -102,3 +102,29 @@ fn the_conformal_layer_refuses_short_or_non_finite_predictions_instead_of_panick
     l.remember(0, vec![vec![[0.0, 0.0], [0.0, 0.0]]], vec![0.5, 0.5]);
     assert_eq!(l.observe(1, &[[0.3, 0.4]]).unwrap(), vec![(1, 0.5)]);
 }
+
+/// From a static review of the public API: values a caller can pass that panicked.
+#[test]
+fn public_entry_points_refuse_or_plan_on_values_that_panicked() {
+    use cpnav_sampling::{Bounds, PlannerKind, plan_step};
+    use rand::SeedableRng;
+    // finite corners an infinite width apart: sampling in them panicked in rand's range
+    let e = Bounds::new([-1e308, 0.0], [1e308, 1.0]).unwrap_err();
+    assert!(e.to_string().contains("finite width"), "{e}");
+    assert!(Bounds::new([-1e6, 0.0], [1e6, 1.0]).is_ok());
+    // the baseline's post-hoc check of a step with no radius at all: clamp(1, 0) panicked
+    let s = cpnav_sampling::load_scenario(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../datasets/scenarios/acp-rrt-paper.toml"),
+    )
+    .expect("the paper scenario");
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(1);
+    let step = plan_step(
+        &s.step_setting(),
+        PlannerKind::Rrt,
+        s.start,
+        &[],
+        &[],
+        &mut rng,
+    );
+    assert!(step.used.is_empty());
+}

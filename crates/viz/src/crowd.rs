@@ -103,6 +103,12 @@ pub fn crowd_animation(
             "a crowd animation needs frames and a finite view of positive size".into(),
         ));
     }
+    if !(1..=crate::MAX_ANIMATION_WIDTH).contains(&width) {
+        return Err(VizError::Input(format!(
+            "width {width}: must be in 1..={} pixels",
+            crate::MAX_ANIMATION_WIDTH
+        )));
+    }
     let height = ((width as f64) * h / w).round().clamp(100.0, 2000.0) as u32 + 40;
     let root = BitMapBackend::gif(path, (width, height), delay_ms)
         .map_err(|e| draw_err(path)(e.to_string()))?
@@ -148,10 +154,17 @@ where
         .map_err(e)?;
     for p in &f.pedestrians {
         for &k in &scene.ring_horizons {
-            let (Some(c), Some(&r)) = (p.forecast.get(k.wrapping_sub(1)), f.radii.get(k - 1))
-            else {
+            // horizon 0 has no ring (k - 1 underflowed)
+            let Some(i) = k.checked_sub(1) else {
                 continue;
             };
+            let (Some(c), Some(&r)) = (p.forecast.get(i), f.radii.get(i)) else {
+                continue;
+            };
+            // a ring wider than the view is drawn at the view's size (1e9 m overflowed
+            // plotters' pixel arithmetic)
+            let view = (scene.max[0] - scene.min[0]).hypot(scene.max[1] - scene.min[1]);
+            let r = r.min(4.0 * view);
             if r.is_finite() {
                 chart
                     .draw_series(std::iter::once(PathElement::new(
@@ -263,5 +276,18 @@ mod tests {
             let e = crowd_animation(&wide, &frames, &path, 400, 200).expect_err("refused");
             assert!(matches!(e, VizError::Empty(_)), "{max:?}: {e}");
         }
+        // a width past 16 bits was cut by the GIF writer, which then panicked
+        for width in [0, 70_000] {
+            let e = crowd_animation(&scene, &frames, &path, width, 200).expect_err("refused");
+            assert!(matches!(e, VizError::Input(_)), "{width}: {e}");
+        }
+        // a ring at horizon 0 (k - 1 underflowed) and one of 1e12 m are drawn or skipped
+        let odd = CrowdScene {
+            ring_horizons: vec![0, 1],
+            ..scene.clone()
+        };
+        let mut huge = frames.clone();
+        huge[0].radii = vec![1e12; 12];
+        crowd_animation(&odd, &huge, &path, 400, 200).expect("drawn");
     }
 }

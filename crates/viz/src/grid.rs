@@ -42,6 +42,7 @@ pub fn grid_frames(
             "a grid plan with no step or no frame".into(),
         ));
     }
+    crate::check_panels(frames.len())?;
     let cols = frames.len().min(2);
     let rows = frames.len().div_ceil(cols);
     let size = (600 * cols as u32, 600 * rows as u32);
@@ -291,6 +292,26 @@ path = [[4.0, 3.0], [4.0, 2.0], [4.0, 1.0], [4.0, 0.0]]
             count(&unbounded, "<polygon"),
             count(&finite, "<polygon") - 1
         );
+    }
+
+    #[test]
+    fn a_figure_of_more_panels_than_the_cap_is_refused_before_its_file() {
+        // the image is allocated whole: 20,000 frames overflowed its size
+        let parse =
+            |s| parse_scenario(s, "t.toml", ".", ConfidenceForm::FiniteSample).expect("valid");
+        let problem = parse(SCENE);
+        let report = plan(&problem, Planner::CpSipp)
+            .expect("plans")
+            .report
+            .expect("a plan");
+        let dir = tempfile::tempdir().expect("temp dir");
+        let file = dir.path().join("f.svg");
+        let a = Miscoverage::new(0.2).expect("valid");
+        let frames = vec![0; crate::MAX_PANELS + 1];
+        let e = grid_frames(&problem, &report, a, &frames, &file).expect_err("refused");
+        assert!(matches!(e, VizError::Input(_)), "{e}");
+        assert!(!file.exists());
+        grid_frames(&problem, &report, a, &frames[..2], &file).expect("drawn");
     }
 
     #[test]

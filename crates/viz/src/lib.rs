@@ -49,6 +49,24 @@ pub use rrt::{confidence_curves, rrt_frames};
 use plotters::prelude::*;
 use std::path::Path;
 
+/// The most panels one figure draws (`rrt_frames`, `confidence_curves`, `grid_frames`): the
+/// image is allocated whole, 500-600 pixels a panel, and 20,000 panels overflowed its size.
+pub const MAX_PANELS: usize = 64;
+
+/// The widest animation in pixels (`crowd_animation`): the GIF format holds 65535, and the
+/// writer cut a wider one to 16 bits and panicked on the pixel count.
+pub const MAX_ANIMATION_WIDTH: u32 = 8192;
+
+/// Refuses more than [`MAX_PANELS`] panels, before any file is created.
+pub(crate) fn check_panels(n: usize) -> Result<(), VizError> {
+    if n > MAX_PANELS {
+        return Err(VizError::Input(format!(
+            "{n} panels: a figure draws at most {MAX_PANELS}"
+        )));
+    }
+    Ok(())
+}
+
 /// Errors of figure output.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {

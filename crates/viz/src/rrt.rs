@@ -35,6 +35,7 @@ pub fn rrt_frames(
             "an RRT run without snapshots (RunOptions::snapshots) or no step".into(),
         ));
     }
+    crate::check_panels(steps.len())?;
     let last = report.snapshots.len() as i64 - 1;
     let shown: Vec<i64> = steps.iter().map(|&t| t.clamp(0, last)).collect();
     let frames = Frames {
@@ -200,6 +201,7 @@ pub fn confidence_curves(
     if runs.is_empty() {
         return Err(VizError::Empty("no run".into()));
     }
+    crate::check_panels(runs.len())?;
     let size = (600 * runs.len() as u32, 420);
     let curves = Curves { runs };
     match format {

@@ -234,8 +234,10 @@ pub fn plan_step(
                     .iter()
                     .skip(1)
                     .map(|n| {
-                        let k = (n.t.ceil() as usize).clamp(1, h);
-                        predicted_clearance(fp, n.x, n.t, predicted) - issued[k - 1]
+                        // (no radius at all: clamp(1, 0) panicked)
+                        let k = (n.t.ceil() as usize).clamp(1, h.max(1));
+                        let r = issued.get(k - 1).copied().unwrap_or(0.0);
+                        predicted_clearance(fp, n.x, n.t, predicted) - r
                     })
                     .fold(f64::INFINITY, f64::min)
             };
