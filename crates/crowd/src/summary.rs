@@ -46,7 +46,10 @@ pub struct RunSummary {
 impl RunSummary {
     /// The summary of a report under a predictor label.
     pub fn of(report: &CrowdReport, predictor: &str, wall_seconds: f64) -> Self {
-        let after_collisions = report.collision_steps - report.warmup_collision_steps;
+        // (the report's fields are public: a hand-built one may count more in the warm-up)
+        let after_collisions = report
+            .collision_steps
+            .saturating_sub(report.warmup_collision_steps);
         RunSummary {
             predictor: predictor.to_string(),
             scene: report.scene.to_string(),

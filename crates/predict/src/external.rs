@@ -142,7 +142,8 @@ impl ExternalPredictions {
     /// positions at `frame + step h`, `h = 1..=horizon`; a pedestrian who is not recorded at
     /// a later frame (it left, or the tracks end) is held at its last recorded position. Not a
     /// predictor: a bound on what any predictor can give (its scores are 0 wherever the truth
-    /// exists).
+    /// exists). At most [`MAX_HORIZON`](crate::MAX_HORIZON) horizons are held, the furthest
+    /// any prediction reaches (a horizon of `usize::MAX` overflowed the allocation).
     ///
     /// # Example
     /// ```
@@ -155,6 +156,7 @@ impl ExternalPredictions {
     /// # Ok::<(), cpnav_predict::PredictError>(())
     /// ```
     pub fn oracle(tracks: &crate::Tracks, horizon: usize, step: i64) -> Self {
+        let horizon = horizon.min(crate::MAX_HORIZON);
         let mut out = ExternalPredictions::default();
         for row in tracks.rows() {
             let mut last = row.position;

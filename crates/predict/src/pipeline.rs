@@ -201,7 +201,8 @@ impl Calibration {
 /// no pedestrian qualifies.
 ///
 /// # Errors
-/// A predictor's error.
+/// [`check_steps`]'s (an `observe`, `horizon` or `frame_step` out of range); a predictor's
+/// error.
 pub fn frame_scores(
     tracks: &Tracks,
     frame: i64,
@@ -209,6 +210,13 @@ pub fn frame_scores(
     horizon: usize,
     frame_step: i64,
 ) -> Result<Option<(Vec<f64>, usize)>> {
+    // the checks of calibration_scores, for a caller of one frame (a frame step of 0 scored
+    // every prediction against the current position)
+    let observe = match source {
+        PredictionSource::Model { observe, .. } => observe,
+        PredictionSource::External(_) => 1,
+    };
+    check_steps(observe, horizon, frame_step)?;
     let mut predicted: Vec<Vec<Point2>> = Vec::new();
     let mut truth: Vec<Vec<Point2>> = Vec::new();
     match source {
@@ -472,6 +480,20 @@ mod tests {
             s += &format!("{} 2 3 3\n", 10 * k);
         }
         Tracks::from_reader(s.as_bytes(), "toy").unwrap()
+    }
+
+    #[test]
+    fn one_frame_s_scores_check_their_steps_as_the_whole_calibration_does() {
+        let t = toy();
+        let src = PredictionSource::Model {
+            predictor: &ConstantVelocity,
+            observe: 2,
+        };
+        // a frame step of 0 scored every prediction against the current position
+        let e = frame_scores(&t, 100, src, 2, 0).unwrap_err();
+        assert!(e.to_string().contains("frame_step"), "{e}");
+        assert!(frame_scores(&t, 100, src, 0, 10).is_err());
+        assert!(frame_scores(&t, 100, src, 2, 10).unwrap().is_some());
     }
 
     #[test]
