@@ -260,7 +260,7 @@ impl Crowd {
     /// The consecutive observed positions of `ped` ending at `frame`, at most `max`, oldest
     /// first (empty if absent at `frame`).
     pub fn history(&self, ped: i64, frame: i64, max: usize) -> Vec<Point2> {
-        // reserved for what a track can hold, not `max` (usize::MAX overflowed the capacity)
+        // a small reserve, not `max` (usize::MAX overflowed the capacity)
         let mut out = Vec::with_capacity(max.min(64));
         let mut f = frame;
         while out.len() < max {

@@ -141,7 +141,8 @@ impl serde::Serialize for PlanOutput {
             planner: self.planner.name(),
             objective: self.planner.objective(),
             min_confidence: self.min_confidence,
-            arrival_time: report.map(|r| r.steps.len().saturating_sub(1)),
+            // (a report of no step, from `evaluate(&[])`, has none: null, not 0)
+            arrival_time: report.and_then(|r| r.steps.len().checked_sub(1)),
             cost: report.map(|r| r.cost),
             path: report.map(|r| {
                 r.steps

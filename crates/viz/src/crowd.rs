@@ -161,18 +161,19 @@ where
             let (Some(c), Some(&r)) = (p.forecast.get(i), f.radii.get(i)) else {
                 continue;
             };
-            // a ring wider than the view is drawn at the view's size (1e9 m overflowed
-            // plotters' pixel arithmetic)
+            // an unbounded region has no ring; a ring wider than the view is drawn at four
+            // view diagonals (1e9 m overflowed plotters' pixel arithmetic)
+            if !r.is_finite() {
+                continue;
+            }
             let view = (scene.max[0] - scene.min[0]).hypot(scene.max[1] - scene.min[1]);
             let r = r.min(4.0 * view);
-            if r.is_finite() {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        circle(*c, r + scene.pedestrian_radius),
-                        ring.mix(0.35),
-                    )))
-                    .map_err(e)?;
-            }
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    circle(*c, r + scene.pedestrian_radius),
+                    ring.mix(0.35),
+                )))
+                .map_err(e)?;
         }
         if !p.forecast.is_empty() {
             let line: Vec<(f64, f64)> = std::iter::once(p.position)
@@ -289,5 +290,17 @@ mod tests {
         let mut huge = frames.clone();
         huge[0].radii = vec![1e12; 12];
         crowd_animation(&odd, &huge, &path, 400, 200).expect("drawn");
+        // an infinite radius draws no ring (capping it first drew one four views wide)
+        let rings = |radius: f64| {
+            let mut f = frames[0].clone();
+            f.radii = vec![radius; 12];
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, (400, 300)).into_drawing_area();
+                draw_frame(&root, &scene, &f).expect("drawn");
+            }
+            svg.matches("<polyline").count()
+        };
+        assert_eq!(rings(0.3), rings(f64::INFINITY) + 3);
     }
 }
