@@ -9,6 +9,26 @@ use cpnav_predict::{
     ConstantVelocity, FrameSelection, PredictionSource, Tracks, calibration_scores,
 };
 
+/// The JSON of `cpnav online` on HOTEL with constant velocity at `a = 0.1`, method `method`
+/// and the options `extra`.
+fn hotel_cv(method: &str, extra: &[&str]) -> serde_json::Value {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let mut args = vec![
+        "online",
+        "--tracks",
+        tracks.to_str().unwrap(),
+        "--predictor",
+        "cv",
+        "--miscoverage",
+        "0.1",
+        "--method",
+        method,
+    ];
+    args.extend(extra);
+    args.push("--json");
+    json(&args)
+}
+
 fn json(args: &[&str]) -> serde_json::Value {
     let out = cpnav().args(args).assert().success();
     let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
@@ -40,20 +60,7 @@ fn split_matches_an_independent_recount_on_hotel() {
             *miss += usize::from(cal.rows[j][h] > r);
         }
     }
-    let j = json(&[
-        "online",
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--predictor",
-        "cv",
-        "--miscoverage",
-        "0.1",
-        "--method",
-        "split",
-        "--warmup",
-        "200",
-        "--json",
-    ]);
+    let j = hotel_cv("split", &["--warmup", "200"]);
     assert_eq!(j["method"], "split");
     assert_eq!(j["samples"], n);
     assert_eq!(j["scored"], n - w);
@@ -70,24 +77,8 @@ fn split_matches_an_independent_recount_on_hotel() {
 
 #[test]
 fn adaptive_methods_track_the_target_where_split_drifts() {
-    let tracks = dataset("eth-ucy/biwi_hotel.txt");
     for (method, step) in [("aci", "0.05"), ("acp", "0.05"), ("pid", "0.05")] {
-        let j = json(&[
-            "online",
-            "--tracks",
-            tracks.to_str().unwrap(),
-            "--predictor",
-            "cv",
-            "--miscoverage",
-            "0.1",
-            "--method",
-            method,
-            "--step-size",
-            step,
-            "--warmup",
-            "222",
-            "--json",
-        ]);
+        let j = hotel_cv(method, &["--step-size", step, "--warmup", "222"]);
         for h in 0..12 {
             let r = j["realized"][h].as_f64().unwrap();
             assert!((r - 0.1).abs() < 0.04, "{method} h{}: {r}", h + 1);
@@ -296,21 +287,7 @@ fn a_gate_past_the_tests_that_can_reject_warns_once_on_stderr() {
 fn a_mean_of_radii_near_the_largest_float_is_finite() {
     // PID with a step of 1e308 issues radii near f64::MAX: their plain sum overflowed, and
     // the mean radius was null (as if no radius were finite) while none was infinite
-    let tracks = dataset("eth-ucy/biwi_hotel.txt");
-    let j = json(&[
-        "online",
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--predictor",
-        "cv",
-        "--miscoverage",
-        "0.1",
-        "--method",
-        "pid",
-        "--pid-lr",
-        "1e308",
-        "--json",
-    ]);
+    let j = hotel_cv("pid", &["--pid-lr", "1e308"]);
     let infinite = j["infinite"].as_array().unwrap();
     let mean = j["mean_radius"].as_array().unwrap();
     let finite_somewhere = infinite

@@ -150,6 +150,16 @@ pub enum PredictionSource<'a> {
     External(&'a ExternalPredictions),
 }
 
+impl PredictionSource<'_> {
+    /// The observed positions per pedestrian (1 for a predictions file: the current one).
+    fn observe(&self) -> usize {
+        match self {
+            PredictionSource::Model { observe, .. } => *observe,
+            PredictionSource::External(_) => 1,
+        }
+    }
+}
+
 /// Which frames a calibration uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FrameSelection {
@@ -212,11 +222,18 @@ pub fn frame_scores(
 ) -> Result<Option<(Vec<f64>, usize)>> {
     // the checks of calibration_scores, for a caller of one frame (a frame step of 0 scored
     // every prediction against the current position)
-    let observe = match source {
-        PredictionSource::Model { observe, .. } => observe,
-        PredictionSource::External(_) => 1,
-    };
-    check_steps(observe, horizon, frame_step)?;
+    check_steps(source.observe(), horizon, frame_step)?;
+    checked_frame_scores(tracks, frame, source, horizon, frame_step)
+}
+
+/// [`frame_scores`] once [`check_steps`] has passed (once per calibration, not per frame).
+fn checked_frame_scores(
+    tracks: &Tracks,
+    frame: i64,
+    source: PredictionSource<'_>,
+    horizon: usize,
+    frame_step: i64,
+) -> Result<Option<(Vec<f64>, usize)>> {
     let mut predicted: Vec<Vec<Point2>> = Vec::new();
     let mut truth: Vec<Vec<Point2>> = Vec::new();
     match source {
@@ -301,11 +318,7 @@ pub fn calibration_scores(
             "must be >= 1",
         ));
     }
-    let observe = match source {
-        PredictionSource::Model { observe, .. } => observe,
-        PredictionSource::External(_) => 1,
-    };
-    check_steps(observe, horizon, frame_step)?;
+    check_steps(source.observe(), horizon, frame_step)?;
     if let (Some(a), Some(b)) = (selection.start, selection.end)
         && a > b
     {
@@ -328,7 +341,8 @@ pub fn calibration_scores(
         .filter(|f| (start..=end).contains(f))
         .collect();
     for frame in frames {
-        if let Some((row, peds)) = frame_scores(tracks, frame, source, horizon, frame_step)? {
+        if let Some((row, peds)) = checked_frame_scores(tracks, frame, source, horizon, frame_step)?
+        {
             if qualifying.is_multiple_of(selection.stride) {
                 out.frames.push(frame);
                 out.rows.push(row);

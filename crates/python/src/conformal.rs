@@ -103,18 +103,12 @@ pub fn quantile_table<'py>(
         ));
     }
     // an endless iterator is read up to one level past the cap, not forever
-    let levels = miscoverages
-        .try_iter()?
-        .take(MAX_LEVELS + 1)
-        .map(|a| miscoverage(&a?, "miscoverages"))
+    let levels = crate::args::bounded(miscoverages, "miscoverages", MAX_LEVELS, "levels")?
+        .iter()
+        .map(|a| miscoverage(a, "miscoverages"))
         .collect::<PyResult<Vec<_>>>()?;
     if levels.is_empty() {
         return Err(errors::input("miscoverages: no levels"));
-    }
-    if levels.len() > MAX_LEVELS {
-        return Err(errors::input(format!(
-            "miscoverages: more than {MAX_LEVELS} levels"
-        )));
     }
     // the table, not each of its sizes: 10,000 levels of 50,000 horizons asked for 4 GB twice
     if levels.len().saturating_mul(table.horizons()) > arrays::MAX_OUTPUT_VALUES {

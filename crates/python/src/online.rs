@@ -452,6 +452,21 @@ impl PyOnline {
             .map_err(Fail::raise)
     }
 
+    /// One value of every horizon's tally as an array (``nan`` where there is none).
+    fn per_horizon<'py>(
+        &self,
+        py: Python<'py>,
+        value: fn(&Tally) -> Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.read(py, |s| {
+            s.tallies()
+                .iter()
+                .map(|t| value(t).unwrap_or(f64::NAN))
+                .collect()
+        })?;
+        Ok(arrays::to_vector(py, v))
+    }
+
     /// [`PyOnline::with`] for a read that cannot fail.
     fn read<T: Send>(&self, py: Python<'_>, f: impl FnOnce(&Online) -> T + Send) -> PyResult<T> {
         self.with(py, |s| Ok(f(s)))
@@ -585,13 +600,7 @@ impl PyOnline {
     /// (``nan`` before the first).
     #[getter]
     fn realized<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.read(py, |s| {
-            s.tallies()
-                .iter()
-                .map(|t| t.realized().unwrap_or(f64::NAN))
-                .collect()
-        })?;
-        Ok(arrays::to_vector(py, v))
+        self.per_horizon(py, Tally::realized)
     }
 
     /// Per horizon, the number of handed-out regions whose score is known.
@@ -603,13 +612,7 @@ impl PyOnline {
     /// Per horizon, the mean finite radius handed out (``nan`` if none was finite).
     #[getter]
     fn mean_radius<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let v = self.read(py, |s| {
-            s.tallies()
-                .iter()
-                .map(|t| t.mean_radius().unwrap_or(f64::NAN))
-                .collect()
-        })?;
-        Ok(arrays::to_vector(py, v))
+        self.per_horizon(py, Tally::mean_radius)
     }
 
     /// Per horizon, ACP's current ``lambda`` (``acp`` and ``gate``; ``None`` otherwise).

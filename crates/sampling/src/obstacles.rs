@@ -149,17 +149,14 @@ impl MovingObstacle {
         };
         // a predictor differences consecutive positions: [1e308, 0] then [-1e308, 0] is a
         // step of -inf, which reached the predictor's output check with no key named
-        let steps_finite = |key: &str, ps: &[Point2]| match ps
-            .windows(2)
-            .position(|w| !((w[1][0] - w[0][0]).is_finite() && (w[1][1] - w[0][1]).is_finite()))
-        {
+        let steps_finite = |key: &str, ps: &[Point2]| match first_infinite_step(ps) {
             None => Ok(()),
             Some(k) => Err(SamplingError::bad(
-                format!("{name}.{key}[{}]", k + 1),
-                format!("{:?}", ps[k + 1]),
+                format!("{name}.{key}[{k}]"),
+                format!("{:?}", ps[k]),
                 format!(
                     "too far from the position before it, {:?}, for their difference to be finite",
-                    ps[k]
+                    ps[k - 1]
                 ),
             )),
         };
@@ -356,6 +353,14 @@ impl MovingObstacle {
         };
         Ok(TrueTrajectory { history, positions })
     }
+}
+
+/// The first `k` whose step `ps[k] - ps[k - 1]` is not finite (two finite positions too far
+/// apart), if any.
+pub(crate) fn first_infinite_step(ps: &[Point2]) -> Option<usize> {
+    ps.windows(2)
+        .position(|w| !((w[1][0] - w[0][0]).is_finite() && (w[1][1] - w[0][1]).is_finite()))
+        .map(|k| k + 1)
 }
 
 /// Where a replayed track comes from: the pedestrian, the frame id of `t = 0`, and the map

@@ -565,13 +565,13 @@ pub fn parse_scenario_with(
                     .map_err(|e| err(format!("{name}.ped: {e}")))?;
                 // the map into the world overflows for a scale or offset near f64::MAX: a
                 // position, or the step between two (what a predictor differences)
-                let finite = |q: [f64; 2]| q[0].is_finite() && q[1].is_finite();
-                let overflow = positions.iter().copied().find(|&q| !finite(q)).or_else(|| {
-                    positions
-                        .windows(2)
-                        .find(|w| !finite([w[1][0] - w[0][0], w[1][1] - w[0][1]]))
-                        .map(|w| w[1])
-                });
+                let overflow = positions
+                    .iter()
+                    .copied()
+                    .find(|q| !(q[0].is_finite() && q[1].is_finite()))
+                    .or_else(|| {
+                        crate::obstacles::first_infinite_step(&positions).map(|k| positions[k])
+                    });
                 if let Some(q) = overflow {
                     return Err(err(format!(
                         "{name}.scale = {scale:?}, {name}.offset = {offset:?}: map a tracked \
