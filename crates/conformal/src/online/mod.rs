@@ -58,7 +58,7 @@
 
 mod regions;
 
-pub use regions::{AciRegion, AcpRegion, OnlineRegion, PidRegion, SplitRegion};
+pub use regions::{AciRegion, AcpRegion, OnlineRegion, PidRegion, SplitRegion, check_feedback};
 
 use crate::error::{ConformalError, Result};
 use crate::miscoverage::Miscoverage;
@@ -662,12 +662,13 @@ impl OnlineConformal {
         self.check_h(h)?;
         crate::quantile::check_scores(scores, h)?;
         for &s in scores {
-            self.add_calibration(h, s);
+            self.add_calibration(h, s)?;
         }
         Ok(())
     }
 
-    fn add_calibration(&mut self, h: usize, score: f64) {
+    /// Adds one checked score (the built-in regions refuse nothing here).
+    fn add_calibration(&mut self, h: usize, score: f64) -> Result<()> {
         // the gate's reference sample stops growing where a test of it and one batch would
         // exceed the permutation work cap (a test refused in the middle of a stream)
         if let Some(g) = self.gate.as_mut()
@@ -677,11 +678,12 @@ impl OnlineConformal {
             g.calibration.push(score);
         }
         for (l, row) in self.primary.iter_mut().enumerate() {
-            row[h - 1].calibrate(score);
+            row[h - 1].calibrate(score)?;
             if let Some(sh) = self.shadow.get_mut(l) {
-                sh[h - 1].calibrate(score);
+                sh[h - 1].calibrate(score)?;
             }
         }
+        Ok(())
     }
 
     fn check_h(&self, h: usize) -> Result<()> {
@@ -898,8 +900,7 @@ impl OnlineConformal {
         let k = h - 1;
         let Some(rec) = self.issued.get(&made_at) else {
             // never issued: warm-up data
-            self.add_calibration(h, score);
-            return Ok(());
+            return self.add_calibration(h, score).map_err(Refusal::Drop);
         };
         if rec.delivered[k] {
             return Err(Refusal::Drop(bad(

@@ -15,15 +15,43 @@ pub trait OnlineRegion: std::fmt::Debug + Send {
     /// Feedback: a score whose truth now exists, and the radius that was issued for it.
     ///
     /// # Errors
-    /// A region may refuse a bad score.
+    /// A region may refuse a bad score; the built-in regions refuse a score that is not
+    /// finite and `>= 0` and an issued radius that is NaN or negative ([`check_feedback`]),
+    /// and then change nothing.
     fn update(&mut self, score: f64, issued: f64) -> Result<()>;
     /// A calibration score (historical or warm-up data, no region was issued for it).
-    fn calibrate(&mut self, score: f64);
+    ///
+    /// # Errors
+    /// A region may refuse a bad score; the built-in regions refuse one that is not finite
+    /// and `>= 0`, and then change nothing.
+    fn calibrate(&mut self, score: f64) -> Result<()>;
     /// The calibration scores seen so far.
     fn calibration_scores(&self) -> Vec<f64>;
     /// This region as ACP, if it is one.
     fn as_acp(&self) -> Option<&AcpRegion> {
         None
+    }
+}
+
+/// The checks the built-in regions make on what reaches them directly (through
+/// [`super::OnlineConformal`] the scores are checked before): `score` finite and `>= 0`,
+/// `issued` `>= 0` (infinite allowed: it never errs).
+///
+/// # Errors
+/// [`crate::ConformalError::BadParameter`] naming `score` or `issued`.
+pub fn check_feedback(score: f64, issued: f64) -> Result<()> {
+    check_score(score)?;
+    if issued.is_nan() || issued < 0.0 {
+        return Err(bad("issued", issued, "must be >= 0 (infinite allowed)"));
+    }
+    Ok(())
+}
+
+fn check_score(score: f64) -> Result<()> {
+    if score.is_finite() && score >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad("score", score, "must be finite and >= 0"))
     }
 }
 
@@ -48,11 +76,13 @@ impl OnlineRegion for SplitRegion {
     fn radius_with(&self, _base: f64) -> f64 {
         self.calibration.quantile(self.target)
     }
-    fn update(&mut self, _score: f64, _issued: f64) -> Result<()> {
-        Ok(())
+    fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        check_feedback(score, issued)
     }
-    fn calibrate(&mut self, score: f64) {
+    fn calibrate(&mut self, score: f64) -> Result<()> {
+        check_score(score)?;
         self.calibration.insert(score);
+        Ok(())
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.calibration.to_vec()
@@ -100,14 +130,17 @@ impl OnlineRegion for AciRegion {
         self.known.quantile_at(self.working, self.target)
     }
     fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        check_feedback(score, issued)?;
         let err = if score > issued { 1.0 } else { 0.0 };
         self.working += self.step * (self.target.value() - err);
         self.known.insert(score);
         Ok(())
     }
-    fn calibrate(&mut self, score: f64) {
+    fn calibrate(&mut self, score: f64) -> Result<()> {
+        check_score(score)?;
         self.known.insert(score);
         self.calibration += 1;
+        Ok(())
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.known.to_vec()
@@ -264,6 +297,7 @@ impl OnlineRegion for AcpRegion {
         self.lambda() * b
     }
     fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        check_feedback(score, issued)?;
         let e = if score > issued { 1.0 } else { 0.0 };
         let s = &self.settings;
         let step = s.step * (e - self.target.value());
@@ -281,9 +315,11 @@ impl OnlineRegion for AcpRegion {
         self.remember(score);
         Ok(())
     }
-    fn calibrate(&mut self, score: f64) {
+    fn calibrate(&mut self, score: f64) -> Result<()> {
+        check_score(score)?;
         self.calibration.insert(score);
         self.remember(score);
+        Ok(())
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.calibration.to_vec()
@@ -371,6 +407,7 @@ impl OnlineRegion for PidRegion {
         (q + self.integrator(scale)).max(0.0)
     }
     fn update(&mut self, score: f64, issued: f64) -> Result<()> {
+        check_feedback(score, issued)?;
         let (q, scale) = self.start();
         let e = if score > issued { 1.0 } else { 0.0 };
         let a = self.target.value();
@@ -385,8 +422,10 @@ impl OnlineRegion for PidRegion {
         self.steps += 1;
         Ok(())
     }
-    fn calibrate(&mut self, score: f64) {
+    fn calibrate(&mut self, score: f64) -> Result<()> {
+        check_score(score)?;
         self.calibration.insert(score);
+        Ok(())
     }
     fn calibration_scores(&self) -> Vec<f64> {
         self.calibration.to_vec()
@@ -405,8 +444,8 @@ mod tests {
         let mut aci = AciRegion::new(a, 0.05).unwrap();
         let mut split = SplitRegion::new(a);
         for x in 1..=9 {
-            aci.calibrate(f64::from(x));
-            split.calibrate(f64::from(x));
+            aci.calibrate(f64::from(x)).unwrap();
+            split.calibrate(f64::from(x)).unwrap();
         }
         assert_eq!(aci.radius_with(f64::NAN), 3.0);
         assert_eq!(aci.radius_with(f64::NAN), split.radius_with(f64::NAN));
@@ -431,7 +470,7 @@ mod tests {
         let stream: Vec<f64> = (0..200u64).map(|i| ((i * 37) % 11) as f64 / 4.0).collect();
         for (i, &x) in stream.iter().enumerate() {
             if i < 5 {
-                r.calibrate(x);
+                r.calibrate(x).unwrap();
             } else {
                 r.update(x, 1.0).unwrap();
             }
@@ -443,6 +482,54 @@ mod tests {
                 want.to_bits(),
                 "after score {i}"
             );
+        }
+    }
+
+    #[test]
+    fn the_built_in_regions_refuse_bad_direct_input_and_change_nothing() {
+        let a = Miscoverage::new(0.1).unwrap();
+        let acp = |base| {
+            let settings = AcpSettings {
+                step: 0.05,
+                lambda0: 1.0,
+                lambda_min: 0.1,
+                lambda_max: 10.0,
+                base,
+            };
+            Box::new(AcpRegion::new(a, settings).unwrap()) as Box<dyn OnlineRegion>
+        };
+        let pid = PidSettings {
+            lr: 0.1,
+            k_i: 1.0,
+            c_sat: 1.0,
+        };
+        let mut regions: Vec<Box<dyn OnlineRegion>> = vec![
+            Box::new(SplitRegion::new(a)),
+            Box::new(AciRegion::new(a, 0.05).unwrap()),
+            acp(AcpBase::Calibrated),
+            acp(AcpBase::Running),
+            acp(AcpBase::Window(20)),
+            Box::new(PidRegion::new(a, pid).unwrap()),
+        ];
+        for r in &mut regions {
+            for x in 1..=30 {
+                r.calibrate(f64::from(x) / 10.0).unwrap();
+            }
+            r.update(0.5, r.radius_with(f64::NAN)).unwrap();
+            let before = format!("{r:?}");
+            for bad in [f64::NAN, -1.0, f64::INFINITY, f64::NEG_INFINITY] {
+                let e = r.calibrate(bad).unwrap_err().to_string();
+                assert!(e.contains("score"), "{e}");
+                let e = r.update(bad, 1.0).unwrap_err().to_string();
+                assert!(e.contains("score"), "{e}");
+            }
+            for bad in [f64::NAN, -0.5, f64::NEG_INFINITY] {
+                let e = r.update(1.0, bad).unwrap_err().to_string();
+                assert!(e.contains("issued"), "{e}");
+            }
+            assert_eq!(format!("{r:?}"), before, "a refusal changed the region");
+            // an infinite issued radius is a valid one: it never errs
+            r.update(1.0, f64::INFINITY).unwrap();
         }
     }
 }
