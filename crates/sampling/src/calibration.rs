@@ -135,11 +135,65 @@ pub(crate) fn prediction_span(obstacles: &[MovingObstacle], max_steps: Option<us
     }
 }
 
+/// The simulation's size caps (`docs/limits.md`), named by the scenario keys that set them:
+/// every sample is one score per horizon and simulates every obstacle from its past to a
+/// prediction time drawn up to the longest scripted path (grouped: up to the run's
+/// `max_steps`).
+fn check_simulation_size(obstacles: &[MovingObstacle], spec: &Sampling) -> Result<()> {
+    use crate::scenario::{MAX_CELLS, MAX_SIMULATED_POSITIONS};
+    let &Sampling {
+        history,
+        horizon,
+        samples,
+        grouping,
+        ..
+    } = spec;
+    if horizon == 0 {
+        return Err(SamplingError::bad("planner.horizon", 0, "must be >= 1"));
+    }
+    if samples == 0 || samples > 100_000 {
+        return Err(SamplingError::bad(
+            "conformal.simulate.samples",
+            samples,
+            "must be in 1..=100000",
+        ));
+    }
+    if samples.saturating_mul(horizon) > MAX_CELLS {
+        return Err(SamplingError::bad(
+            "conformal.simulate.samples x planner.horizon",
+            format!("{samples} x {horizon}"),
+            format!("must be at most {MAX_CELLS} (one score per sample and horizon)"),
+        ));
+    }
+    let span = prediction_span(obstacles, grouping.map(|(max_steps, _)| max_steps));
+    let positions = samples
+        .saturating_mul(obstacles.len())
+        .saturating_mul(history.saturating_add(span).saturating_add(horizon) + 1);
+    if positions > MAX_SIMULATED_POSITIONS {
+        return Err(SamplingError::BadShape {
+            name: "conformal.simulate".into(),
+            reason: format!(
+                "{samples} samples x {} obstacles x (history + span + horizon + 1 = {history} + \
+                 {span} + {horizon} + 1) positions: must be at most {MAX_SIMULATED_POSITIONS} \
+                 (span: the longest scripted path{})",
+                obstacles.len(),
+                if grouping.is_some() {
+                    " or planner.max_steps"
+                } else {
+                    ""
+                }
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Simulates `samples` calibration rows of `horizon` scores (see the module docs).
 ///
 /// # Errors
-/// [`SamplingError::BadParameter`] for zero samples or horizons or a replayed obstacle (it has
-/// no motion model to simulate); [`SamplingError::Predictor`] if the predictor fails.
+/// [`SamplingError::BadParameter`] for zero horizons, samples outside `1..=100000`, a replayed
+/// obstacle (it has no motion model to simulate) or a simulation past the size caps of
+/// `docs/limits.md`; [`SamplingError::Predictor`] if the predictor fails.
 ///
 /// # Example
 /// ```
@@ -286,13 +340,7 @@ fn simulate_samples(
         seed,
         grouping,
     } = spec;
-    if samples == 0 || horizon == 0 {
-        return Err(SamplingError::bad(
-            "conformal.simulate.samples",
-            samples,
-            "need at least one sample and one horizon",
-        ));
-    }
+    check_simulation_size(obstacles, spec)?;
     if obstacles.is_empty() {
         return Err(SamplingError::bad(
             "obstacles",

@@ -66,6 +66,7 @@
 //! ```
 
 mod calibration;
+mod checks;
 mod closed_loop;
 mod conformal;
 mod crossing;
@@ -82,6 +83,7 @@ mod world;
 pub use calibration::{
     GroupedSimulation, MotionGroups, simulate_calibration, simulate_grouped_calibration,
 };
+pub use checks::{MAX_HORIZON, MAX_STEPS};
 pub use closed_loop::report::{
     GateReport, Guarantee, GuaranteeCounts, RunReport, Snapshot, StepRecord, TimingReport,
 };

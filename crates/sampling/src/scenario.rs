@@ -7,6 +7,7 @@
 use crate::calibration::{
     GroupedSimulation, MotionGroups, simulate_calibration, simulate_grouped_calibration,
 };
+use crate::checks;
 use crate::closed_loop::scenario::{
     DEFAULT_FALLBACK, Fallback, GateSpec, PlannerSettings, PredictorChoice, Scenario,
 };
@@ -381,44 +382,12 @@ pub fn parse_scenario_with(
     }
 
     let p = raw.planner;
-    if p.horizon == 0 || p.horizon > 10_000 {
-        return Err(err(format!(
-            "planner.horizon = {}: must be in 1..=10000",
-            p.horizon
-        )));
-    }
-    if p.iterations == 0 || p.iterations > MAX_ITERATIONS {
-        return Err(err(format!(
-            "planner.iterations = {}: must be in 1..={MAX_ITERATIONS} (docs/limits.md)",
-            p.iterations
-        )));
-    }
-    if p.max_steps == 0 || p.max_steps > 1_000_000 {
-        return Err(err(format!(
-            "planner.max_steps = {}: must be in 1..=1000000",
-            p.max_steps
-        )));
-    }
-    // the per-step log holds H radii per step
-    if p.max_steps.saturating_mul(p.horizon) > MAX_CELLS {
-        return Err(err(format!(
-            "planner.max_steps x planner.horizon = {} x {}: must be at most {MAX_CELLS} \
-             (the run's log holds one radius per step and horizon)",
-            p.max_steps, p.horizon
-        )));
-    }
     let rrt = RrtConfig {
         step: p.step.unwrap_or(RrtConfig::default().step),
         goal_bias: p.goal_bias.unwrap_or(RrtConfig::default().goal_bias),
         waits: p.waits.unwrap_or(RrtConfig::default().waits),
         commit: p.commit.unwrap_or(RrtConfig::default().commit),
     };
-    if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
-        return Err(err(format!(
-            "planner.commit = {}: must be finite and >= 0",
-            rrt.commit
-        )));
-    }
     let fallback = match &p.fallback {
         None => DEFAULT_FALLBACK.to_vec(),
         Some(rungs) => rungs
@@ -426,37 +395,6 @@ pub fn parse_scenario_with(
             .map(|r| parse_fallback(r).map_err(|m| err(format!("planner.fallback: {r:?}: {m}"))))
             .collect::<Result<Vec<_>>>()?,
     };
-    if !(rrt.step.is_finite() && rrt.step > 0.0) {
-        return Err(err(format!(
-            "planner.step = {}: must be finite and > 0",
-            rrt.step
-        )));
-    }
-    if !(0.0..=1.0).contains(&rrt.goal_bias) {
-        return Err(err(format!(
-            "planner.goal_bias = {}: must be in [0, 1]",
-            rrt.goal_bias
-        )));
-    }
-    if let Some(ms) = p.time_limit_ms
-        && !(ms > 0.0 && ms <= MAX_TIME_LIMIT_MS)
-    {
-        return Err(err(format!(
-            "planner.time_limit_ms = {}: must be > 0 and at most {MAX_TIME_LIMIT_MS} (a day)",
-            if ms.abs() < 1e15 {
-                ms.to_string()
-            } else {
-                format!("{ms:e}")
-            }
-        )));
-    }
-    if let Some(r) = p.posthoc_retries
-        && r > MAX_POSTHOC_RETRIES
-    {
-        return Err(err(format!(
-            "planner.posthoc_retries = {r}: must be at most {MAX_POSTHOC_RETRIES}"
-        )));
-    }
     let planner = PlannerSettings {
         horizon: p.horizon,
         iterations: p.iterations,
@@ -465,6 +403,8 @@ pub fn parse_scenario_with(
         posthoc_retries: p.posthoc_retries.unwrap_or(3),
         fallback,
     };
+    planner.check().map_err(wrap)?;
+    checks::check_steps(p.max_steps, p.horizon).map_err(wrap)?;
     let schedule =
         ConfidenceSchedule::new(raw.confidence.start, raw.confidence.end, p.horizon as f64)
             .map_err(wrap)?;
@@ -501,9 +441,7 @@ pub fn parse_scenario_with(
     };
     let predictor = replacement.map_or(predictor, PredictorChoice::Named);
     let history = raw.history.unwrap_or(8);
-    if history > 10_000 {
-        return Err(err(format!("history = {history}: must be <= 10000")));
-    }
+    checks::check_history(history).map_err(wrap)?;
     if raw.obstacles.is_empty() {
         return Err(err("obstacle: need at least one [[obstacle]]".into()));
     }
@@ -592,36 +530,7 @@ pub fn parse_scenario_with(
         obstacle.validate(&name).map_err(wrap)?;
         obstacles.push(obstacle);
     }
-    // the conformal layer keeps every obstacle's H predicted positions for H steps
-    let pending = obstacles
-        .len()
-        .saturating_mul(p.horizon)
-        .saturating_mul(p.horizon);
-    if pending > MAX_CELLS {
-        return Err(err(format!(
-            "{} obstacles x planner.horizon^2 = {} x {}^2: must be at most {MAX_CELLS} (the \
-             conformal layer keeps each obstacle's predictions for every horizon until its \
-             scores are known)",
-            obstacles.len(),
-            obstacles.len(),
-            p.horizon
-        )));
-    }
-    // the run simulates every obstacle's true path over the whole run before its first step,
-    // and the log keeps every obstacle's position at every step
-    let path = history
-        .saturating_add(p.max_steps)
-        .saturating_add(p.horizon)
-        .saturating_add(3);
-    if obstacles.len().saturating_mul(path) > MAX_CELLS {
-        return Err(err(format!(
-            "{} obstacles x (history + planner.max_steps + planner.horizon + 3) = {} x {path}: \
-             must be at most {MAX_CELLS} (the run holds every obstacle's true path and logs its \
-             position at every step)",
-            obstacles.len(),
-            obstacles.len()
-        )));
-    }
+    checks::check_obstacle_sizes(obstacles.len(), p.horizon, p.max_steps, history).map_err(wrap)?;
 
     let c = raw.conformal;
     let miscoverage =
@@ -637,43 +546,7 @@ pub fn parse_scenario_with(
     let calibration = match (c.scores, c.simulate) {
         (Some(path), None) => ScoreTable::read_csv(rel(&path))?,
         (None, Some(sim)) => {
-            if sim.samples == 0 || sim.samples > 100_000 {
-                return Err(err(format!(
-                    "conformal.simulate.samples = {}: must be in 1..=100000",
-                    sim.samples
-                )));
-            }
-            if sim.samples.saturating_mul(p.horizon) > MAX_CELLS {
-                return Err(err(format!(
-                    "conformal.simulate.samples x planner.horizon = {} x {}: must be at most \
-                     {MAX_CELLS} (one score per sample and horizon)",
-                    sim.samples, p.horizon
-                )));
-            }
-            // each sample simulates every obstacle from its past to a prediction time drawn
-            // up to the longest scripted path (with parked_step, up to the run's max_steps)
-            let span =
-                crate::calibration::prediction_span(&obstacles, c.parked_step.map(|_| p.max_steps));
-            let positions = sim
-                .samples
-                .saturating_mul(obstacles.len())
-                .saturating_mul(history.saturating_add(span).saturating_add(p.horizon) + 1);
-            if positions > MAX_SIMULATED_POSITIONS {
-                return Err(err(format!(
-                    "conformal.simulate: {} samples x {} obstacles x (history + span + \
-                     horizon + 1 = {} + {span} + {} + 1) positions: must be at most \
-                     {MAX_SIMULATED_POSITIONS} (span: the longest scripted path{})",
-                    sim.samples,
-                    obstacles.len(),
-                    history,
-                    p.horizon,
-                    if c.parked_step.is_some() {
-                        " or planner.max_steps"
-                    } else {
-                        ""
-                    }
-                )));
-            }
+            // the simulation checks its own size (samples, positions), naming these keys
             let model: Box<dyn Predictor> = match &predictor {
                 PredictorChoice::Named(PredictorName::Lstm(None)) => PredictorName::Lstm(None)
                     .build_for_scene(Scene::Eth)
@@ -751,50 +624,11 @@ pub fn parse_scenario_with(
         }
     };
     // ACP's own checks name its settings (`step`); these name the scenario's keys
-    if !(acp.kappa.is_finite() && acp.kappa > 0.0) {
-        return Err(err(format!(
-            "acp.kappa = {}: must be finite and > 0",
-            acp.kappa
-        )));
-    }
-    if !(acp.lambda_min.is_finite() && acp.lambda_min > 0.0) {
-        return Err(err(format!(
-            "acp.lambda_min = {}: must be finite and > 0",
-            acp.lambda_min
-        )));
-    }
-    if !(acp.lambda_max.is_finite() && acp.lambda_max >= acp.lambda_min) {
-        return Err(err(format!(
-            "acp.lambda_max = {}: must be finite and >= acp.lambda_min ({})",
-            acp.lambda_max, acp.lambda_min
-        )));
-    }
-    if !(acp.lambda0 >= acp.lambda_min && acp.lambda0 <= acp.lambda_max) {
-        return Err(err(format!(
-            "acp.lambda0 = {}: must lie in [acp.lambda_min, acp.lambda_max] = [{}, {}]",
-            acp.lambda0, acp.lambda_min, acp.lambda_max
-        )));
-    }
+    acp.check().map_err(wrap)?;
     let gate = match raw.gate {
         Some(g) if g.enabled => {
-            // a test batch of one score has no two values to compare (1 became 2 silently)
-            if g.warmup < 2 || g.warmup > MAX_GATE_WINDOW {
-                return Err(err(format!(
-                    "gate.warmup = {}: must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)",
-                    g.warmup
-                )));
-            }
-            if g.permutations == 0 || g.permutations > MAX_PERMUTATIONS {
-                return Err(err(format!(
-                    "gate.permutations = {}: must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)",
-                    g.permutations
-                )));
-            }
             let block = match g.block {
                 None => None,
-                Some(RawBlock::Length(0)) => {
-                    return Err(err("gate.block = 0: must be >= 1 or \"auto\"".into()));
-                }
                 Some(RawBlock::Length(b)) => Some(b),
                 Some(RawBlock::Auto(a)) if a == "auto" => None,
                 Some(RawBlock::Auto(a)) => {
@@ -803,17 +637,15 @@ pub fn parse_scenario_with(
                     )));
                 }
             };
-            // checked before a Mondrian layer divides it among its groups
-            if !(g.level > 0.0 && g.level < 1.0) {
-                return Err(err(format!("gate.level = {}: must be in (0, 1)", g.level)));
-            }
-            Some(GateSpec {
+            let spec = GateSpec {
                 horizon: g.horizon,
                 warmup: g.warmup,
                 level: g.level,
                 block,
                 permutations: g.permutations,
-            })
+            };
+            spec.check().map_err(wrap)?;
+            Some(spec)
         }
         _ => None,
     };

@@ -1,7 +1,7 @@
 //! Scenario files: replayed tracks, scores files, the URDF scenario, and errors naming keys.
 
 use cpnav_sampling::{
-    ObstacleMotion, PlannerKind, ReplaySource, RunOptions, SamplingError, load_scenario,
+    Fallback, ObstacleMotion, PlannerKind, ReplaySource, RunOptions, SamplingError, load_scenario,
     parse_scenario, replay_track, run_closed_loop,
 };
 use std::path::Path;
@@ -233,4 +233,62 @@ fn acp_rrt_collides_less_than_the_baseline_over_100_seeds() {
         acp < rrt,
         "ACP-RRT {acp} vs RRT {rrt} collisions in 100 seeds"
     );
+}
+
+#[test]
+fn an_edited_scenario_is_checked_before_it_runs_and_names_the_key() {
+    let base = cpnav_sampling::crossing_scenario(3, true).expect("crossing");
+    base.check().expect("a parsed scenario passes its check");
+    type Edit = fn(&mut cpnav_sampling::Scenario);
+    let edits: [(Edit, &str); 20] = [
+        (|s| s.planner.horizon = 0, "planner.horizon = 0"),
+        (|s| s.planner.horizon = 20_000, "planner.horizon = 20000"),
+        (|s| s.planner.iterations = 0, "planner.iterations = 0"),
+        (|s| s.max_steps = 0, "planner.max_steps = 0"),
+        (|s| s.max_steps = usize::MAX, "planner.max_steps"),
+        (|s| s.history = usize::MAX, "history"),
+        (|s| s.planner.rrt.step = f64::NAN, "planner.step = NaN"),
+        (|s| s.planner.rrt.goal_bias = 2.0, "planner.goal_bias = 2"),
+        (|s| s.planner.rrt.commit = -1.0, "planner.commit = -1"),
+        (
+            |s| s.planner.time_limit_ms = Some(-1.0),
+            "planner.time_limit_ms",
+        ),
+        (
+            |s| s.planner.posthoc_retries = 1000,
+            "planner.posthoc_retries",
+        ),
+        (
+            |s| s.planner.fallback = vec![Fallback::Shrink { scale: 1.5 }],
+            "planner.fallback[0] = shrink:1.5",
+        ),
+        (|s| s.start = [f64::NAN, 1.0], "robot.start"),
+        (|s| s.goal.radius = 0.0, "goal"),
+        (|s| s.schedule.horizon = 7.0, "schedule.horizon = 7"),
+        (|s| s.obstacles.clear(), "obstacle"),
+        (|s| s.obstacles[0].radius = -1.0, "obstacle[0]"),
+        (|s| s.acp.kappa = 0.0, "acp.kappa = 0"),
+        (
+            |s| s.gate.as_mut().expect("gate").warmup = 1,
+            "gate.warmup = 1",
+        ),
+        (
+            |s| s.gate.as_mut().expect("gate").block = Some(0),
+            "gate.block = 0",
+        ),
+    ];
+    for (edit, key) in edits {
+        let mut s = base.clone();
+        edit(&mut s);
+        let e = s.check().expect_err(key).to_string();
+        assert!(e.contains(key), "{key}: {e}");
+        let run = run_closed_loop(&s, PlannerKind::AcpRrt, 1, RunOptions::default())
+            .expect_err(key)
+            .to_string();
+        assert_eq!(run, e, "run_closed_loop refuses with the check's error");
+    }
+    // an edit inside the ranges runs
+    let mut s = base;
+    s.max_steps = 3;
+    run_closed_loop(&s, PlannerKind::AcpRrt, 1, RunOptions::default()).expect("runs");
 }

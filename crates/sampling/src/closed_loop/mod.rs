@@ -185,13 +185,16 @@ fn predict_step(
 /// only; the baseline uses calibrated CP throughout (for its post-hoc check).
 ///
 /// # Errors
-/// Bad scenario parameters (ACP, gate), a predictor that fails, or a start that is not free.
+/// A scenario that fails [`Scenario::check`] (a hand-built or edited one: a parsed file has
+/// passed it), bad ACP or gate parameters, a predictor that fails, or a start that is not
+/// free.
 pub fn run_closed_loop(
     scenario: &Scenario,
     kind: PlannerKind,
     seed: u64,
     options: RunOptions,
 ) -> Result<RunReport> {
+    scenario.check()?;
     let fp = &scenario.robot.footprint;
     if !scenario.world.placement_is_free(fp, scenario.start) {
         return Err(SamplingError::bad(

@@ -1,0 +1,308 @@
+//! The ranges of a closed-loop problem, one definition for a parsed scenario file and a
+//! hand-built (or edited) [`Scenario`]: [`parse_scenario`](crate::parse_scenario) checks each
+//! part as it reads it, and [`run_closed_loop`](crate::run_closed_loop) checks the whole
+//! before it runs. The errors name the scenario file's keys.
+
+use crate::closed_loop::scenario::{Fallback, GateSpec, PlannerSettings, Scenario};
+use crate::conformal::AcpConfig;
+use crate::error::{Result, SamplingError};
+use crate::scenario::{
+    MAX_CELLS, MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, MAX_POSTHOC_RETRIES,
+    MAX_TIME_LIMIT_MS,
+};
+use crate::schedule::ConfidenceSchedule;
+
+/// The longest planning horizon and observed history.
+pub const MAX_HORIZON: usize = 10_000;
+/// The longest run.
+pub const MAX_STEPS: usize = 1_000_000;
+
+fn shape(name: &str, reason: impl Into<String>) -> SamplingError {
+    SamplingError::BadShape {
+        name: name.into(),
+        reason: reason.into(),
+    }
+}
+
+impl PlannerSettings {
+    /// Checks every setting's range (`[planner]` of `docs/rrt-scenario.md`).
+    ///
+    /// # Errors
+    /// [`SamplingError::BadParameter`] naming the `planner.*` key.
+    pub fn check(&self) -> Result<()> {
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return Err(SamplingError::bad(
+                "planner.horizon",
+                self.horizon,
+                format!("must be in 1..={MAX_HORIZON}"),
+            ));
+        }
+        if self.iterations == 0 || self.iterations > MAX_ITERATIONS {
+            return Err(SamplingError::bad(
+                "planner.iterations",
+                self.iterations,
+                format!("must be in 1..={MAX_ITERATIONS} (docs/limits.md)"),
+            ));
+        }
+        let rrt = &self.rrt;
+        if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
+            return Err(SamplingError::bad(
+                "planner.commit",
+                rrt.commit,
+                "must be finite and >= 0",
+            ));
+        }
+        for (i, rung) in self.fallback.iter().enumerate() {
+            if let Fallback::Shrink { scale } = *rung
+                && !(0.0..1.0).contains(&scale)
+            {
+                return Err(SamplingError::bad(
+                    format!("planner.fallback[{i}]"),
+                    format!("shrink:{scale}"),
+                    "the shrink factor must be a number in [0, 1)",
+                ));
+            }
+        }
+        if !(rrt.step.is_finite() && rrt.step > 0.0) {
+            return Err(SamplingError::bad(
+                "planner.step",
+                rrt.step,
+                "must be finite and > 0",
+            ));
+        }
+        if !(0.0..=1.0).contains(&rrt.goal_bias) {
+            return Err(SamplingError::bad(
+                "planner.goal_bias",
+                rrt.goal_bias,
+                "must be in [0, 1]",
+            ));
+        }
+        if let Some(ms) = self.time_limit_ms
+            && !(ms > 0.0 && ms <= MAX_TIME_LIMIT_MS)
+        {
+            let shown = if ms.abs() < 1e15 {
+                ms.to_string()
+            } else {
+                format!("{ms:e}")
+            };
+            return Err(SamplingError::bad(
+                "planner.time_limit_ms",
+                shown,
+                format!("must be > 0 and at most {MAX_TIME_LIMIT_MS} (a day)"),
+            ));
+        }
+        if self.posthoc_retries > MAX_POSTHOC_RETRIES {
+            return Err(SamplingError::bad(
+                "planner.posthoc_retries",
+                self.posthoc_retries,
+                format!("must be at most {MAX_POSTHOC_RETRIES}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The run's length: `max_steps` in `1..=MAX_STEPS`, and the log's one radius per step and
+/// horizon within [`MAX_CELLS`].
+pub(crate) fn check_steps(max_steps: usize, horizon: usize) -> Result<()> {
+    if max_steps == 0 || max_steps > MAX_STEPS {
+        return Err(SamplingError::bad(
+            "planner.max_steps",
+            max_steps,
+            format!("must be in 1..={MAX_STEPS}"),
+        ));
+    }
+    if max_steps.saturating_mul(horizon) > MAX_CELLS {
+        return Err(SamplingError::bad(
+            "planner.max_steps x planner.horizon",
+            format!("{max_steps} x {horizon}"),
+            format!(
+                "must be at most {MAX_CELLS} (the run's log holds one radius per step and horizon)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The observed history before `t = 0`: at most [`MAX_HORIZON`] steps.
+pub(crate) fn check_history(history: usize) -> Result<()> {
+    if history > MAX_HORIZON {
+        return Err(SamplingError::bad(
+            "history",
+            history,
+            format!("must be <= {MAX_HORIZON}"),
+        ));
+    }
+    Ok(())
+}
+
+/// What a run holds per obstacle: the conformal layer keeps every obstacle's `H` predicted
+/// positions for `H` steps, and the run simulates every obstacle's true path over the whole
+/// run before its first step and logs its position at every step.
+pub(crate) fn check_obstacle_sizes(
+    obstacles: usize,
+    horizon: usize,
+    max_steps: usize,
+    history: usize,
+) -> Result<()> {
+    let pending = obstacles.saturating_mul(horizon).saturating_mul(horizon);
+    if pending > MAX_CELLS {
+        return Err(SamplingError::bad(
+            format!("{obstacles} obstacles x planner.horizon^2"),
+            format!("{obstacles} x {horizon}^2"),
+            format!(
+                "must be at most {MAX_CELLS} (the conformal layer keeps each obstacle's \
+                 predictions for every horizon until its scores are known)"
+            ),
+        ));
+    }
+    let path = history
+        .saturating_add(max_steps)
+        .saturating_add(horizon)
+        .saturating_add(3);
+    if obstacles.saturating_mul(path) > MAX_CELLS {
+        return Err(SamplingError::bad(
+            format!("{obstacles} obstacles x (history + planner.max_steps + planner.horizon + 3)"),
+            format!("{obstacles} x {path}"),
+            format!(
+                "must be at most {MAX_CELLS} (the run holds every obstacle's true path and logs \
+                 its position at every step)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl AcpConfig {
+    /// Checks ACP's settings (`[acp]`).
+    ///
+    /// # Errors
+    /// [`SamplingError::BadParameter`] naming the `acp.*` key.
+    pub fn check(&self) -> Result<()> {
+        if !(self.kappa.is_finite() && self.kappa > 0.0) {
+            return Err(SamplingError::bad(
+                "acp.kappa",
+                self.kappa,
+                "must be finite and > 0",
+            ));
+        }
+        if !(self.lambda_min.is_finite() && self.lambda_min > 0.0) {
+            return Err(SamplingError::bad(
+                "acp.lambda_min",
+                self.lambda_min,
+                "must be finite and > 0",
+            ));
+        }
+        if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
+            return Err(SamplingError::bad(
+                "acp.lambda_max",
+                self.lambda_max,
+                format!("must be finite and >= acp.lambda_min ({})", self.lambda_min),
+            ));
+        }
+        if !(self.lambda0 >= self.lambda_min && self.lambda0 <= self.lambda_max) {
+            return Err(SamplingError::bad(
+                "acp.lambda0",
+                self.lambda0,
+                format!(
+                    "must lie in [acp.lambda_min, acp.lambda_max] = [{}, {}]",
+                    self.lambda_min, self.lambda_max
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl GateSpec {
+    /// Checks the gate's settings (`[gate]`; its horizon is checked against the calibration
+    /// by the conformal layer).
+    ///
+    /// # Errors
+    /// [`SamplingError::BadParameter`] naming the `gate.*` key.
+    pub fn check(&self) -> Result<()> {
+        // a test batch of one score has no two values to compare (1 became 2 silently)
+        if self.warmup < 2 || self.warmup > MAX_GATE_WINDOW {
+            return Err(SamplingError::bad(
+                "gate.warmup",
+                self.warmup,
+                format!("must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)"),
+            ));
+        }
+        if self.permutations == 0 || self.permutations > MAX_PERMUTATIONS {
+            return Err(SamplingError::bad(
+                "gate.permutations",
+                self.permutations,
+                format!("must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)"),
+            ));
+        }
+        if self.block == Some(0) {
+            return Err(SamplingError::bad(
+                "gate.block",
+                0,
+                "must be >= 1 or \"auto\"",
+            ));
+        }
+        // checked before a Mondrian layer divides it among its groups
+        if !(self.level > 0.0 && self.level < 1.0) {
+            return Err(SamplingError::bad(
+                "gate.level",
+                self.level,
+                "must be in (0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Scenario {
+    /// Checks what a scenario file's parse checks of the whole problem, for a scenario built
+    /// or edited by hand: the start and goal, every `check` above, the schedule over the
+    /// planning horizon, the obstacles and the run's size caps (`docs/limits.md`).
+    /// [`run_closed_loop`](crate::run_closed_loop) calls it first; what only a file has
+    /// (paths, the simulated calibration's size) is checked when it is read.
+    ///
+    /// # Errors
+    /// [`SamplingError::BadParameter`] or [`SamplingError::BadShape`] naming the scenario key.
+    pub fn check(&self) -> Result<()> {
+        if !(self.start[0].is_finite() && self.start[1].is_finite()) {
+            return Err(shape("robot.start", "coordinates must be finite"));
+        }
+        let g = &self.goal;
+        if !(g.radius.is_finite() && g.radius > 0.0 && g.center.iter().all(|v| v.is_finite())) {
+            return Err(shape(
+                "goal",
+                "center must be finite and radius finite and > 0",
+            ));
+        }
+        self.planner.check()?;
+        check_steps(self.max_steps, self.planner.horizon)?;
+        check_history(self.history)?;
+        let s = self.schedule;
+        ConfidenceSchedule::new(s.start, s.end, s.horizon)?;
+        if s.horizon != self.planner.horizon as f64 {
+            return Err(SamplingError::bad(
+                "schedule.horizon",
+                s.horizon,
+                format!("must be planner.horizon ({})", self.planner.horizon),
+            ));
+        }
+        if self.obstacles.is_empty() {
+            return Err(shape("obstacle", "need at least one [[obstacle]]"));
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            o.validate(&format!("obstacle[{i}]"))?;
+        }
+        check_obstacle_sizes(
+            self.obstacles.len(),
+            self.planner.horizon,
+            self.max_steps,
+            self.history,
+        )?;
+        self.acp.check()?;
+        if let Some(gate) = &self.gate {
+            gate.check()?;
+        }
+        Ok(())
+    }
+}
