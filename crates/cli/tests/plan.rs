@@ -234,3 +234,48 @@ fn bad_input_exits_2_naming_file_and_key() {
         "{err}"
     );
 }
+
+fn plan_stderr(scenario: &Path) -> String {
+    let out = cpnav()
+        .arg("plan")
+        .arg(scenario)
+        .args(["--planner", "cp-sipp", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stderr).unwrap()
+}
+
+#[test]
+fn a_plan_that_relies_on_times_past_the_calibrated_horizons_warns() {
+    // the bundled example: 30 calibrated horizons, arrival at 52
+    let e = plan_stderr(&example());
+    assert!(
+        e.contains("warning: the plan relies on times 31..=52, past the 30 horizons"),
+        "{e}"
+    );
+    // goal mode stay relies on every time up to the horizon T = 12, with 2 calibrated
+    let dir = tempfile::tempdir().unwrap();
+    let stay = SMALL.replace("HORIZON", "12").replace("GAMMA", "0.5");
+    let e = plan_stderr(&write(dir.path(), "stay.toml", &stay));
+    assert!(e.contains("times 3..=12, past the 2 horizons"), "{e}");
+    // 12 calibrated horizons cover it: no warning
+    let rows: Vec<String> = (1..=9)
+        .map(|j| {
+            let row: Vec<String> = (1..=12)
+                .map(|h| format!("{}", 0.01 * (j * h) as f64))
+                .collect();
+            format!("[{}]", row.join(", "))
+        })
+        .collect();
+    let covered = stay.lines().map(|l| {
+        if l.starts_with("scores = ") {
+            format!("scores = [{}]", rows.join(", "))
+        } else {
+            l.to_string()
+        }
+    });
+    let covered = covered.collect::<Vec<_>>().join("\n");
+    let e = plan_stderr(&write(dir.path(), "covered.toml", &covered));
+    assert!(!e.contains("warning"), "{e}");
+}

@@ -138,6 +138,28 @@ pub struct PathReport {
 }
 
 impl Problem {
+    /// A warning when a plan arriving at `arrival` relies on times past the calibration's
+    /// horizons `K`: those use horizon `K`'s scores (`c(s, t)` counts `R_j(min(t, K))`), so
+    /// their confidences, and the violation bound that sums them, are conformal only if the
+    /// error does not grow past `K`. The times a plan relies on are `1..=arrival`, and with
+    /// goal mode `stay` `1..=T`. `None` when every such time is calibrated.
+    pub fn calibration_warning(&self, arrival: usize) -> Option<String> {
+        let k = self.scores.horizons();
+        let last = match self.goal_mode {
+            GoalMode::Arrive => arrival,
+            GoalMode::Stay => arrival.max(self.horizon),
+        };
+        (last > k).then(|| {
+            format!(
+                "the plan relies on times {}..={last}, past the {k} horizons of the calibration \
+                 scores: they use horizon {k}'s scores, so their confidences and the violation \
+                 bound hold only if the prediction error does not grow past horizon {k} \
+                 (calibrate {last} horizons to cover them)",
+                k + 1
+            )
+        })
+    }
+
     /// Checks ranges and the start: every value finite and in range, start and goal inside,
     /// the start passable with `d(start, 0) >= 0`, the goal passable.
     ///

@@ -399,6 +399,14 @@ fn run(
             "internal error: the plan fails its own check: {fault}"
         )));
     }
+    // `cpnav plan`'s warning line
+    if let Some(w) = out
+        .report
+        .as_ref()
+        .and_then(|r| problem.calibration_warning(r.steps.len() - 1))
+    {
+        errors::warn(py, &w)?;
+    }
     Ok(out)
 }
 

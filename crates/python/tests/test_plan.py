@@ -128,3 +128,17 @@ def test_bad_arguments_name_the_argument():
         cpnav.Scenario(np.ones((3, 3), bool), (0, 0), (2, 2), 5, [[0.1]], [[[2.0, 0.0, 1.0]]])
     with pytest.raises(TypeError):
         cpnav.plan(os.curdir, planner="cp-sipp", unknown=1)
+
+
+def test_a_plan_past_the_calibrated_horizons_warns_as_the_cli_does(room):
+    # `cpnav plan`'s stderr line: 30 calibrated horizons, arrival at 52
+    with pytest.warns(UserWarning, match=r"relies on times 31\.\.=52, past the 30 horizons"):
+        cpnav.plan(room)
+    # one horizon per time the plan relies on: no warning
+    import warnings
+
+    s = cpnav.Scenario(["...."], (0, 0), (3, 0), 5, scores=np.full((3, 3), 0.1),
+                       obstacles=[], confidence_levels=[0.5], min_confidence=0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cpnav.plan(s)["arrival_time"] == 3

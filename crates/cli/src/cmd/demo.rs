@@ -135,6 +135,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match planned.report.as_ref() {
         Some(report) => {
             let k = report.steps.len() - 1;
+            if let Some(w) = problem.calibration_warning(k) {
+                errln!("cpnav demo: warning: {w}");
+            }
             outln!(
                 "cp-sipp on room-32-32-4: arrival {k} steps, every step at confidence >= {} (lowest {:.3}), union bound on any collision {:.3}, {} expansions",
                 planned.min_confidence,

@@ -85,6 +85,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "internal error: the plan fails its own check: {fault}"
         )));
     }
+    if let Some(w) = report.and_then(|r| problem.calibration_warning(r.steps.len() - 1)) {
+        errln!("cpnav plan: warning: {w}");
+    }
     if let Some(file) = &args.mcap {
         match report {
             Some(r) => {
