@@ -101,3 +101,48 @@ fn online_is_byte_identical_across_runs_and_thread_counts() {
         ]);
     }
 }
+
+/// The files `cpnav demo --quick` writes into `out`, by name, with `env` set.
+fn demo_files(out: &std::path::Path, env: &[(&str, &std::path::Path)]) -> Vec<(String, Vec<u8>)> {
+    let mut cmd = cpnav();
+    cmd.args(["demo", "--quick", "--out"]).arg(out);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let run = cmd.output().unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(&p).unwrap())
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn figures_do_not_depend_on_the_fonts_a_machine_has() {
+    // no font at all for fontconfig, and no user configuration: the embedded font draws the
+    // same bytes (with font-kit this run failed, "No such font: sans-serif normal")
+    let dir = tempfile::tempdir().unwrap();
+    let conf = dir.path().join("fonts.conf");
+    std::fs::write(
+        &conf,
+        "<?xml version=\"1.0\"?>\n<fontconfig></fontconfig>\n",
+    )
+    .unwrap();
+    let plain = demo_files(&dir.path().join("plain"), &[]);
+    let bare = demo_files(
+        &dir.path().join("bare"),
+        &[("FONTCONFIG_FILE", &conf), ("HOME", dir.path())],
+    );
+    assert!(plain.iter().filter(|(n, _)| n.ends_with(".png")).count() >= 3);
+    assert_eq!(plain, bare);
+}

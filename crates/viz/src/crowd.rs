@@ -110,6 +110,7 @@ pub fn crowd_animation(
         )));
     }
     let height = ((width as f64) * h / w).round().clamp(100.0, 2000.0) as u32 + 40;
+    crate::fonts(path)?;
     let root = BitMapBackend::gif(path, (width, height), delay_ms)
         .map_err(|e| draw_err(path)(e.to_string()))?
         .into_drawing_area();

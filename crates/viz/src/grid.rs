@@ -43,6 +43,7 @@ pub fn grid_frames(
         ));
     }
     crate::check_panels(frames.len())?;
+    crate::fonts(path)?;
     let cols = frames.len().min(2);
     let rows = frames.len().div_ceil(cols);
     let size = (600 * cols as u32, 600 * rows as u32);
@@ -104,6 +105,7 @@ pub fn grid_animation(
     if report.steps.is_empty() {
         return Err(VizError::Empty("a grid plan with no step".into()));
     }
+    crate::fonts(path)?;
     let run = || -> Result<usize, String> {
         let root = BitMapBackend::gif(path, (480, 480), delay_ms)
             .map_err(|e| e.to_string())?

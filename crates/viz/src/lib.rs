@@ -17,7 +17,10 @@
 //! | what an MCAP file holds (channels, schemas, message counts; every log time, checked against the summary) | [`mcap::summarize`], [`mcap::read_channels`] | |
 //!
 //! Figures are PNG or SVG by the file extension ([`Format`]); colours come from one
-//! colour-blind friendly [`PALETTE`]. Tests check the data behind a figure, not its pixels.
+//! colour-blind friendly [`PALETTE`]; text is drawn with an embedded DejaVu Sans (the `dejavu`
+//! crate, through plotters' `ab_glyph`), so a figure's bytes do not depend on the fonts a
+//! machine has installed, and a machine with none draws it too. Tests check the data behind a
+//! figure, not its pixels.
 //!
 //! ```no_run
 //! use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};
@@ -141,6 +144,27 @@ impl Format {
             Some("svg") => Ok(Format::Svg),
             _ => Err(VizError::Format(path.display().to_string())),
         }
+    }
+}
+
+/// Registers the one font the figures use, DejaVu Sans (embedded, so no figure depends on the
+/// fonts a machine has installed), as plotters' `sans-serif`; once per process.
+pub(crate) fn fonts(file: &Path) -> Result<(), VizError> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            dejavu::sans::regular(),
+        )
+        .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(draw_err(file)(
+            "the embedded DejaVu Sans font does not load".into(),
+        ))
     }
 }
 

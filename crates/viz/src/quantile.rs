@@ -23,6 +23,7 @@ pub fn quantile_table_figure(
     let path = path.as_ref();
     let format = Format::of(path)?;
     let ends = axis_ends(table, dt)?;
+    crate::fonts(path)?;
     let size = (900, 560);
     match format {
         Format::Png => draw_quantile_table(

@@ -36,6 +36,7 @@ pub fn rrt_frames(
         ));
     }
     crate::check_panels(steps.len())?;
+    crate::fonts(path)?;
     let last = report.snapshots.len() as i64 - 1;
     let shown: Vec<i64> = steps.iter().map(|&t| t.clamp(0, last)).collect();
     let frames = Frames {
@@ -202,6 +203,7 @@ pub fn confidence_curves(
         return Err(VizError::Empty("no run".into()));
     }
     crate::check_panels(runs.len())?;
+    crate::fonts(path)?;
     let size = (600 * runs.len() as u32, 420);
     let curves = Curves { runs };
     match format {
