@@ -296,6 +296,7 @@ mod tests {
             let mut f = frames[0].clone();
             f.radii = vec![radius; 12];
             let mut svg = String::new();
+            crate::fonts(std::path::Path::new("frame.svg")).expect("the embedded font");
             {
                 let root = SVGBackend::with_string(&mut svg, (400, 300)).into_drawing_area();
                 draw_frame(&root, &scene, &f).expect("drawn");

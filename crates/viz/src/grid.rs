@@ -270,6 +270,7 @@ path = [[4.0, 3.0], [4.0, 2.0], [4.0, 1.0], [4.0, 0.0]]
             .report
             .expect("a plan");
         let mut svg = String::new();
+        crate::fonts(std::path::Path::new("panel.svg")).expect("the embedded font");
         {
             let root = SVGBackend::with_string(&mut svg, (300, 300)).into_drawing_area();
             root.fill(&WHITE).expect("fill");
