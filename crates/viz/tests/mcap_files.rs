@@ -376,3 +376,51 @@ fn a_channel_without_messages_and_two_channels_on_one_topic_read_back() {
     assert_eq!(listed.len(), 3);
     assert_eq!(listed[2].messages, 0);
 }
+
+/// A log of `n` messages on one channel, created at `path` and left open.
+fn open_log(
+    path: &std::path::Path,
+    n: u64,
+) -> cpnav_viz::mcap::McapLog<std::io::BufWriter<std::fs::File>> {
+    let mut log = cpnav_viz::mcap::McapLog::create(path).unwrap();
+    let ch = log
+        .channel("/count", "count", &json!({"type": "object"}))
+        .unwrap();
+    for k in 0..n {
+        log.write(ch, k * 1_000_000_000, &json!({ "k": k }))
+            .unwrap();
+    }
+    log
+}
+
+#[test]
+fn a_log_replaces_its_path_whole_and_only_when_finished() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    open_log(&path, 3).finish().unwrap();
+    let count = |p: &std::path::Path| summarize(p).unwrap()[0].messages;
+    assert_eq!(count(&path), 3);
+    // two writers of one path (two runs at once): each finished log is whole, the last wins
+    // (both truncated one file before: a valid log followed by the other's tail)
+    let a = open_log(&path, 5);
+    let b = open_log(&path, 7);
+    assert_eq!(count(&path), 3, "an unfinished log does not touch the path");
+    b.finish().unwrap();
+    assert_eq!(count(&path), 7);
+    a.finish().unwrap();
+    assert_eq!(count(&path), 5);
+    // a log dropped unfinished (a run that failed) leaves the earlier log and no temporary
+    drop(open_log(&path, 9));
+    assert_eq!(count(&path), 5);
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["run.mcap"]);
+    // through a symbolic link: the file it points to is replaced, the link stays
+    let link = dir.path().join("link.mcap");
+    std::os::unix::fs::symlink(&path, &link).unwrap();
+    open_log(&link, 2).finish().unwrap();
+    assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
+    assert_eq!(count(&path), 2);
+}

@@ -76,6 +76,49 @@ pub struct McapLog<W: Write + Seek> {
     file: String,
     sequence: u32,
     schemas: BTreeMap<String, u16>,
+    /// [`McapLog::create`]'s temporary file and the path it becomes (after `writer`, so that
+    /// a log dropped unfinished is removed after the writer's own drop wrote to it).
+    replace: Option<Replace>,
+}
+
+/// A temporary file beside `dest` that replaces it in one rename once complete, so that a
+/// reader never sees a half-written log and two runs writing one path leave one whole log
+/// (the last to finish); removed if the log is dropped unfinished.
+struct Replace {
+    temp: std::path::PathBuf,
+    dest: std::path::PathBuf,
+    done: bool,
+}
+
+impl Drop for Replace {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
+
+/// Creates a new temporary file beside `dest` (hidden, named after it and this process).
+fn temporary_beside(dest: &Path) -> std::io::Result<(std::fs::File, std::path::PathBuf)> {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let dir = dest.parent().unwrap_or(Path::new(""));
+    let name = dest
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    loop {
+        let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let temp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)
+        {
+            Ok(f) => return Ok((f, temp)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    }
 }
 
 fn mcap_err(file: &str) -> impl Fn(mcap::McapError) -> VizError + '_ {
@@ -86,7 +129,9 @@ fn mcap_err(file: &str) -> impl Fn(mcap::McapError) -> VizError + '_ {
 }
 
 impl McapLog<BufWriter<std::fs::File>> {
-    /// Creates (or truncates) the file at `path`.
+    /// Starts the log of the file at `path`. It is written to a hidden temporary file beside
+    /// it, which [`McapLog::finish`] renames to `path` (replacing an earlier file there, or
+    /// the file a symbolic link there points to); a log dropped unfinished is removed.
     ///
     /// # Errors
     /// [`VizError::Io`] if the file cannot be created, [`VizError::Mcap`] if the header cannot
@@ -94,11 +139,24 @@ impl McapLog<BufWriter<std::fs::File>> {
     pub fn create(path: impl AsRef<Path>) -> Result<Self, VizError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let f = std::fs::File::create(path).map_err(|source| VizError::Io {
+        let io = |source| VizError::Io {
             file: file.clone(),
             source,
-        })?;
-        Self::new(BufWriter::new(f), file)
+        };
+        let dest = if path.exists() {
+            std::fs::canonicalize(path).map_err(io)?
+        } else {
+            path.to_path_buf()
+        };
+        let (f, temp) = temporary_beside(&dest).map_err(io)?;
+        let replace = Replace {
+            temp,
+            dest,
+            done: false,
+        };
+        let mut log = Self::new(BufWriter::new(f), file)?;
+        log.replace = Some(replace);
+        Ok(log)
     }
 }
 
@@ -120,6 +178,7 @@ impl<W: Write + Seek> McapLog<W> {
             file,
             sequence: 0,
             schemas: BTreeMap::new(),
+            replace: None,
         })
     }
 
@@ -185,12 +244,31 @@ impl<W: Write + Seek> McapLog<W> {
             .map_err(mcap_err(&self.file))
     }
 
-    /// Writes the summary and closes the log.
+    /// Writes the summary and closes the log (a [`McapLog::create`] log then takes its
+    /// path).
     ///
     /// # Errors
-    /// [`VizError::Mcap`] from the writer.
-    pub fn finish(mut self) -> Result<(), VizError> {
-        self.writer.finish().map_err(mcap_err(&self.file))?;
+    /// [`VizError::Mcap`] from the writer, [`VizError::Io`] if the stream cannot be flushed
+    /// or the file renamed.
+    pub fn finish(self) -> Result<(), VizError> {
+        let McapLog {
+            mut writer,
+            file,
+            replace,
+            ..
+        } = self;
+        writer.finish().map_err(mcap_err(&file))?;
+        let io = |source| VizError::Io {
+            file: file.clone(),
+            source,
+        };
+        let mut stream = writer.into_inner();
+        stream.flush().map_err(io)?;
+        drop(stream);
+        if let Some(mut r) = replace {
+            std::fs::rename(&r.temp, &r.dest).map_err(io)?;
+            r.done = true;
+        }
         Ok(())
     }
 }
