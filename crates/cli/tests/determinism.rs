@@ -1,6 +1,7 @@
-//! Determinism: `plan`, `gate` and `online` run twice with one seed print identical bytes,
-//! whatever the thread count (`RAYON_NUM_THREADS` = 1 and 2). The plan's two timing fields
-//! are the only part that varies between runs; `--no-timings` reports them as null.
+//! Determinism: `plan`, `predict-eval`, `gate` and `online` run twice with one seed print
+//! identical bytes, whatever the thread count (`RAYON_NUM_THREADS` = 1 and 2). The plan's two
+//! timing fields and predict-eval's one are the only parts that vary between runs;
+//! `--no-timings` reports them as null. `demo`'s figures do not depend on the fonts installed.
 
 mod common;
 
@@ -52,6 +53,26 @@ fn plan_is_byte_identical_across_runs_and_thread_counts() {
         v["stats"]["field_ms"].is_null() && v["stats"]["search_ms"].is_null(),
         "{json}"
     );
+}
+
+#[test]
+fn predict_eval_is_byte_identical_without_its_timing() {
+    let tracks = dataset("eth-ucy/biwi_hotel.txt");
+    let t = tracks.to_str().unwrap();
+    for predictor in ["cv", "lstm"] {
+        let args = [
+            "predict-eval",
+            "--tracks",
+            t,
+            "--predictor",
+            predictor,
+            "--json",
+            "--no-timings",
+        ];
+        assert_deterministic(&args);
+        let v: serde_json::Value = serde_json::from_slice(&output(&args, "2")).unwrap();
+        assert!(v["predict_ms"].is_null() && v["ade"].is_f64(), "{v}");
+    }
 }
 
 #[test]

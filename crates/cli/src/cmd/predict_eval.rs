@@ -25,6 +25,10 @@ pub struct Args {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
+    /// Report `predict_ms` as null, so that equal inputs give byte-identical output (the
+    /// timing is the only part that varies between runs).
+    #[arg(long)]
+    no_timings: bool,
 }
 
 #[derive(serde::Serialize)]
@@ -35,7 +39,8 @@ struct Output {
     ade: f64,
     fde: f64,
     per_horizon: Vec<f64>,
-    predict_ms: f64,
+    /// The predictions' wall time (`None` with `--no-timings`).
+    predict_ms: Option<f64>,
 }
 
 /// Runs the command.
@@ -76,7 +81,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ade: e.ade,
         fde: e.fde,
         per_horizon: e.per_horizon,
-        predict_ms: t0.elapsed().as_secs_f64() * 1e3,
+        predict_ms: (!args.no_timings).then(|| t0.elapsed().as_secs_f64() * 1e3),
     };
     if args.json {
         return print_json(&out);

@@ -143,10 +143,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         m.horizon_targets.first().copied().unwrap_or(0.0)
     );
     outln!(
-        "gate: {} tests, block {}, switched at {:?}",
+        "gate: {} tests, block {}, {}",
         report.gate.tests,
         report.gate.block,
-        report.gate.switched_at
+        match report.gate.switched_at {
+            Some(t) => format!("switched to ACP at step {t}"),
+            None => "did not switch".into(),
+        }
     );
     if let Some(t) = &report.replan_time {
         outln!(
