@@ -99,8 +99,10 @@ pub fn weighted_quantile(
     Ok(Quantile::Infinite)
 }
 
-/// Recency weights `w_j = decay^(n - j)` for `j = 1..n` (the newest sample has weight 1), the
-/// choice Barber et al. use for drifting data.
+/// Recency weights `w_j = decay^(n + 1 - j)` for `j = 1..n`, oldest first: the choice
+/// Barber et al. (2023, Sec. 5, `decay = 0.99`) use for drifting data. The newest calibration
+/// score has weight `decay` and the test point, whose weight [`weighted_quantile`] takes
+/// apart, weight 1, one step newer.
 ///
 /// # Errors
 /// [`ConformalError::BadParameter`] unless `0 < decay <= 1`.
@@ -112,7 +114,10 @@ pub fn recency_weights(n: usize, decay: f64) -> Result<Vec<f64>> {
             reason: "must be in (0, 1]",
         });
     }
-    Ok((0..n).map(|j| decay.powi((n - 1 - j) as i32)).collect())
+    // the exponent saturates at i32::MAX, where any decay below 1 has long reached 0
+    Ok((0..n)
+        .map(|j| decay.powi(i32::try_from(n - j).unwrap_or(i32::MAX)))
+        .collect())
 }
 
 #[cfg(test)]
@@ -153,5 +158,29 @@ mod tests {
         let q = weighted_quantile(&scores, &[1.0; 1000], 1.0, b).unwrap();
         assert_eq!(q, split_conformal_quantile(&scores, b).unwrap());
         assert_eq!(q, Quantile::Finite(1000.0));
+    }
+
+    #[test]
+    fn recency_weights_are_barber_et_al_s_with_the_test_point_one_step_newer() {
+        assert_eq!(recency_weights(3, 0.5).unwrap(), vec![0.125, 0.25, 0.5]);
+        assert_eq!(recency_weights(4, 1.0).unwrap(), vec![1.0; 4]);
+        assert!(recency_weights(0, 0.9).unwrap().is_empty());
+        // scores 1, 2 (oldest first) at a = 0.4: weights 0.25 and 0.5 beside the test point's
+        // 1 sum to 0.75 at the largest score, below 0.6 x 1.75 = 1.05, so the quantile is
+        // infinite (with the newest score at weight 1, as before, it was 2)
+        let a = Miscoverage::new(0.4).unwrap();
+        let w = recency_weights(2, 0.5).unwrap();
+        assert_eq!(
+            weighted_quantile(&[1.0, 2.0], &w, 1.0, a).unwrap(),
+            Quantile::Infinite
+        );
+        // no decay: split conformal
+        let scores: Vec<f64> = (1..=19).map(f64::from).collect();
+        let b = Miscoverage::new(0.1).unwrap();
+        assert_eq!(
+            weighted_quantile(&scores, &recency_weights(19, 1.0).unwrap(), 1.0, b).unwrap(),
+            split_conformal_quantile(&scores, b).unwrap()
+        );
+        assert!(recency_weights(3, 0.0).is_err() && recency_weights(3, 1.5).is_err());
     }
 }
