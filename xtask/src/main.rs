@@ -57,7 +57,7 @@ enum Task {
     CrossingEval(crossing_eval::Args),
     /// The ACP-RRT figures (tree frames, confidence curves) for one seed.
     RrtFigure(rrt_figure::Args),
-    /// Train the five leave-one-scene-out Seq2Seq LSTMs into datasets/models/.
+    /// Train the five leave-one-scene-out Seq2Seq LSTMs into crates/predict/models/.
     TrainPredictor(train_predictor::Args),
     /// Online conformal (split, ACI, ACP, PID, gate) on every ETH/UCY stream (results/online-report/).
     OnlineReport(online_report::Args),
