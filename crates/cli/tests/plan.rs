@@ -251,14 +251,14 @@ fn a_plan_that_relies_on_times_past_the_calibrated_horizons_warns() {
     // the bundled example: 30 calibrated horizons, arrival at 52
     let e = plan_stderr(&example());
     assert!(
-        e.contains("warning: the plan relies on times 31..=52, past the 30 horizons"),
+        e.contains("warning: the plan relies on times 31..=52, past horizon 30, the last"),
         "{e}"
     );
     // goal mode stay relies on every time up to the horizon T = 12, with 2 calibrated
     let dir = tempfile::tempdir().unwrap();
     let stay = SMALL.replace("HORIZON", "12").replace("GAMMA", "0.5");
     let e = plan_stderr(&write(dir.path(), "stay.toml", &stay));
-    assert!(e.contains("times 3..=12, past the 2 horizons"), "{e}");
+    assert!(e.contains("times 3..=12, past horizon 2, the last"), "{e}");
     // 12 calibrated horizons cover it: no warning
     let rows: Vec<String> = (1..=9)
         .map(|j| {

@@ -151,10 +151,10 @@ impl Problem {
         };
         (last > k).then(|| {
             format!(
-                "the plan relies on times {}..={last}, past the {k} horizons of the calibration \
-                 scores: they use horizon {k}'s scores, so their confidences and the violation \
-                 bound hold only if the prediction error does not grow past horizon {k} \
-                 (calibrate {last} horizons to cover them)",
+                "the plan relies on times {}..={last}, past horizon {k}, the last of the \
+                 calibration scores: they use horizon {k}'s scores, so their confidences and the \
+                 violation bound hold only if the prediction error does not grow past horizon \
+                 {k} (calibrate {last} horizons to cover them)",
                 k + 1
             )
         })

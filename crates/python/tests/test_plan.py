@@ -132,7 +132,7 @@ def test_bad_arguments_name_the_argument():
 
 def test_a_plan_past_the_calibrated_horizons_warns_as_the_cli_does(room):
     # `cpnav plan`'s stderr line: 30 calibrated horizons, arrival at 52
-    with pytest.warns(UserWarning, match=r"relies on times 31\.\.=52, past the 30 horizons"):
+    with pytest.warns(UserWarning, match=r"relies on times 31\.\.=52, past horizon 30, the last"):
         cpnav.plan(room)
     # one horizon per time the plan relies on: no warning
     import warnings
