@@ -207,3 +207,24 @@ fn every_command_has_help() {
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"));
     }
 }
+
+#[test]
+fn a_scores_file_over_the_line_cap_with_lone_cr_line_ends_is_many_lines() {
+    // 2 MB of short records ended by a lone \r (old Mac line ends): the csv crate reads them
+    // as records, and the line-length cap counted them as one line of 2 MB and refused it
+    let rows: Vec<String> = (0..200_000)
+        .map(|j| format!("{:.6}", (j % 997) as f64 / 997.0))
+        .collect();
+    let quantile = |end: &str| {
+        let text = format!("h1{end}{}{end}", rows.join(end));
+        let f = file(&text);
+        json(
+            cpnav()
+                .args(["quantiles", "--miscoverage", "0.1", "--json", "--scores"])
+                .arg(f.path()),
+        )
+    };
+    let cr = quantile("\r");
+    assert_eq!(cr, quantile("\n"));
+    assert_eq!(cr["n"], 200_000, "{cr}");
+}

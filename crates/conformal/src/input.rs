@@ -69,13 +69,18 @@ impl LineTooLong {
     }
 }
 
-/// A reader that fails once a line (the bytes between two `\n`) exceeds a length.
+/// A reader that fails once a line (the bytes between two `\n`; in [`LineLimit::csv`] mode
+/// also a lone `\r`, as the csv crate ends records) exceeds a length.
 #[derive(Debug)]
 pub struct LineLimit<R> {
     inner: R,
     max: usize,
     current: usize,
     line: u64,
+    /// A lone `\r` ends a line too (`\r\n` is one end).
+    cr_ends_lines: bool,
+    /// The last byte read was a `\r` that ended a line.
+    after_cr: bool,
 }
 
 impl<R: Read> LineLimit<R> {
@@ -91,6 +96,18 @@ impl<R: Read> LineLimit<R> {
             max,
             current: 0,
             line: 1,
+            cr_ends_lines: false,
+            after_cr: false,
+        }
+    }
+
+    /// [`LineLimit::new`] for CSV text: `\n`, `\r\n` and a lone `\r` each end a line, as
+    /// they end a record for the csv crate (a file with `\r` line ends is many short lines,
+    /// not one long one).
+    pub fn csv(inner: R) -> Self {
+        LineLimit {
+            cr_ends_lines: true,
+            ..Self::new(inner)
         }
     }
 }
@@ -99,9 +116,17 @@ impl<R: Read> Read for LineLimit<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
         let n = self.inner.read(buf)?;
         for &b in &buf[..n] {
+            let after_cr = std::mem::take(&mut self.after_cr);
             if b == b'\n' {
+                // the `\n` of `\r\n` ends the line its `\r` ended
+                if !after_cr {
+                    self.line += 1;
+                }
+                self.current = 0;
+            } else if b == b'\r' && self.cr_ends_lines {
                 self.line += 1;
                 self.current = 0;
+                self.after_cr = true;
             } else {
                 self.current += 1;
                 if self.current > self.max {
@@ -194,6 +219,49 @@ mod tests {
             .read_to_end(&mut sink)
             .unwrap_err();
         assert!(e.to_string().contains("line 3"), "{e}");
+    }
+
+    #[test]
+    fn in_csv_mode_a_lone_cr_ends_a_line_and_cr_lf_ends_one() {
+        let read = |limit: LineLimit<&[u8]>| {
+            let mut sink = Vec::new();
+            let mut limit = limit;
+            limit.read_to_end(&mut sink).map(|_| sink)
+        };
+        // many short lines ended by a lone \r: one long line for the plain limit
+        let cr = "ab\rcd\ref\r";
+        assert!(read(LineLimit::with_limit(cr.as_bytes(), 4)).is_err());
+        let csv = |text: &'static str| LineLimit {
+            cr_ends_lines: true,
+            ..LineLimit::with_limit(text.as_bytes(), 4)
+        };
+        assert_eq!(read(csv(cr)).unwrap(), cr.as_bytes());
+        // the line numbers: \r\n is one line end, a lone \r and a lone \n one each
+        for text in [
+            "ok\r\nok\r\ntoo long\r\n",
+            "ok\rok\ntoo long",
+            "ok\n\rtoo long",
+        ] {
+            let e = read(csv(text)).unwrap_err();
+            assert!(e.to_string().contains("line 3"), "{text:?}: {e}");
+        }
+        // the same bytes through a reader that hands them over one at a time
+        struct OneByte<'a>(&'a [u8]);
+        impl Read for OneByte<'_> {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                let Some((&b, rest)) = self.0.split_first() else {
+                    return Ok(0);
+                };
+                buf[0] = b;
+                self.0 = rest;
+                Ok(1)
+            }
+        }
+        let mut limit = LineLimit::csv(OneByte(b"ok\r\nok\r\n"));
+        limit.max = 2;
+        let mut sink = Vec::new();
+        limit.read_to_end(&mut sink).unwrap();
+        assert_eq!(limit.line, 3);
     }
 
     #[test]

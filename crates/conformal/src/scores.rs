@@ -353,7 +353,7 @@ pub fn read_numeric_csv<R: Read>(
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::Headers)
-        .from_reader(RecordLines::new(crate::input::LineLimit::new(reader)));
+        .from_reader(RecordLines::new(crate::input::LineLimit::csv(reader)));
     // the line of the record just read (the csv crate's own is where it started looking)
     let line_of = |rdr: &mut csv::Reader<RecordLines<_>>, at: Option<&csv::Position>| {
         let csv_line = at.map_or(0, csv::Position::line);

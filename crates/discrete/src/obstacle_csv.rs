@@ -113,7 +113,7 @@ pub(crate) fn read_unseekable(path: &Path) -> io::Result<Option<Vec<u8>>> {
         return Ok(None);
     }
     let mut bytes = Vec::new();
-    cpnav_conformal::input::LineLimit::new(SizeCap {
+    cpnav_conformal::input::LineLimit::csv(SizeCap {
         inner: file,
         left: MAX_OBSTACLES_CSV_BYTES,
         max_bytes: MAX_OBSTACLES_CSV_BYTES,
