@@ -246,6 +246,41 @@ impl PyMethod {
         arrays::json(py, &self.0)
     }
 
+    /// Pickling (``pickle``, ``copy``, ``multiprocessing``): rebuilt from its settings,
+    /// through the same checks as the constructors.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let restore = py.get_type::<PyMethod>().getattr("_from_settings")?;
+        let settings = serde_json::to_string(&self.0).map_err(errors::internal)?;
+        Ok((restore, (settings,)))
+    }
+
+    /// The method of :meth:`__reduce__`'s settings (JSON text).
+    #[staticmethod]
+    fn _from_settings(settings: &str) -> PyResult<Self> {
+        let method: Method = serde_json::from_str(settings)
+            .map_err(|e| errors::input(format!("settings {settings:?}: {e}")))?;
+        PyMethod::checked(method)
+    }
+
+    /// Methods equal by their settings hash alike (a method can key a dict).
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        // the settings' text, with -0 written as 0 (equal to it, as `==` compares); no
+        // parameter can be NaN
+        fn zero(v: &mut serde_json::Value) {
+            match v {
+                serde_json::Value::Number(n) if n.as_f64() == Some(0.0) => *v = 0.into(),
+                serde_json::Value::Object(m) => m.values_mut().for_each(zero),
+                _ => {}
+            }
+        }
+        let mut settings = serde_json::to_value(self.0).unwrap_or_default();
+        zero(&mut settings);
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        settings.to_string().hash(&mut h);
+        h.finish()
+    }
+
     fn __repr__(&self) -> String {
         let acp = |s: &AcpSettings| {
             let base = match s.base {

@@ -9,7 +9,7 @@ use cpnav_predict::{
 };
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 use std::path::{Path, PathBuf};
 
 /// A built predictor (all of them are plain data, so the Python object can be shared).
@@ -188,6 +188,19 @@ impl PyPredictor {
     #[getter]
     fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Pickling (``pickle``, ``copy``, ``multiprocessing``): rebuilt from its name and scene,
+    /// so an ``lstm:PATH`` model is loaded again from ``PATH``.
+    fn __getnewargs_ex__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        let kwargs = PyDict::new(py);
+        if let Some(s) = &self.scene {
+            kwargs.set_item("scene", s)?;
+        }
+        Ok((PyTuple::new(py, [&self.name])?, kwargs))
     }
 
     fn __repr__(&self) -> String {

@@ -67,7 +67,7 @@ use std::cmp::Reverse;
 use std::collections::{BTreeMap, BinaryHeap};
 
 /// What ACP multiplies `lambda` with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AcpBase {
     /// The split-conformal quantile of the calibration scores at the region's level.
@@ -81,7 +81,7 @@ pub enum AcpBase {
 }
 
 /// Parameters of ACP.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AcpSettings {
     /// Step size `k > 0`.
     pub step: f64,
@@ -108,7 +108,7 @@ impl Default for AcpSettings {
 }
 
 /// Parameters of conformal PID (quantile tracking + integrator).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PidSettings {
     /// Quantile-tracking step, relative to the scale of the calibration scores: `eta = lr *
     /// scale_h` with `scale_h` the calibrated quantile of horizon `h` at the target level.
@@ -130,7 +130,7 @@ impl Default for PidSettings {
 }
 
 /// Settings of the exchangeability gate.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GateSettings {
     /// The horizon whose scores are tested.
     pub horizon: usize,
@@ -196,7 +196,7 @@ impl Default for GateSettings {
 }
 
 /// An online conformal method.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "method", rename_all = "kebab-case")]
 pub enum Method {
     /// Fixed split-conformal quantiles of the calibration scores.

@@ -1,0 +1,61 @@
+"""Pickling: methods and predictors go through ``pickle`` and ``copy`` (and so to
+``multiprocessing`` workers) and come back equal; methods key a dict by their settings."""
+
+import copy
+import pickle
+
+import numpy as np
+import pytest
+
+import cpnav
+
+METHODS = [
+    cpnav.Method.split(),
+    cpnav.Method.aci(step=0.03),
+    cpnav.Method.acp(),
+    cpnav.Method.acp(step=0.07, lambda0=2.0, lambda_min=0.5, lambda_max=9.0, base="running"),
+    cpnav.Method.acp(base="window", window=40),
+    cpnav.Method.acp(base="external"),
+    cpnav.Method.pid(lr=0.2, k_i=0.0, c_sat=2.0),
+    cpnav.Method.gate(window=30, block=3, permutations=199, seed=7, horizon=2),
+    cpnav.Method.gate(),
+]
+
+
+@pytest.mark.parametrize("method", METHODS, ids=repr)
+def test_a_method_survives_pickle_and_copy(method):
+    for back in (pickle.loads(pickle.dumps(method)), copy.copy(method), copy.deepcopy(method)):
+        assert back == method and repr(back) == repr(method)
+        assert back.settings() == method.settings()
+        assert hash(back) == hash(method)
+
+
+def test_methods_key_a_dict_by_their_settings():
+    results = {m: i for i, m in enumerate(METHODS)}
+    assert len(results) == len(METHODS)
+    assert results[cpnav.Method.aci(step=0.03)] == 1
+    assert cpnav.Method.aci(step=0.03) not in {cpnav.Method.aci(step=0.05)}
+    # equal methods hash alike, -0 and 0 too
+    assert cpnav.Method.pid(k_i=-0.0) == cpnav.Method.pid(k_i=0.0)
+    assert hash(cpnav.Method.pid(k_i=-0.0)) == hash(cpnav.Method.pid(k_i=0.0))
+
+
+def test_settings_that_fail_the_checks_are_refused_on_unpickling():
+    text = pickle.dumps(cpnav.Method.aci(step=0.03)).replace(b"0.03", b"-1.0")
+    with pytest.raises(cpnav.InputError, match="step"):
+        pickle.loads(text)
+
+
+def test_a_predictor_survives_pickle_and_predicts_the_same(datasets):
+    walk = np.array([[[0.4 * k, 0.0] for k in range(8)]])
+    model = datasets.parent / "crates" / "predict" / "models" / "lstm-eth.safetensors"
+    for p in (
+        cpnav.Predictor("cv"),
+        cpnav.Predictor("linear"),
+        cpnav.Predictor("lstm", scene="hotel"),
+        cpnav.Predictor(f"lstm:{model}"),
+    ):
+        back = pickle.loads(pickle.dumps(p))
+        assert repr(back) == repr(p) and back.name == p.name
+        np.testing.assert_array_equal(back.predict(walk, 12), p.predict(walk, 12))
+        assert repr(copy.deepcopy(p)) == repr(p)
