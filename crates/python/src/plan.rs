@@ -295,6 +295,51 @@ impl PyScenario {
             .collect()
     }
 
+    /// Pickling (``pickle``, ``copy``, ``multiprocessing``): the constructor's arguments,
+    /// rebuilt through its checks. The scores come back as each horizon's sorted column, all
+    /// a scenario keeps of them (``c(s, t)`` counts per horizon, so every result is the same).
+    fn __getnewargs_ex__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        let p = &self.problem;
+        let (n, k) = (p.scores.samples(), p.scores.horizons());
+        let scores = Array2::from_shape_fn((n, k), |(j, h)| p.scores.column(h + 1)[j]);
+        let args = PyTuple::new(
+            py,
+            [
+                self.passable(py),
+                p.start.into_pyobject(py)?.into_any(),
+                p.goal.into_pyobject(py)?.into_any(),
+                p.horizon.into_pyobject(py)?.into_any(),
+                scores.into_pyarray(py).into_any(),
+                self.obstacles(py)?.into_pyobject(py)?.into_any(),
+            ],
+        )?;
+        let kwargs = PyDict::new(py);
+        let radii: Vec<f64> = p.obstacles.iter().map(|o| o.radius).collect();
+        kwargs.set_item("obstacle_radius", radii)?;
+        kwargs.set_item("confidence_levels", p.levels.as_slice().to_vec())?;
+        match p.min_confidence {
+            MinConfidence::Auto => kwargs.set_item("min_confidence", "auto")?,
+            MinConfidence::Value(c) => kwargs.set_item("min_confidence", c)?,
+        }
+        let connectivity = match p.connectivity {
+            Connectivity::Four => 4,
+            Connectivity::Eight => 8,
+        };
+        kwargs.set_item("connectivity", connectivity)?;
+        kwargs.set_item("robot_radius", p.robot_radius)?;
+        kwargs.set_item("gamma", p.gamma)?;
+        let goal_mode = match p.goal_mode {
+            GoalMode::Arrive => "arrive",
+            GoalMode::Stay => "stay",
+        };
+        kwargs.set_item("goal_mode", goal_mode)?;
+        kwargs.set_item("paper_confidence", p.form == ConfidenceForm::Paper)?;
+        Ok((args, kwargs))
+    }
+
     /// The obstacle radii, ``(m,)``.
     #[getter]
     fn obstacle_radius<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {

@@ -59,3 +59,21 @@ def test_a_predictor_survives_pickle_and_predicts_the_same(datasets):
         assert repr(back) == repr(p) and back.name == p.name
         np.testing.assert_array_equal(back.predict(walk, 12), p.predict(walk, 12))
         assert repr(copy.deepcopy(p)) == repr(p)
+
+
+def test_a_scenario_survives_pickle_and_plans_the_same(datasets):
+    room = cpnav.Scenario.load(datasets / "scenarios" / "room-32-32-4.toml")
+    small = cpnav.Scenario(["....", ".@@.", "...."], (0, 0), (3, 2), 12,
+                           scores=[[0.3, 0.1], [0.1, 0.4], [0.2, 0.2]],
+                           obstacles=[[[2.0, 0.0], [2.0, 1.0]]], obstacle_radius=0.3,
+                           confidence_levels=[0.7, 0.5], min_confidence=0.5,
+                           connectivity=4, robot_radius=0.1, gamma=0.25, goal_mode="stay",
+                           paper_confidence=True)
+    for s in (room, small):
+        back = pickle.loads(pickle.dumps(s))
+        assert repr(back) == repr(s)
+        np.testing.assert_array_equal(back.passable, s.passable)
+        np.testing.assert_array_equal(back.confidence(5), s.confidence(5))
+        strip = lambda p: {k: v for k, v in p.items() if k != "stats"}
+        assert strip(cpnav.plan(back, "st-astar")) == strip(cpnav.plan(s, "st-astar"))
+        assert repr(copy.deepcopy(s)) == repr(s)
