@@ -136,12 +136,20 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
         .status()
         .expect("mkfifo");
     assert!(made.success());
-    let cases: [(&Path, &str); 5] = [
+    // a loop of symbolic links, and a link to a file in a missing folder
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    std::os::unix::fs::symlink(&b, &a).expect("link");
+    std::os::unix::fs::symlink(&a, &b).expect("link");
+    let dangling = dir.path().join("dangling.mcap");
+    std::os::unix::fs::symlink("gone/plan.mcap", &dangling).expect("link");
+    let cases: [(&Path, &str); 7] = [
         (&missing, "does not exist"),
         (dir.path(), "is a folder"),
         (&input, "not an MCAP log"),
         (device, "not a regular file"),
         (&fifo, "not a regular file"),
+        (&a, "symbolic links"),
+        (&dangling, "does not exist"),
     ];
     for (path, why) in cases {
         for command in [

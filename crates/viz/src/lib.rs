@@ -17,10 +17,11 @@
 //! | what an MCAP file holds (channels, schemas, message counts; every log time, checked against the summary) | [`mcap::summarize`], [`mcap::read_channels`] | |
 //!
 //! Figures are PNG or SVG by the file extension ([`Format`]); colours come from one
-//! colour-blind friendly [`PALETTE`]; text is drawn with an embedded DejaVu Sans (the `dejavu`
-//! crate, through plotters' `ab_glyph`), so a figure's bytes do not depend on the fonts a
-//! machine has installed, and a machine with none draws it too. Tests check the data behind a
-//! figure, not its pixels.
+//! colour-blind friendly [`PALETTE`]. Text is laid out, and in PNG and GIF drawn, with an
+//! embedded DejaVu Sans (the `dejavu` crate, through plotters' `ab_glyph`), so a figure's bytes
+//! do not depend on the fonts a machine has installed, and a machine with none draws it too;
+//! an SVG names the family `sans-serif` and its viewer draws the text. Tests check the data
+//! behind a figure, not its pixels.
 //!
 //! ```no_run
 //! use cpnav_conformal::{CalibratedScores, Miscoverage, ScoreTable};

@@ -424,3 +424,32 @@ fn a_log_replaces_its_path_whole_and_only_when_finished() {
     assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
     assert_eq!(count(&path), 2);
 }
+
+#[test]
+fn a_replaced_log_keeps_its_mode_a_dangling_link_gets_its_target_and_long_names_fit() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let count = |p: &std::path::Path| summarize(p).unwrap()[0].messages;
+    // a private log stays private (`--mcap "$(mktemp)"` is a 0600 file)
+    let private = dir.path().join("private.mcap");
+    std::fs::write(&private, b"").unwrap();
+    std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o600)).unwrap();
+    open_log(&private, 2).finish().unwrap();
+    let mode = std::fs::metadata(&private).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o600);
+    // a link to a log not written yet: the log lands at the target, the link stays
+    let link = dir.path().join("latest.mcap");
+    std::os::unix::fs::symlink("runs-1.mcap", &link).unwrap();
+    open_log(&link, 3).finish().unwrap();
+    assert!(link.symlink_metadata().unwrap().file_type().is_symlink());
+    assert_eq!(count(&dir.path().join("runs-1.mcap")), 3);
+    // a loop of links is an error, and nothing is written
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    std::os::unix::fs::symlink(&b, &a).unwrap();
+    std::os::unix::fs::symlink(&a, &b).unwrap();
+    assert!(cpnav_viz::mcap::McapLog::create(&a).is_err());
+    // the temporary file's name does not grow with the log's: a 250-byte name works
+    let long = dir.path().join(format!("{}.mcap", "l".repeat(245)));
+    open_log(&long, 1).finish().unwrap();
+    assert_eq!(count(&long), 1);
+}

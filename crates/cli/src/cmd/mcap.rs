@@ -12,12 +12,15 @@ const MCAP_MAGIC: &[u8] = b"\x89MCAP";
 /// file in a folder that does not exist, a device or a pipe (the writer seeks), or an
 /// existing file that is not an MCAP log (an input, a scenario, anything the user would
 /// lose), exit 2 with one line naming the option.
-/// An earlier MCAP log is overwritten, and so is an empty file (`--mcap "$(mktemp)"`).
-pub fn check_path(path: &Path) -> Result<(), CliError> {
-    let bad = |why: &str| CliError::input(format!("--mcap {}: {why}", path.display()));
-    if path.as_os_str().is_empty() {
+/// An earlier MCAP log is replaced, and so is an empty file (`--mcap "$(mktemp)"`). A
+/// symbolic link is followed to its target (which the checks then apply to), and a loop of
+/// links is refused.
+pub fn check_path(link: &Path) -> Result<(), CliError> {
+    let bad = |why: &str| CliError::input(format!("--mcap {}: {why}", link.display()));
+    if link.as_os_str().is_empty() {
         return Err(bad("empty path"));
     }
+    let path = &cpnav_viz::mcap::follow_links(link).map_err(|e| bad(&e.to_string()))?;
     if path.is_dir() {
         return Err(bad("is a folder, not a file"));
     }

@@ -83,7 +83,8 @@ pub struct McapLog<W: Write + Seek> {
 
 /// A temporary file beside `dest` that replaces it in one rename once complete, so that a
 /// reader never sees a half-written log and two runs writing one path leave one whole log
-/// (the last to finish); removed if the log is dropped unfinished.
+/// (the last to finish); removed if the log is dropped unfinished (a process killed while
+/// writing leaves it: `.cpnav-PID-N.mcap.tmp`).
 struct Replace {
     temp: std::path::PathBuf,
     dest: std::path::PathBuf,
@@ -98,27 +99,57 @@ impl Drop for Replace {
     }
 }
 
-/// Creates a new temporary file beside `dest` (hidden, named after it and this process).
+/// Creates a new temporary file beside `dest`: hidden, named after this process (not after
+/// `dest`, so that any name that fits the file system fits), with `dest`'s permissions and, where
+/// allowed, its owner when `dest` exists.
 fn temporary_beside(dest: &Path) -> std::io::Result<(std::fs::File, std::path::PathBuf)> {
+    use std::os::unix::fs::MetadataExt;
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let dir = dest.parent().unwrap_or(Path::new(""));
-    let name = dest
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    loop {
+    let (f, temp) = loop {
         let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let temp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+        let temp = dir.join(format!(".cpnav-{}-{n}.mcap.tmp", std::process::id()));
         match std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&temp)
         {
-            Ok(f) => return Ok((f, temp)),
+            Ok(f) => break (f, temp),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => return Err(e),
         }
+    };
+    if let Ok(old) = std::fs::metadata(dest) {
+        // a failure here leaves the temporary file's own (the creator's) mode and owner
+        let _ = f.set_permissions(old.permissions());
+        let _ = std::os::unix::fs::fchown(&f, Some(old.uid()), Some(old.gid()));
     }
+    Ok((f, temp))
+}
+
+/// `path` with every symbolic link at its end followed, also to a target that does not exist
+/// yet (a log written through a link lands at its target, as `File::create` writes).
+///
+/// # Errors
+/// A loop of links (more than 40), or a link that cannot be read.
+pub fn follow_links(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        "too many levels of symbolic links",
+    ))
 }
 
 fn mcap_err(file: &str) -> impl Fn(mcap::McapError) -> VizError + '_ {
@@ -130,8 +161,11 @@ fn mcap_err(file: &str) -> impl Fn(mcap::McapError) -> VizError + '_ {
 
 impl McapLog<BufWriter<std::fs::File>> {
     /// Starts the log of the file at `path`. It is written to a hidden temporary file beside
-    /// it, which [`McapLog::finish`] renames to `path` (replacing an earlier file there, or
-    /// the file a symbolic link there points to); a log dropped unfinished is removed.
+    /// it, which [`McapLog::finish`] renames to `path` (replacing an earlier file there with
+    /// its permissions and, where allowed, owner; through a symbolic link, the file it points
+    /// to; a hard link to the earlier file keeps the earlier log); a log dropped unfinished is
+    /// removed. Where no file can be created beside it (a folder the user may not write
+    /// to), the log is written to `path` in place.
     ///
     /// # Errors
     /// [`VizError::Io`] if the file cannot be created, [`VizError::Mcap`] if the header cannot
@@ -143,12 +177,11 @@ impl McapLog<BufWriter<std::fs::File>> {
             file: file.clone(),
             source,
         };
-        let dest = if path.exists() {
-            std::fs::canonicalize(path).map_err(io)?
-        } else {
-            path.to_path_buf()
+        let dest = follow_links(path).map_err(io)?;
+        let Ok((f, temp)) = temporary_beside(&dest) else {
+            let f = std::fs::File::create(&dest).map_err(io)?;
+            return Self::new(BufWriter::new(f), file);
         };
-        let (f, temp) = temporary_beside(&dest).map_err(io)?;
         let replace = Replace {
             temp,
             dest,
@@ -266,8 +299,12 @@ impl<W: Write + Seek> McapLog<W> {
         stream.flush().map_err(io)?;
         drop(stream);
         if let Some(mut r) = replace {
-            std::fs::rename(&r.temp, &r.dest).map_err(io)?;
-            r.done = true;
+            // a path that cannot be renamed over (a bind-mounted file) is written in place
+            if std::fs::rename(&r.temp, &r.dest).is_err() {
+                std::fs::copy(&r.temp, &r.dest).map_err(io)?;
+            } else {
+                r.done = true;
+            }
         }
         Ok(())
     }
