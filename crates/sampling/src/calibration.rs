@@ -138,24 +138,24 @@ pub(crate) fn prediction_span(obstacles: &[MovingObstacle], max_steps: Option<us
 /// The simulation's size caps (`docs/limits.md`), named by the scenario keys that set them:
 /// every sample is one score per horizon and simulates every obstacle from its past to a
 /// prediction time drawn up to the longest scripted path (grouped: up to the run's
-/// `max_steps`).
-fn check_simulation_size(obstacles: &[MovingObstacle], spec: &Sampling) -> Result<()> {
-    use crate::scenario::{MAX_CELLS, MAX_SIMULATED_POSITIONS};
-    let &Sampling {
-        history,
-        horizon,
-        samples,
-        grouping,
-        ..
-    } = spec;
+/// `max_steps`, `grouped_max_steps`). [`crate::parse_scenario`] checks them before it builds
+/// the predictor; the simulation itself checks them again.
+pub(crate) fn check_simulation_size(
+    obstacles: &[MovingObstacle],
+    history: usize,
+    horizon: usize,
+    samples: usize,
+    grouped_max_steps: Option<usize>,
+) -> Result<()> {
+    use crate::scenario::{MAX_CELLS, MAX_SIMULATED_POSITIONS, MAX_SIMULATED_SAMPLES};
     if horizon == 0 {
         return Err(SamplingError::bad("planner.horizon", 0, "must be >= 1"));
     }
-    if samples == 0 || samples > 100_000 {
+    if samples == 0 || samples > MAX_SIMULATED_SAMPLES {
         return Err(SamplingError::bad(
             "conformal.simulate.samples",
             samples,
-            "must be in 1..=100000",
+            format!("must be in 1..={MAX_SIMULATED_SAMPLES}"),
         ));
     }
     if samples.saturating_mul(horizon) > MAX_CELLS {
@@ -165,10 +165,13 @@ fn check_simulation_size(obstacles: &[MovingObstacle], spec: &Sampling) -> Resul
             format!("must be at most {MAX_CELLS} (one score per sample and horizon)"),
         ));
     }
-    let span = prediction_span(obstacles, grouping.map(|(max_steps, _)| max_steps));
-    let positions = samples
-        .saturating_mul(obstacles.len())
-        .saturating_mul(history.saturating_add(span).saturating_add(horizon) + 1);
+    let span = prediction_span(obstacles, grouped_max_steps);
+    let positions = samples.saturating_mul(obstacles.len()).saturating_mul(
+        history
+            .saturating_add(span)
+            .saturating_add(horizon)
+            .saturating_add(1),
+    );
     if positions > MAX_SIMULATED_POSITIONS {
         return Err(SamplingError::BadShape {
             name: "conformal.simulate".into(),
@@ -177,7 +180,7 @@ fn check_simulation_size(obstacles: &[MovingObstacle], spec: &Sampling) -> Resul
                  {span} + {horizon} + 1) positions: must be at most {MAX_SIMULATED_POSITIONS} \
                  (span: the longest scripted path{})",
                 obstacles.len(),
-                if grouping.is_some() {
+                if grouped_max_steps.is_some() {
                     " or planner.max_steps"
                 } else {
                     ""
@@ -340,7 +343,13 @@ fn simulate_samples(
         seed,
         grouping,
     } = spec;
-    check_simulation_size(obstacles, spec)?;
+    check_simulation_size(
+        obstacles,
+        history,
+        horizon,
+        samples,
+        grouping.map(|(max_steps, _)| max_steps),
+    )?;
     if obstacles.is_empty() {
         return Err(SamplingError::bad(
             "obstacles",

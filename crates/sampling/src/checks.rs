@@ -12,10 +12,12 @@ use crate::scenario::{
 };
 use crate::schedule::ConfidenceSchedule;
 
-/// The longest planning horizon and observed history.
-pub const MAX_HORIZON: usize = 10_000;
-/// The longest run.
-pub const MAX_STEPS: usize = 1_000_000;
+/// The longest planning horizon `planner.horizon`.
+pub const MAX_PLANNER_HORIZON: usize = 10_000;
+/// The longest observed history before `t = 0` (`history`).
+pub const MAX_HISTORY: usize = 10_000;
+/// The longest run (`planner.max_steps`).
+pub const MAX_RUN_STEPS: usize = 1_000_000;
 
 fn shape(name: &str, reason: impl Into<String>) -> SamplingError {
     SamplingError::BadShape {
@@ -30,20 +32,7 @@ impl PlannerSettings {
     /// # Errors
     /// [`SamplingError::BadParameter`] naming the `planner.*` key.
     pub fn check(&self) -> Result<()> {
-        if self.horizon == 0 || self.horizon > MAX_HORIZON {
-            return Err(SamplingError::bad(
-                "planner.horizon",
-                self.horizon,
-                format!("must be in 1..={MAX_HORIZON}"),
-            ));
-        }
-        if self.iterations == 0 || self.iterations > MAX_ITERATIONS {
-            return Err(SamplingError::bad(
-                "planner.iterations",
-                self.iterations,
-                format!("must be in 1..={MAX_ITERATIONS} (docs/limits.md)"),
-            ));
-        }
+        check_budget(self.horizon, self.iterations)?;
         let rrt = &self.rrt;
         if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
             return Err(SamplingError::bad(
@@ -102,14 +91,34 @@ impl PlannerSettings {
     }
 }
 
-/// The run's length: `max_steps` in `1..=MAX_STEPS`, and the log's one radius per step and
+/// The horizon and the iterations per replan (checked first: every other size is per step
+/// and horizon).
+pub(crate) fn check_budget(horizon: usize, iterations: usize) -> Result<()> {
+    if horizon == 0 || horizon > MAX_PLANNER_HORIZON {
+        return Err(SamplingError::bad(
+            "planner.horizon",
+            horizon,
+            format!("must be in 1..={MAX_PLANNER_HORIZON}"),
+        ));
+    }
+    if iterations == 0 || iterations > MAX_ITERATIONS {
+        return Err(SamplingError::bad(
+            "planner.iterations",
+            iterations,
+            format!("must be in 1..={MAX_ITERATIONS} (docs/limits.md)"),
+        ));
+    }
+    Ok(())
+}
+
+/// The run's length: `max_steps` in `1..=MAX_RUN_STEPS`, and the log's one radius per step and
 /// horizon within [`MAX_CELLS`].
 pub(crate) fn check_steps(max_steps: usize, horizon: usize) -> Result<()> {
-    if max_steps == 0 || max_steps > MAX_STEPS {
+    if max_steps == 0 || max_steps > MAX_RUN_STEPS {
         return Err(SamplingError::bad(
             "planner.max_steps",
             max_steps,
-            format!("must be in 1..={MAX_STEPS}"),
+            format!("must be in 1..={MAX_RUN_STEPS}"),
         ));
     }
     if max_steps.saturating_mul(horizon) > MAX_CELLS {
@@ -124,13 +133,13 @@ pub(crate) fn check_steps(max_steps: usize, horizon: usize) -> Result<()> {
     Ok(())
 }
 
-/// The observed history before `t = 0`: at most [`MAX_HORIZON`] steps.
+/// The observed history before `t = 0`: at most [`MAX_HISTORY`] steps.
 pub(crate) fn check_history(history: usize) -> Result<()> {
-    if history > MAX_HORIZON {
+    if history > MAX_HISTORY {
         return Err(SamplingError::bad(
             "history",
             history,
-            format!("must be <= {MAX_HORIZON}"),
+            format!("must be <= {MAX_HISTORY}"),
         ));
     }
     Ok(())
@@ -214,6 +223,26 @@ impl AcpConfig {
     }
 }
 
+/// The gate's batch and permutation counts (before its block, which a file may spell as text).
+pub(crate) fn check_gate_sizes(warmup: usize, permutations: usize) -> Result<()> {
+    // a test batch of one score has no two values to compare (1 became 2 silently)
+    if !(2..=MAX_GATE_WINDOW).contains(&warmup) {
+        return Err(SamplingError::bad(
+            "gate.warmup",
+            warmup,
+            format!("must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)"),
+        ));
+    }
+    if permutations == 0 || permutations > MAX_PERMUTATIONS {
+        return Err(SamplingError::bad(
+            "gate.permutations",
+            permutations,
+            format!("must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)"),
+        ));
+    }
+    Ok(())
+}
+
 impl GateSpec {
     /// Checks the gate's settings (`[gate]`; its horizon is checked against the calibration
     /// by the conformal layer).
@@ -221,21 +250,7 @@ impl GateSpec {
     /// # Errors
     /// [`SamplingError::BadParameter`] naming the `gate.*` key.
     pub fn check(&self) -> Result<()> {
-        // a test batch of one score has no two values to compare (1 became 2 silently)
-        if self.warmup < 2 || self.warmup > MAX_GATE_WINDOW {
-            return Err(SamplingError::bad(
-                "gate.warmup",
-                self.warmup,
-                format!("must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)"),
-            ));
-        }
-        if self.permutations == 0 || self.permutations > MAX_PERMUTATIONS {
-            return Err(SamplingError::bad(
-                "gate.permutations",
-                self.permutations,
-                format!("must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)"),
-            ));
-        }
+        check_gate_sizes(self.warmup, self.permutations)?;
         if self.block == Some(0) {
             return Err(SamplingError::bad(
                 "gate.block",
@@ -257,7 +272,9 @@ impl GateSpec {
 
 impl Scenario {
     /// Checks what a scenario file's parse checks of the whole problem, for a scenario built
-    /// or edited by hand: the start and goal, every `check` above, the schedule over the
+    /// or edited by hand: the start (finite) and the goal (finite, inside the bounds and free;
+    /// [`run_closed_loop`](crate::run_closed_loop) checks that the start is free), every
+    /// `check` above, the schedule over the
     /// planning horizon, the obstacles and the run's size caps (`docs/limits.md`).
     /// [`run_closed_loop`](crate::run_closed_loop) calls it first; what only a file has
     /// (paths, the simulated calibration's size) is checked when it is read.
@@ -273,6 +290,23 @@ impl Scenario {
             return Err(shape(
                 "goal",
                 "center must be finite and radius finite and > 0",
+            ));
+        }
+        if !self.world.bounds().contains(g.center) {
+            return Err(SamplingError::bad(
+                "goal.center",
+                format!("{:?}", g.center),
+                "outside world.bounds",
+            ));
+        }
+        if !self
+            .world
+            .placement_is_free(&self.robot.footprint, g.center)
+        {
+            return Err(SamplingError::bad(
+                "goal.center",
+                format!("{:?}", g.center),
+                "the robot there leaves the bounds or touches a static obstacle",
             ));
         }
         self.planner.check()?;

@@ -83,7 +83,7 @@ mod world;
 pub use calibration::{
     GroupedSimulation, MotionGroups, simulate_calibration, simulate_grouped_calibration,
 };
-pub use checks::{MAX_HORIZON, MAX_STEPS};
+pub use checks::{MAX_HISTORY, MAX_PLANNER_HORIZON, MAX_RUN_STEPS};
 pub use closed_loop::report::{
     GateReport, Guarantee, GuaranteeCounts, RunReport, Snapshot, StepRecord, TimingReport,
 };
@@ -114,8 +114,8 @@ pub use rrt::{
 };
 pub use scenario::{
     MAX_CELLS, MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, MAX_POSTHOC_RETRIES,
-    MAX_SIMULATED_POSITIONS, MAX_TIME_LIMIT_MS, load_scenario, load_scenario_with, parse_scenario,
-    parse_scenario_with,
+    MAX_SIMULATED_POSITIONS, MAX_SIMULATED_SAMPLES, MAX_TIME_LIMIT_MS, load_scenario,
+    load_scenario_with, parse_scenario, parse_scenario_with,
 };
 pub use schedule::ConfidenceSchedule;
 pub use summary::{GuaranteeMeans, PerHorizon, RunDigest, RunSummary, StreamDigest, StreamSummary};

@@ -382,6 +382,8 @@ pub fn parse_scenario_with(
     }
 
     let p = raw.planner;
+    checks::check_budget(p.horizon, p.iterations).map_err(wrap)?;
+    checks::check_steps(p.max_steps, p.horizon).map_err(wrap)?;
     let rrt = RrtConfig {
         step: p.step.unwrap_or(RrtConfig::default().step),
         goal_bias: p.goal_bias.unwrap_or(RrtConfig::default().goal_bias),
@@ -404,7 +406,6 @@ pub fn parse_scenario_with(
         fallback,
     };
     planner.check().map_err(wrap)?;
-    checks::check_steps(p.max_steps, p.horizon).map_err(wrap)?;
     let schedule =
         ConfidenceSchedule::new(raw.confidence.start, raw.confidence.end, p.horizon as f64)
             .map_err(wrap)?;
@@ -546,7 +547,15 @@ pub fn parse_scenario_with(
     let calibration = match (c.scores, c.simulate) {
         (Some(path), None) => ScoreTable::read_csv(rel(&path))?,
         (None, Some(sim)) => {
-            // the simulation checks its own size (samples, positions), naming these keys
+            // the simulation's size (samples, positions), before its predictor is built
+            crate::calibration::check_simulation_size(
+                &obstacles,
+                history,
+                p.horizon,
+                sim.samples,
+                c.parked_step.map(|_| p.max_steps),
+            )
+            .map_err(wrap)?;
             let model: Box<dyn Predictor> = match &predictor {
                 PredictorChoice::Named(PredictorName::Lstm(None)) => PredictorName::Lstm(None)
                     .build_for_scene(Scene::Eth)
@@ -627,6 +636,7 @@ pub fn parse_scenario_with(
     acp.check().map_err(wrap)?;
     let gate = match raw.gate {
         Some(g) if g.enabled => {
+            checks::check_gate_sizes(g.warmup, g.permutations).map_err(wrap)?;
             let block = match g.block {
                 None => None,
                 Some(RawBlock::Length(b)) => Some(b),
@@ -703,6 +713,9 @@ pub const MAX_TIME_LIMIT_MS: f64 = 86_400_000.0;
 /// max_steps + horizon + 3)` (the obstacles' true paths and their logged positions); 2e7,
 /// about 160 MB of `f64` each.
 pub const MAX_CELLS: usize = 20_000_000;
+
+/// The most simulated calibration samples (`conformal.simulate.samples`).
+pub const MAX_SIMULATED_SAMPLES: usize = 100_000;
 
 /// The most obstacle positions `[conformal.simulate]` may simulate before a run:
 /// `samples x obstacles x (history + span + horizon + 1)`, the span being the longest

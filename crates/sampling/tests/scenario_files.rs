@@ -240,7 +240,7 @@ fn an_edited_scenario_is_checked_before_it_runs_and_names_the_key() {
     let base = cpnav_sampling::crossing_scenario(3, true).expect("crossing");
     base.check().expect("a parsed scenario passes its check");
     type Edit = fn(&mut cpnav_sampling::Scenario);
-    let edits: [(Edit, &str); 20] = [
+    let edits: [(Edit, &str); 21] = [
         (|s| s.planner.horizon = 0, "planner.horizon = 0"),
         (|s| s.planner.horizon = 20_000, "planner.horizon = 20000"),
         (|s| s.planner.iterations = 0, "planner.iterations = 0"),
@@ -264,6 +264,10 @@ fn an_edited_scenario_is_checked_before_it_runs_and_names_the_key() {
         ),
         (|s| s.start = [f64::NAN, 1.0], "robot.start"),
         (|s| s.goal.radius = 0.0, "goal"),
+        (
+            |s| s.goal.center = [1e6, 1e6],
+            "goal.center = [1000000.0, 1000000.0]: outside",
+        ),
         (|s| s.schedule.horizon = 7.0, "schedule.horizon = 7"),
         (|s| s.obstacles.clear(), "obstacle"),
         (|s| s.obstacles[0].radius = -1.0, "obstacle[0]"),
@@ -291,4 +295,60 @@ fn an_edited_scenario_is_checked_before_it_runs_and_names_the_key() {
     let mut s = base;
     s.max_steps = 3;
     run_closed_loop(&s, PlannerKind::AcpRrt, 1, RunOptions::default()).expect("runs");
+}
+
+#[test]
+fn a_file_with_two_faults_reports_the_more_basic_one() {
+    // the sizes that everything else is per step and horizon of come first, as they did
+    // before the checks moved into one module; so does the simulation's size, before its
+    // predictor is built
+    let base = cpnav_sampling::crossing_scenario_text(3, true);
+    let with = |edits: &[(&str, &str)]| {
+        let mut text = base.clone();
+        for (old, new) in edits {
+            assert!(text.contains(old), "{old}");
+            text = text.replacen(old, new, 1);
+        }
+        parse_scenario(&text, Path::new("two.toml"))
+            .expect_err("two faults")
+            .to_string()
+    };
+    let cases: [(&[(&str, &str)], &str); 5] = [
+        (
+            &[("max_steps = 40", "max_steps = 0\nstep = -1.0")],
+            "planner.max_steps = 0",
+        ),
+        (
+            &[("horizon = 30", "horizon = 0\nfallback = [\"bogus\"]")],
+            "planner.horizon = 0",
+        ),
+        (
+            &[
+                ("warmup = 8", "warmup = 1"),
+                ("block = 2", "block = \"foo\""),
+            ],
+            "gate.warmup = 1",
+        ),
+        (
+            &[
+                ("samples = 1000", "samples = 0"),
+                ("parked_step = 0.05", "parked_step = -1.0"),
+            ],
+            "conformal.simulate.samples = 0",
+        ),
+        (
+            &[
+                ("samples = 1000", "samples = 0"),
+                (
+                    "history = 2",
+                    "history = 2\n[predictor]\nname = \"lstm:nowhere.safetensors\"",
+                ),
+            ],
+            "conformal.simulate.samples = 0",
+        ),
+    ];
+    for (edits, first) in cases {
+        let e = with(edits);
+        assert!(e.contains(first), "{first}: {e}");
+    }
 }
