@@ -114,7 +114,7 @@ pub fn recency_weights(n: usize, decay: f64) -> Result<Vec<f64>> {
             reason: "must be in (0, 1]",
         });
     }
-    // the exponent saturates at i32::MAX, where any decay below 1 has long reached 0
+    // the exponent saturates at i32::MAX (only past 2^31 scores)
     Ok((0..n)
         .map(|j| decay.powi(i32::try_from(n - j).unwrap_or(i32::MAX)))
         .collect())

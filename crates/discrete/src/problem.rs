@@ -140,8 +140,8 @@ pub struct PathReport {
 impl Problem {
     /// A warning when a plan arriving at `arrival` relies on times past the calibration's
     /// horizons `K`: those use horizon `K`'s scores (`c(s, t)` counts `R_j(min(t, K))`), so
-    /// their confidences, and the violation bound that sums them, are conformal only if the
-    /// error does not grow past `K`. The times a plan relies on are `1..=arrival`, and with
+    /// their confidences, and the violation bound where it sums them (the path's steps), are
+    /// conformal only if the error does not grow past `K`. The times a plan relies on are `1..=arrival`, and with
     /// goal mode `stay` `1..=T`. `None` when every such time is calibrated.
     pub fn calibration_warning(&self, arrival: usize) -> Option<String> {
         let k = self.scores.horizons();
@@ -152,9 +152,10 @@ impl Problem {
         (last > k).then(|| {
             format!(
                 "the plan relies on times {}..={last}, past horizon {k}, the last of the \
-                 calibration scores: they use horizon {k}'s scores, so their confidences and the \
-                 violation bound hold only if the prediction error does not grow past horizon \
-                 {k} (calibrate {last} horizons to cover them)",
+                 calibration scores: they use horizon {k}'s scores, so its confidences at those \
+                 times (and the violation bound, over the path's own steps) hold only if the \
+                 prediction error does not grow past horizon {k} (calibrate {last} horizons to \
+                 cover them)",
                 k + 1
             )
         })

@@ -667,8 +667,9 @@ impl OnlineConformal {
         Ok(())
     }
 
-    /// Adds one checked score (the built-in regions refuse nothing here).
+    /// Adds one calibration score (checked before anything changes).
     fn add_calibration(&mut self, h: usize, score: f64) -> Result<()> {
+        regions::check_feedback(score, 0.0)?;
         // the gate's reference sample stops growing where a test of it and one batch would
         // exceed the permutation work cap (a test refused in the middle of a stream)
         if let Some(g) = self.gate.as_mut()
@@ -908,6 +909,11 @@ impl OnlineConformal {
                 made_at as f64,
                 "this horizon's score was delivered already: a repeat",
             )));
+        }
+        // what every region's update checks, before any of them changes
+        let issued = rec.primary.iter().chain(&rec.shadow).map(|row| row[k]);
+        for r in issued {
+            regions::check_feedback(score, r).map_err(Refusal::Drop)?;
         }
         let gate_h = self.gate.as_ref().map(|g| g.settings.horizon);
         if gate_h == Some(h) {
