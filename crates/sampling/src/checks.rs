@@ -244,19 +244,64 @@ pub(crate) fn check_gate_sizes(warmup: usize, permutations: usize) -> Result<()>
 }
 
 impl GateSpec {
-    /// Checks the gate's settings (`[gate]`; its horizon is checked against the calibration
-    /// by the conformal layer).
+    /// Checks the gate's settings (`[gate]`) for a run planning `horizon` steps ahead with
+    /// `calibration` scores per horizon: a tested horizon it has, a permutation test within
+    /// the work cap, and a block length that a test can permute (a block at least as long as
+    /// the scores a test pools is never moved, so such a gate could never reject).
     ///
     /// # Errors
     /// [`SamplingError::BadParameter`] naming the `gate.*` key.
-    pub fn check(&self) -> Result<()> {
+    pub fn check(&self, horizon: usize, calibration: usize) -> Result<()> {
         check_gate_sizes(self.warmup, self.permutations)?;
-        if self.block == Some(0) {
+        if !(1..=horizon).contains(&self.horizon) {
             return Err(SamplingError::bad(
-                "gate.block",
-                0,
-                "must be >= 1 or \"auto\"",
+                "gate.horizon",
+                self.horizon,
+                format!("must be in 1..={horizon} (planner.horizon)"),
             ));
+        }
+        // a test pools its batch with at least one reference score; with the automatic
+        // block length, the 8 its choice needs
+        let least = if self.block.is_none() { 8 } else { 1 };
+        let work = cpnav_exchangeability::MAX_PERMUTATION_WORK;
+        if (self.permutations as u64).saturating_mul(self.warmup as u64 + least) > work {
+            return Err(SamplingError::bad(
+                "gate.permutations",
+                self.permutations,
+                format!(
+                    "times gate.warmup + {least} must be at most 10^9 (the permutation work \
+                     cap, docs/limits.md)"
+                ),
+            ));
+        }
+        match self.block {
+            Some(0) => {
+                return Err(SamplingError::bad(
+                    "gate.block",
+                    0,
+                    "must be >= 1 or \"auto\"",
+                ));
+            }
+            Some(b) => {
+                // the reference sample stops growing where a test would pass the work cap
+                let reference = (work / self.permutations as u64)
+                    .saturating_sub(self.warmup as u64)
+                    .min(calibration as u64);
+                let pooled = reference.saturating_add(self.warmup as u64);
+                if b as u64 >= pooled {
+                    return Err(SamplingError::bad(
+                        "gate.block",
+                        b,
+                        format!(
+                            "must be below the {pooled} scores a test pools (gate.warmup {} \
+                             and {reference} calibration scores): one block is never \
+                             permuted, so the gate could never reject",
+                            self.warmup
+                        ),
+                    ));
+                }
+            }
+            None => {}
         }
         // checked before a Mondrian layer divides it among its groups
         if !(self.level > 0.0 && self.level < 1.0) {
@@ -335,7 +380,7 @@ impl Scenario {
         )?;
         self.acp.check()?;
         if let Some(gate) = &self.gate {
-            gate.check()?;
+            gate.check(self.planner.horizon, self.calibration.samples())?;
         }
         Ok(())
     }

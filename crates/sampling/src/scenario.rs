@@ -124,7 +124,7 @@ struct RawPredictor {
 }
 
 #[derive(Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "gate.block: a length >= 1 or \"auto\"")]
 enum RawBlock {
     Length(usize),
     Auto(String),
@@ -654,7 +654,7 @@ pub fn parse_scenario_with(
                 block,
                 permutations: g.permutations,
             };
-            spec.check().map_err(wrap)?;
+            spec.check(p.horizon, calibration.samples()).map_err(wrap)?;
             Some(spec)
         }
         _ => None,

@@ -297,22 +297,22 @@ fn an_edited_scenario_is_checked_before_it_runs_and_names_the_key() {
     run_closed_loop(&s, PlannerKind::AcpRrt, 1, RunOptions::default()).expect("runs");
 }
 
+/// Crossing problem 3 with a gate, each `(old, new)` replaced once, parsed.
+fn crossing_edited(edits: &[(&str, &str)]) -> Result<cpnav_sampling::Scenario, String> {
+    let mut text = cpnav_sampling::crossing_scenario_text(3, true);
+    for (old, new) in edits {
+        assert!(text.contains(old), "{old}");
+        text = text.replacen(old, new, 1);
+    }
+    parse_scenario(&text, Path::new("edited.toml")).map_err(|e| e.to_string())
+}
+
 #[test]
 fn a_file_with_two_faults_reports_the_more_basic_one() {
     // the sizes that everything else is per step and horizon of come first, as they did
     // before the checks moved into one module; so does the simulation's size, before its
     // predictor is built
-    let base = cpnav_sampling::crossing_scenario_text(3, true);
-    let with = |edits: &[(&str, &str)]| {
-        let mut text = base.clone();
-        for (old, new) in edits {
-            assert!(text.contains(old), "{old}");
-            text = text.replacen(old, new, 1);
-        }
-        parse_scenario(&text, Path::new("two.toml"))
-            .expect_err("two faults")
-            .to_string()
-    };
+    let with = |edits: &[(&str, &str)]| crossing_edited(edits).expect_err("two faults");
     let cases: [(&[(&str, &str)], &str); 5] = [
         (
             &[("max_steps = 40", "max_steps = 0\nstep = -1.0")],
@@ -351,4 +351,48 @@ fn a_file_with_two_faults_reports_the_more_basic_one() {
         let e = with(edits);
         assert!(e.contains(first), "{first}: {e}");
     }
+}
+
+#[test]
+fn gate_settings_that_could_never_work_name_the_scenario_key() {
+    // the crossing family's gate: warmup 8, block 2, 199 permutations, 1000 samples, H = 30
+    let parse = crossing_edited;
+    let cases: [(&[(&str, &str)], &str); 6] = [
+        (
+            &[("horizon = 1\n", "horizon = 0\n")],
+            "gate.horizon = 0: must be in 1..=30 (planner.horizon)",
+        ),
+        (
+            &[("horizon = 1\n", "horizon = 31\n")],
+            "gate.horizon = 31: must be in 1..=30",
+        ),
+        // the work cap names gate.warmup, this file's key (the library's is gate.window)
+        (
+            &[
+                ("warmup = 8", "warmup = 99999"),
+                ("permutations = 199", "permutations = 100000"),
+            ],
+            "gate.permutations = 100000: times gate.warmup + 1 must be at most 10^9",
+        ),
+        // one block of all the pooled scores is never moved: p = 1 at every test
+        (
+            &[("block = 2", "block = 1008")],
+            "gate.block = 1008: must be below the 1008 scores a test pools (gate.warmup 8 and \
+             1000 calibration scores)",
+        ),
+        (
+            &[("block = 2", "block = nan")],
+            "gate.block: a length >= 1 or \"auto\"",
+        ),
+        (
+            &[("block = 2", "block = -1")],
+            "gate.block: a length >= 1 or \"auto\"",
+        ),
+    ];
+    for (edits, want) in cases {
+        let e = parse(edits).expect_err(want);
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    // the longest block a test can permute is accepted
+    parse(&[("block = 2", "block = 1007")]).expect("a block below the pooled scores");
 }
