@@ -317,12 +317,12 @@ impl GateSpec {
 
 impl Scenario {
     /// Checks what a scenario file's parse checks of the whole problem, for a scenario built
-    /// or edited by hand: the start (finite) and the goal (finite, inside the bounds and free;
-    /// [`run_closed_loop`](crate::run_closed_loop) checks that the start is free), every
-    /// `check` above, the schedule over the
-    /// planning horizon, the obstacles and the run's size caps (`docs/limits.md`).
-    /// [`run_closed_loop`](crate::run_closed_loop) calls it first; what only a file has
-    /// (paths, the simulated calibration's size) is checked when it is read.
+    /// or edited by hand: the start (finite; [`run_closed_loop`](crate::run_closed_loop)
+    /// checks that it is free) and the goal (finite, inside the bounds and free), the
+    /// planner, ACP and gate settings, the schedule over the planning horizon, the obstacles
+    /// and the run's size caps (`docs/limits.md`). [`run_closed_loop`](crate::run_closed_loop)
+    /// calls it first; what only a file has (paths, the simulated calibration's size) is
+    /// checked when it is read.
     ///
     /// # Errors
     /// [`SamplingError::BadParameter`] or [`SamplingError::BadShape`] naming the scenario key.
