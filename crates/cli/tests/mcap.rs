@@ -142,7 +142,10 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
     std::os::unix::fs::symlink(&a, &b).expect("link");
     let dangling = dir.path().join("dangling.mcap");
     std::os::unix::fs::symlink("gone/plan.mcap", &dangling).expect("link");
-    let cases: [(&Path, &str); 7] = [
+    // a link to a name ending in / can only be a folder (the run failed at its end)
+    let slash = dir.path().join("slash.mcap");
+    std::os::unix::fs::symlink("new.mcap/", &slash).expect("link");
+    let cases: [(&Path, &str); 8] = [
         (&missing, "does not exist"),
         (dir.path(), "is a folder"),
         (&input, "not an MCAP log"),
@@ -150,6 +153,7 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
         (&fifo, "not a regular file"),
         (&a, "symbolic links"),
         (&dangling, "does not exist"),
+        (&slash, "ends in /"),
     ];
     for (path, why) in cases {
         for command in [

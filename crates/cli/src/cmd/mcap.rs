@@ -21,6 +21,10 @@ pub fn check_path(link: &Path) -> Result<(), CliError> {
         return Err(bad("empty path"));
     }
     let path = &cpnav_viz::mcap::follow_links(link).map_err(|e| bad(&e.to_string()))?;
+    // a name that ends in `/` (itself or through a link) can only be a folder
+    if path.as_os_str().as_encoded_bytes().ends_with(b"/") {
+        return Err(bad("names a folder (it ends in /), not a file"));
+    }
     if path.is_dir() {
         return Err(bad("is a folder, not a file"));
     }

@@ -164,8 +164,8 @@ impl McapLog<BufWriter<std::fs::File>> {
     /// it, which [`McapLog::finish`] renames to `path` (replacing an earlier file there with
     /// its permissions and, where allowed, owner; through a symbolic link, the file it points
     /// to; a hard link to the earlier file keeps the earlier log); a log dropped unfinished is
-    /// removed. Where no file can be created beside it (a folder the user may not write
-    /// to), the log is written to `path` in place.
+    /// removed. Where the user may not create a file beside it (a folder they may not write
+    /// to), the log is written to `path` in place, not in one step.
     ///
     /// # Errors
     /// [`VizError::Io`] if the file cannot be created, [`VizError::Mcap`] if the header cannot
@@ -178,9 +178,15 @@ impl McapLog<BufWriter<std::fs::File>> {
             source,
         };
         let dest = follow_links(path).map_err(io)?;
-        let Ok((f, temp)) = temporary_beside(&dest) else {
-            let f = std::fs::File::create(&dest).map_err(io)?;
-            return Self::new(BufWriter::new(f), file);
+        let (f, temp) = match temporary_beside(&dest) {
+            Ok(made) => made,
+            // a folder the user may not write to, but a log there they may: in place (not
+            // in one step: a run that fails while writing leaves a partial log)
+            Err(e) if e.kind() == std::io::ErrorKind::PermissionDenied => {
+                let f = std::fs::File::create(&dest).map_err(io)?;
+                return Self::new(BufWriter::new(f), file);
+            }
+            Err(e) => return Err(io(e)),
         };
         let replace = Replace {
             temp,
@@ -299,9 +305,17 @@ impl<W: Write + Seek> McapLog<W> {
         stream.flush().map_err(io)?;
         drop(stream);
         if let Some(mut r) = replace {
-            // a path that cannot be renamed over (a bind-mounted file) is written in place
+            // a path that cannot be renamed over (a bind-mounted file, another user's file
+            // in a sticky folder) is written in place, once it has been opened for writing
+            // (`fs::copy` truncated it first and then failed to change its mode)
             if std::fs::rename(&r.temp, &r.dest).is_err() {
-                std::fs::copy(&r.temp, &r.dest).map_err(io)?;
+                let mut target = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&r.dest)
+                    .map_err(io)?;
+                let mut source = std::fs::File::open(&r.temp).map_err(io)?;
+                target.set_len(0).map_err(io)?;
+                std::io::copy(&mut source, &mut target).map_err(io)?;
             } else {
                 r.done = true;
             }
