@@ -244,8 +244,9 @@ pub(crate) fn check_gate_sizes(warmup: usize, permutations: usize) -> Result<()>
 }
 
 impl GateSpec {
-    /// Checks the gate's settings (`[gate]`) for a run planning `horizon` steps ahead with
-    /// `calibration` scores per horizon: a tested horizon it has, a permutation test within
+    /// Checks the gate's settings (`[gate]`) for a run planning `horizon` steps ahead whose
+    /// gate (each group's gate, with Mondrian groups) tests against at least `calibration`
+    /// scores: a tested horizon it has, a permutation test within
     /// the work cap, and a block length that a test can permute (a block at least as long as
     /// the scores a test pools is never moved, so such a gate could never reject).
     ///
@@ -294,8 +295,9 @@ impl GateSpec {
                         b,
                         format!(
                             "must be below the {pooled} scores a test pools (gate.warmup {} \
-                             and {reference} calibration scores): one block is never \
-                             permuted, so the gate could never reject",
+                             and {reference} calibration scores, the fewest a gate of the run \
+                             tests against): one block is never permuted, so that gate could \
+                             never reject",
                             self.warmup
                         ),
                     ));
@@ -380,7 +382,12 @@ impl Scenario {
         )?;
         self.acp.check()?;
         if let Some(gate) = &self.gate {
-            gate.check(self.planner.horizon, self.calibration.samples())?;
+            let tables = crate::calibration::MotionGroups::tables_or(
+                self.groups.as_ref(),
+                &self.calibration,
+            );
+            let fewest = tables.iter().map(|t| t.samples()).min().unwrap_or(0);
+            gate.check(self.planner.horizon, fewest)?;
         }
         Ok(())
     }

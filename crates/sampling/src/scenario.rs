@@ -654,7 +654,13 @@ pub fn parse_scenario_with(
                 block,
                 permutations: g.permutations,
             };
-            spec.check(p.horizon, calibration.samples()).map_err(wrap)?;
+            // with Mondrian groups, each group's gate tests against its own scores
+            let fewest = MotionGroups::tables_or(groups.as_ref(), &calibration)
+                .iter()
+                .map(|t| t.samples())
+                .min()
+                .unwrap_or(0);
+            spec.check(p.horizon, fewest).map_err(wrap)?;
             Some(spec)
         }
         _ => None,

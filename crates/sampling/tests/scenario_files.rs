@@ -374,11 +374,13 @@ fn gate_settings_that_could_never_work_name_the_scenario_key() {
             ],
             "gate.permutations = 100000: times gate.warmup + 1 must be at most 10^9",
         ),
-        // one block of all the pooled scores is never moved: p = 1 at every test
+        // one block of all the pooled scores is never moved: p = 1 at every test; the
+        // family's 1000 samples fall into three motion groups, the smallest with 17, and each
+        // group's gate tests against its own
         (
-            &[("block = 2", "block = 1008")],
-            "gate.block = 1008: must be below the 1008 scores a test pools (gate.warmup 8 and \
-             1000 calibration scores)",
+            &[("block = 2", "block = 25")],
+            "gate.block = 25: must be below the 25 scores a test pools (gate.warmup 8 and 17 \
+             calibration scores, the fewest a gate of the run tests against)",
         ),
         (
             &[("block = 2", "block = nan")],
@@ -394,5 +396,5 @@ fn gate_settings_that_could_never_work_name_the_scenario_key() {
         assert!(e.contains(want), "{want}: {e}");
     }
     // the longest block a test can permute is accepted
-    parse(&[("block = 2", "block = 1007")]).expect("a block below the pooled scores");
+    parse(&[("block = 2", "block = 24")]).expect("a block below the pooled scores");
 }
