@@ -40,10 +40,27 @@ def test_methods_key_a_dict_by_their_settings():
     assert hash(cpnav.Method.pid(k_i=-0.0)) == hash(cpnav.Method.pid(k_i=0.0))
 
 
+def test_every_float_comes_back_to_the_bit():
+    # decimal text read back by serde_json is one ulp off for about a tenth of the doubles:
+    # 0.09999999999999999 came back as 0.1, and a gate level of 0.9999999999999999 as 1
+    for method in (
+        cpnav.Method.aci(step=0.09999999999999999),
+        cpnav.Method.gate(level=0.9999999999999999),
+        cpnav.Method.acp(lambda0=1.0000000000000002, lambda_min=1.0, lambda_max=1.0000000000000004),
+    ):
+        back = pickle.loads(pickle.dumps(method))
+        assert back == method and back.settings() == method.settings()
+        assert copy.deepcopy(method) == method
+
+
 def test_settings_that_fail_the_checks_are_refused_on_unpickling():
-    text = pickle.dumps(cpnav.Method.aci(step=0.03)).replace(b"0.03", b"-1.0")
+    restore, (settings,) = cpnav.Method.acp(step=0.5).__reduce__()
+    assert restore(settings) == cpnav.Method.acp(step=0.5)
+    # the floats travel as their bits: step 0.5 is 4602678819172646912, -0.5 13826050856027422720
+    bad = settings.replace("4602678819172646912", "13826050856027422720")
+    assert bad != settings
     with pytest.raises(cpnav.InputError, match="step"):
-        pickle.loads(text)
+        restore(bad)
 
 
 def test_a_predictor_survives_pickle_and_predicts_the_same(datasets):
