@@ -97,6 +97,16 @@ impl MotionGroups {
             None => vec![pooled],
         }
     }
+
+    /// The fewest samples of any table of [`MotionGroups::tables_or`]: what the smallest of
+    /// a layer's gates tests against.
+    pub fn fewest_samples(groups: Option<&Self>, pooled: &ScoreTable) -> usize {
+        Self::tables_or(groups, pooled)
+            .iter()
+            .map(|t| t.samples())
+            .min()
+            .unwrap_or(0)
+    }
 }
 
 /// What [`simulate_grouped_calibration`] simulates.

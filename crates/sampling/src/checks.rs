@@ -382,11 +382,10 @@ impl Scenario {
         )?;
         self.acp.check()?;
         if let Some(gate) = &self.gate {
-            let tables = crate::calibration::MotionGroups::tables_or(
+            let fewest = crate::calibration::MotionGroups::fewest_samples(
                 self.groups.as_ref(),
                 &self.calibration,
             );
-            let fewest = tables.iter().map(|t| t.samples()).min().unwrap_or(0);
             gate.check(self.planner.horizon, fewest)?;
         }
         Ok(())

@@ -655,11 +655,7 @@ pub fn parse_scenario_with(
                 permutations: g.permutations,
             };
             // with Mondrian groups, each group's gate tests against its own scores
-            let fewest = MotionGroups::tables_or(groups.as_ref(), &calibration)
-                .iter()
-                .map(|t| t.samples())
-                .min()
-                .unwrap_or(0);
+            let fewest = MotionGroups::fewest_samples(groups.as_ref(), &calibration);
             spec.check(p.horizon, fewest).map_err(wrap)?;
             Some(spec)
         }
