@@ -5,7 +5,7 @@
 
 use crate::closed_loop::scenario::{Fallback, GateSpec, PlannerSettings, Scenario};
 use crate::conformal::AcpConfig;
-use crate::error::{Result, SamplingError};
+use crate::error::{Result, SamplingError, shown};
 use crate::scenario::{
     MAX_CELLS, MAX_GATE_WINDOW, MAX_ITERATIONS, MAX_PERMUTATIONS, MAX_POSTHOC_RETRIES,
     MAX_TIME_LIMIT_MS,
@@ -37,7 +37,7 @@ impl PlannerSettings {
         if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
             return Err(SamplingError::bad(
                 "planner.commit",
-                rrt.commit,
+                shown(rrt.commit),
                 "must be finite and >= 0",
             ));
         }
@@ -55,28 +55,23 @@ impl PlannerSettings {
         if !(rrt.step.is_finite() && rrt.step > 0.0) {
             return Err(SamplingError::bad(
                 "planner.step",
-                rrt.step,
+                shown(rrt.step),
                 "must be finite and > 0",
             ));
         }
         if !(0.0..=1.0).contains(&rrt.goal_bias) {
             return Err(SamplingError::bad(
                 "planner.goal_bias",
-                rrt.goal_bias,
+                shown(rrt.goal_bias),
                 "must be in [0, 1]",
             ));
         }
         if let Some(ms) = self.time_limit_ms
             && !(ms > 0.0 && ms <= MAX_TIME_LIMIT_MS)
         {
-            let shown = if ms.abs() < 1e15 {
-                ms.to_string()
-            } else {
-                format!("{ms:e}")
-            };
             return Err(SamplingError::bad(
                 "planner.time_limit_ms",
-                shown,
+                shown(ms),
                 format!("must be > 0 and at most {MAX_TIME_LIMIT_MS} (a day)"),
             ));
         }
@@ -191,31 +186,32 @@ impl AcpConfig {
         if !(self.kappa.is_finite() && self.kappa > 0.0) {
             return Err(SamplingError::bad(
                 "acp.kappa",
-                self.kappa,
+                shown(self.kappa),
                 "must be finite and > 0",
             ));
         }
         if !(self.lambda_min.is_finite() && self.lambda_min > 0.0) {
             return Err(SamplingError::bad(
                 "acp.lambda_min",
-                self.lambda_min,
+                shown(self.lambda_min),
                 "must be finite and > 0",
             ));
         }
         if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
             return Err(SamplingError::bad(
                 "acp.lambda_max",
-                self.lambda_max,
+                shown(self.lambda_max),
                 format!("must be finite and >= acp.lambda_min ({})", self.lambda_min),
             ));
         }
         if !(self.lambda0 >= self.lambda_min && self.lambda0 <= self.lambda_max) {
             return Err(SamplingError::bad(
                 "acp.lambda0",
-                self.lambda0,
+                shown(self.lambda0),
                 format!(
                     "must lie in [acp.lambda_min, acp.lambda_max] = [{}, {}]",
-                    self.lambda_min, self.lambda_max
+                    shown(self.lambda_min),
+                    shown(self.lambda_max)
                 ),
             ));
         }
@@ -309,7 +305,7 @@ impl GateSpec {
         if !(self.level > 0.0 && self.level < 1.0) {
             return Err(SamplingError::bad(
                 "gate.level",
-                self.level,
+                shown(self.level),
                 "must be in (0, 1)",
             ));
         }

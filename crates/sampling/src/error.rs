@@ -80,12 +80,22 @@ impl SamplingError {
 /// Result alias of this crate.
 pub type Result<T, E = SamplingError> = std::result::Result<T, E>;
 
+/// `x` as a message shows it: in scientific notation where the decimal would be long (a
+/// magnitude of at least 1e15, or below 1e-6), so `1e308` is not 309 digits.
+pub(crate) fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 /// Checks that `x` is finite, naming `name` otherwise.
 pub(crate) fn finite(name: &str, x: f64) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(SamplingError::bad(name, x, "must be finite"))
+        Err(SamplingError::bad(name, shown(x), "must be finite"))
     }
 }
 
@@ -94,7 +104,7 @@ pub(crate) fn positive(name: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(SamplingError::bad(name, x, "must be finite and > 0"))
+        Err(SamplingError::bad(name, shown(x), "must be finite and > 0"))
     }
 }
 
@@ -103,7 +113,11 @@ pub(crate) fn non_negative(name: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x >= 0.0 {
         Ok(x)
     } else {
-        Err(SamplingError::bad(name, x, "must be finite and >= 0"))
+        Err(SamplingError::bad(
+            name,
+            shown(x),
+            "must be finite and >= 0",
+        ))
     }
 }
 
@@ -113,5 +127,25 @@ fn line_of(line: usize) -> String {
         String::new()
     } else {
         format!(": line {line}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown;
+
+    #[test]
+    fn long_decimals_are_shown_in_scientific_notation() {
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(-2.5e20), "-2.5e20");
+        assert_eq!(shown(1e-320), "1e-320");
+        assert_eq!(shown(0.5), "0.5");
+        assert_eq!(shown(-1.0), "-1");
+        assert_eq!(shown(0.0), "0");
+        assert_eq!(shown(123456.0), "123456");
+        assert_eq!(shown(f64::INFINITY), "inf");
+        assert_eq!(shown(f64::NAN), "NaN");
+        let e = super::SamplingError::bad("acp.lambda0", shown(1e308), "must lie in ...");
+        assert_eq!(e.to_string(), "acp.lambda0 = 1e308: must lie in ...");
     }
 }
