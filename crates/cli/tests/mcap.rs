@@ -145,7 +145,8 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
     // a link to a name ending in / can only be a folder (the run failed at its end)
     let slash = dir.path().join("slash.mcap");
     std::os::unix::fs::symlink("new.mcap/", &slash).expect("link");
-    let cases: [(&Path, &str); 8] = [
+    let dot = dir.path().join("gone/.");
+    let cases: [(&Path, &str); 9] = [
         (&missing, "does not exist"),
         (dir.path(), "is a folder"),
         (&input, "not an MCAP log"),
@@ -154,6 +155,7 @@ fn bad_mcap_path_exits_2_with_one_line_before_planning() {
         (&a, "symbolic links"),
         (&dangling, "does not exist"),
         (&slash, "ends in /"),
+        (&dot, "ends in /"),
     ];
     for (path, why) in cases {
         for command in [

@@ -21,8 +21,13 @@ pub fn check_path(link: &Path) -> Result<(), CliError> {
         return Err(bad("empty path"));
     }
     let path = &cpnav_viz::mcap::follow_links(link).map_err(|e| bad(&e.to_string()))?;
-    // a name that ends in `/` (itself or through a link) can only be a folder
-    if path.as_os_str().as_encoded_bytes().ends_with(b"/") {
+    // a name that ends in `/`, `/.` or `/..` (itself or through a link) can only be a folder
+    let bytes = path.as_os_str().as_encoded_bytes();
+    if [&b"/"[..], b"/.", b"/.."]
+        .iter()
+        .any(|end| bytes.ends_with(end))
+        || bytes == b"."
+    {
         return Err(bad("names a folder (it ends in /), not a file"));
     }
     if path.is_dir() {

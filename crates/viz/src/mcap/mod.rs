@@ -307,15 +307,19 @@ impl<W: Write + Seek> McapLog<W> {
         if let Some(mut r) = replace {
             // a path that cannot be renamed over (a bind-mounted file, another user's file
             // in a sticky folder) is written in place, once it has been opened for writing
-            // (`fs::copy` truncated it first and then failed to change its mode)
+            // (`fs::copy` truncated it first and then failed to change its mode); the log is
+            // read back and its temporary file removed first, so that a full disk needs room
+            // for one copy of it, not two
             if std::fs::rename(&r.temp, &r.dest).is_err() {
                 let mut target = std::fs::OpenOptions::new()
                     .write(true)
                     .open(&r.dest)
                     .map_err(io)?;
-                let mut source = std::fs::File::open(&r.temp).map_err(io)?;
+                let bytes = std::fs::read(&r.temp).map_err(io)?;
+                std::fs::remove_file(&r.temp).map_err(io)?;
+                r.done = true;
                 target.set_len(0).map_err(io)?;
-                std::io::copy(&mut source, &mut target).map_err(io)?;
+                target.write_all(&bytes).map_err(io)?;
             } else {
                 r.done = true;
             }
