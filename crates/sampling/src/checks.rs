@@ -271,6 +271,15 @@ impl GateSpec {
                 ),
             ));
         }
+        // the reference sample stops growing where a test would pass the work cap
+        let reference = (work / self.permutations as u64)
+            .saturating_sub(self.warmup as u64)
+            .min(calibration as u64);
+        let pooled = reference.saturating_add(self.warmup as u64);
+        let fewest = format!(
+            "{reference} reference scores: the calibration scores of the run's smallest gate, \
+             as many as the work cap lets a test pool"
+        );
         match self.block {
             Some(0) => {
                 return Err(SamplingError::bad(
@@ -279,27 +288,28 @@ impl GateSpec {
                     "must be >= 1 or \"auto\"",
                 ));
             }
-            Some(b) => {
-                // the reference sample stops growing where a test would pass the work cap
-                let reference = (work / self.permutations as u64)
-                    .saturating_sub(self.warmup as u64)
-                    .min(calibration as u64);
-                let pooled = reference.saturating_add(self.warmup as u64);
-                if b as u64 >= pooled {
-                    return Err(SamplingError::bad(
-                        "gate.block",
-                        b,
-                        format!(
-                            "must be below the {pooled} scores a test pools (gate.warmup {} \
-                             and {reference} calibration scores, the fewest a gate of the run \
-                             tests against): one block is never permuted, so that gate could \
-                             never reject",
-                            self.warmup
-                        ),
-                    ));
-                }
+            Some(b) if b as u64 >= pooled => {
+                return Err(SamplingError::bad(
+                    "gate.block",
+                    b,
+                    format!(
+                        "must be below the {pooled} scores a test pools (gate.warmup {} and \
+                         {fewest}): one block is never permuted, so that gate could never reject",
+                        self.warmup
+                    ),
+                ));
             }
-            None => {}
+            None if reference < least => {
+                return Err(SamplingError::bad(
+                    "gate.block",
+                    "\"auto\"",
+                    format!(
+                        "the automatic block length needs at least {least} reference scores, and \
+                         a test has {fewest}; give a length"
+                    ),
+                ));
+            }
+            _ => {}
         }
         // checked before a Mondrian layer divides it among its groups
         if !(self.level > 0.0 && self.level < 1.0) {

@@ -357,7 +357,7 @@ fn a_file_with_two_faults_reports_the_more_basic_one() {
 fn gate_settings_that_could_never_work_name_the_scenario_key() {
     // the crossing family's gate: warmup 8, block 2, 199 permutations, 1000 samples, H = 30
     let parse = crossing_edited;
-    let cases: [(&[(&str, &str)], &str); 6] = [
+    let cases: [(&[(&str, &str)], &str); 7] = [
         (
             &[("horizon = 1\n", "horizon = 0\n")],
             "gate.horizon = 0: must be in 1..=30 (planner.horizon)",
@@ -380,7 +380,16 @@ fn gate_settings_that_could_never_work_name_the_scenario_key() {
         (
             &[("block = 2", "block = 25")],
             "gate.block = 25: must be below the 25 scores a test pools (gate.warmup 8 and 17 \
-             calibration scores, the fewest a gate of the run tests against)",
+             reference scores: the calibration scores of the run's smallest gate",
+        ),
+        // the automatic block length needs 8 reference scores; the smallest group has 2
+        (
+            &[
+                ("samples = 1000", "samples = 300"),
+                ("block = 2", "block = \"auto\""),
+            ],
+            "gate.block = \"auto\": the automatic block length needs at least 8 reference \
+             scores, and a test has 2 reference scores",
         ),
         (
             &[("block = 2", "block = nan")],
