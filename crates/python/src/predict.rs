@@ -191,7 +191,8 @@ impl PyPredictor {
     }
 
     /// Pickling (``pickle``, ``copy``, ``multiprocessing``): rebuilt from its name and scene,
-    /// so an ``lstm:PATH`` model is loaded again from ``PATH``.
+    /// so an ``lstm:PATH`` model is loaded again from ``PATH`` (made absolute, so that a
+    /// worker in another folder finds it).
     fn __getnewargs_ex__<'py>(
         &self,
         py: Python<'py>,
@@ -200,7 +201,14 @@ impl PyPredictor {
         if let Some(s) = &self.scene {
             kwargs.set_item("scene", s)?;
         }
-        Ok((PyTuple::new(py, [&self.name])?, kwargs))
+        let name = match self.name.strip_prefix("lstm:").map(Path::new) {
+            Some(p) if p.is_relative() => match std::fs::canonicalize(p) {
+                Ok(abs) => format!("lstm:{}", abs.display()),
+                Err(_) => self.name.clone(),
+            },
+            _ => self.name.clone(),
+        };
+        Ok((PyTuple::new(py, [name])?, kwargs))
     }
 
     fn __repr__(&self) -> String {

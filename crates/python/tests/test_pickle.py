@@ -94,3 +94,15 @@ def test_a_scenario_survives_pickle_and_plans_the_same(datasets):
         strip = lambda p: {k: v for k, v in p.items() if k != "stats"}
         assert strip(cpnav.plan(back, "st-astar")) == strip(cpnav.plan(s, "st-astar"))
         assert repr(copy.deepcopy(s)) == repr(s)
+
+
+def test_a_relative_model_path_is_found_by_a_worker_in_another_folder(datasets, tmp_path, monkeypatch):
+    models = datasets.parent / "crates" / "predict" / "models"
+    monkeypatch.chdir(models)
+    p = cpnav.Predictor("lstm:lstm-eth.safetensors")
+    text = pickle.dumps(p)
+    monkeypatch.chdir(tmp_path)
+    back = pickle.loads(text)
+    walk = np.array([[[0.4 * k, 0.0] for k in range(8)]])
+    np.testing.assert_array_equal(back.predict(walk, 12), p.predict(walk, 12))
+    assert back.name == f"lstm:{models / 'lstm-eth.safetensors'}"
