@@ -441,6 +441,30 @@ mod tests {
     }
 
     #[test]
+    fn every_float_of_a_digest_comes_back_to_the_bit() {
+        // the merge of a sharded sweep parses its JSON lines: serde_json's default parser was
+        // one ulp off for about a tenth of doubles (0.09999999999999999 read back as 0.1), so
+        // merged summaries could differ from one run's in the last bits
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..20_000 {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let x = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let mut a = run(3, true, 2, &[None, Some(x)]);
+            a.min_clearance = x * 1e3;
+            let line = serde_json::to_string(&a).unwrap();
+            let back = serde_json::from_str::<RunDigest>(&line).unwrap();
+            assert_eq!(
+                back.min_clearance.to_bits(),
+                a.min_clearance.to_bits(),
+                "{line}"
+            );
+            assert_eq!(back, a, "{line}");
+        }
+    }
+
+    #[test]
     fn stream_summary_gaps() {
         let d = |seed, x: f64| StreamDigest {
             seed,
