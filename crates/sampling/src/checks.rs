@@ -37,7 +37,7 @@ impl PlannerSettings {
         if !(rrt.commit.is_finite() && rrt.commit >= 0.0) {
             return Err(SamplingError::bad(
                 "planner.commit",
-                shown(rrt.commit),
+                rrt.commit,
                 "must be finite and >= 0",
             ));
         }
@@ -55,14 +55,14 @@ impl PlannerSettings {
         if !(rrt.step.is_finite() && rrt.step > 0.0) {
             return Err(SamplingError::bad(
                 "planner.step",
-                shown(rrt.step),
+                rrt.step,
                 "must be finite and > 0",
             ));
         }
         if !(0.0..=1.0).contains(&rrt.goal_bias) {
             return Err(SamplingError::bad(
                 "planner.goal_bias",
-                shown(rrt.goal_bias),
+                rrt.goal_bias,
                 "must be in [0, 1]",
             ));
         }
@@ -71,7 +71,7 @@ impl PlannerSettings {
         {
             return Err(SamplingError::bad(
                 "planner.time_limit_ms",
-                shown(ms),
+                ms,
                 format!("must be > 0 and at most {MAX_TIME_LIMIT_MS} (a day)"),
             ));
         }
@@ -186,28 +186,31 @@ impl AcpConfig {
         if !(self.kappa.is_finite() && self.kappa > 0.0) {
             return Err(SamplingError::bad(
                 "acp.kappa",
-                shown(self.kappa),
+                self.kappa,
                 "must be finite and > 0",
             ));
         }
         if !(self.lambda_min.is_finite() && self.lambda_min > 0.0) {
             return Err(SamplingError::bad(
                 "acp.lambda_min",
-                shown(self.lambda_min),
+                self.lambda_min,
                 "must be finite and > 0",
             ));
         }
         if !(self.lambda_max.is_finite() && self.lambda_max >= self.lambda_min) {
             return Err(SamplingError::bad(
                 "acp.lambda_max",
-                shown(self.lambda_max),
-                format!("must be finite and >= acp.lambda_min ({})", self.lambda_min),
+                self.lambda_max,
+                format!(
+                    "must be finite and >= acp.lambda_min ({})",
+                    shown(self.lambda_min)
+                ),
             ));
         }
         if !(self.lambda0 >= self.lambda_min && self.lambda0 <= self.lambda_max) {
             return Err(SamplingError::bad(
                 "acp.lambda0",
-                shown(self.lambda0),
+                self.lambda0,
                 format!(
                     "must lie in [acp.lambda_min, acp.lambda_max] = [{}, {}]",
                     shown(self.lambda_min),
@@ -315,7 +318,7 @@ impl GateSpec {
         if !(self.level > 0.0 && self.level < 1.0) {
             return Err(SamplingError::bad(
                 "gate.level",
-                shown(self.level),
+                self.level,
                 "must be in (0, 1)",
             ));
         }

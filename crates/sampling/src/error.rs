@@ -67,11 +67,12 @@ pub enum SamplingError {
 }
 
 impl SamplingError {
-    /// Shorthand for [`SamplingError::BadParameter`].
-    pub fn bad(name: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+    /// Shorthand for [`SamplingError::BadParameter`]; a float value is written as
+    /// [`Shown`] says (`1e308`, not 309 digits).
+    pub fn bad(name: impl Into<String>, value: impl Shown, reason: impl Into<String>) -> Self {
         SamplingError::BadParameter {
             name: name.into(),
-            value: value.to_string(),
+            value: value.shown(),
             reason: reason.into(),
         }
     }
@@ -90,12 +91,35 @@ pub(crate) fn shown(x: f64) -> String {
     }
 }
 
+/// A value as an error message writes it: floats by [`shown`], the rest by `Display`.
+pub trait Shown {
+    /// The text.
+    fn shown(&self) -> String;
+}
+
+impl Shown for f64 {
+    fn shown(&self) -> String {
+        shown(*self)
+    }
+}
+
+macro_rules! shown_by_display {
+    ($($t:ty),*) => {
+        $(impl Shown for $t {
+            fn shown(&self) -> String {
+                self.to_string()
+            }
+        })*
+    };
+}
+shown_by_display!(usize, u64, u32, i64, i32, String, &str, &String);
+
 /// Checks that `x` is finite, naming `name` otherwise.
 pub(crate) fn finite(name: &str, x: f64) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(SamplingError::bad(name, shown(x), "must be finite"))
+        Err(SamplingError::bad(name, x, "must be finite"))
     }
 }
 
@@ -104,7 +128,7 @@ pub(crate) fn positive(name: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(SamplingError::bad(name, shown(x), "must be finite and > 0"))
+        Err(SamplingError::bad(name, x, "must be finite and > 0"))
     }
 }
 

@@ -99,7 +99,7 @@ pub use conformal::{
     horizon_targets,
 };
 pub use crossing::{crossing_scenario, crossing_scenario_text};
-pub use error::{Result, SamplingError};
+pub use error::{Result, SamplingError, Shown};
 pub use obstacles::{
     MovingObstacle, ObstacleMotion, ReplaySource, Shift, TrueTrajectory, predictor_window,
     replay_track,
