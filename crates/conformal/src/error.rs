@@ -30,14 +30,15 @@ pub enum ConformalError {
         max_decimals: u32,
     },
     /// A confidence level outside (0, 1].
-    #[error("confidence level {value} is not in (0, 1]")]
+    #[error("confidence level {} is not in (0, 1]", shown(*.value))]
     ConfidenceOutOfRange {
         /// The offending value.
         value: f64,
     },
     /// A score that is NaN, infinite or negative.
     #[error(
-        "score at sample {sample}, horizon {horizon} is {value}: scores must be finite and >= 0"
+        "score at sample {sample}, horizon {horizon} is {}: scores must be finite and >= 0",
+        shown(*.value)
     )]
     BadScore {
         /// 0-based sample (row) index.
@@ -75,7 +76,7 @@ pub enum ConformalError {
     #[error("the exchangeability gate: {0}")]
     Gate(String),
     /// A parameter of an online method out of range.
-    #[error("parameter {name} = {value}: {reason}")]
+    #[error("parameter {name} = {}: {reason}", shown(*.value))]
     BadParameter {
         /// Parameter name.
         name: &'static str,
@@ -109,3 +110,18 @@ pub enum ConformalError {
 
 /// Result alias of this crate.
 pub type Result<T, E = ConformalError> = std::result::Result<T, E>;
+
+/// A float as a message writes it: in scientific notation where the decimal would be long (a
+/// magnitude of at least 1e15, or below 1e-6: `1e308`, not 309 digits), else as `Display`.
+///
+/// ```
+/// assert_eq!(cpnav_conformal::shown(1e308), "1e308");
+/// assert_eq!(cpnav_conformal::shown(0.05), "0.05");
+/// ```
+pub fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}

@@ -67,7 +67,7 @@ pub use band::{RateBand, binomial_sd};
 pub use bound::union_bound;
 pub use calibrated::{CalibratedScores, QuantileTable};
 pub use csv_number::{parse_csv_integer, parse_csv_number};
-pub use error::{ConformalError, Result};
+pub use error::{ConformalError, Result, shown};
 pub use levels::{ConfidenceForm, ConfidenceLevels, min_count};
 pub use miscoverage::Miscoverage;
 pub use quantile::{Quantile, split_conformal_quantile};

@@ -81,15 +81,7 @@ impl SamplingError {
 /// Result alias of this crate.
 pub type Result<T, E = SamplingError> = std::result::Result<T, E>;
 
-/// `x` as a message shows it: in scientific notation where the decimal would be long (a
-/// magnitude of at least 1e15, or below 1e-6), so `1e308` is not 309 digits.
-pub(crate) fn shown(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        x.to_string()
-    }
-}
+pub(crate) use cpnav_conformal::shown;
 
 /// A value as an error message writes it: floats by [`shown`], the rest by `Display`.
 pub trait Shown {
