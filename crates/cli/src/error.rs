@@ -151,7 +151,7 @@ impl From<ConformalError> for CliError {
                 name,
                 value,
                 reason,
-            } => parameter_error(name, value, reason),
+            } => parameter_error(name, cpnav_conformal::shown(value), reason),
             ConformalError::Io { ref source, .. } => {
                 let kind = source.kind();
                 io_error(e, kind)
