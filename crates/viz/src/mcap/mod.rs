@@ -328,6 +328,10 @@ impl<W: Write + Seek> McapLog<W> {
     }
 }
 
+/// The largest MCAP file [`read_channels`] reads (it reads the file whole): 4 GiB, far above
+/// any log cpnav writes (a 300-step crowd run is about 3 MB).
+pub const MAX_READ_BYTES: u64 = 4 << 30;
+
 /// One channel of an MCAP file as read back.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ChannelSummary {
@@ -397,9 +401,14 @@ pub struct McapContents {
 /// [`VizError::Io`] if the file cannot be read, [`VizError::Mcap`] if it is not a valid MCAP
 /// file, a JSON message is not a JSON object, or the summary disagrees with the messages.
 pub fn read_channels(path: impl AsRef<Path>) -> Result<McapContents, VizError> {
-    let path = path.as_ref();
+    read_channels_within(path.as_ref(), MAX_READ_BYTES)
+}
+
+/// [`read_channels`] of a file of at most `max` bytes.
+fn read_channels_within(path: &Path, max: u64) -> Result<McapContents, VizError> {
     let file = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| VizError::Io {
+    // the file is read whole (`/dev/zero` or a stray huge file would grow without bound)
+    let bytes = cpnav_conformal::input::read_bounded(path, max).map_err(|source| VizError::Io {
         file: file.clone(),
         source,
     })?;
@@ -835,4 +844,20 @@ pub fn write_closed_loop(
         )?;
     }
     log.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_endless_file_is_refused_at_the_read_cap() {
+        // /dev/zero grew the read without bound; a small cap shows the refusal quickly
+        let e = super::read_channels_within(std::path::Path::new("/dev/zero"), 1 << 20)
+            .expect_err("past the cap");
+        match e {
+            crate::VizError::Io { source, .. } => {
+                assert_eq!(source.kind(), std::io::ErrorKind::InvalidData);
+            }
+            other => panic!("{other}"),
+        }
+    }
 }
