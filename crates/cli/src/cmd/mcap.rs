@@ -51,10 +51,18 @@ pub fn check_path(link: &Path) -> Result<(), CliError> {
     let empty = std::fs::metadata(path).is_ok_and(|m| m.is_file() && m.len() == 0);
     if path.is_file() && !empty {
         let mut head = [0u8; 5];
-        let is_mcap = std::fs::File::open(path)
-            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
-            .is_ok()
-            && head == MCAP_MAGIC;
+        let read = std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
+        // a file that cannot be read cannot be told to be a log (not "not a log")
+        if let Err(e) = &read
+            && e.kind() == std::io::ErrorKind::PermissionDenied
+        {
+            return Err(bad(
+                "exists and cannot be read (permission denied), so it cannot be checked to be \
+                 an MCAP log; refusing to overwrite it",
+            ));
+        }
+        let is_mcap = read.is_ok() && head == MCAP_MAGIC;
         if !is_mcap {
             return Err(bad(
                 "exists and is not an MCAP log (an input?); refusing to overwrite it",
