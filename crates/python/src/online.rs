@@ -34,9 +34,6 @@ use std::sync::Mutex;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PyMethod(pub Method);
 
-/// The key under which a pickled method's settings hold a float's bits.
-const FLOAT_BITS: &str = "f64_bits";
-
 fn acp_base(base: &str, window: usize) -> PyResult<AcpBase> {
     Ok(match base {
         "calibrated" => AcpBase::Calibrated,
@@ -249,44 +246,21 @@ impl PyMethod {
         arrays::json(py, &self.0)
     }
 
-    /// Pickling (``pickle``, ``copy``, ``multiprocessing``): rebuilt from its settings,
-    /// through the same checks as the constructors, every float by its bits (a decimal read
-    /// back can be one ulp off, and 0.9999999999999999 became 1).
+    /// Pickling (``pickle``, ``copy``, ``multiprocessing``): rebuilt from its settings as
+    /// JSON, through the same checks as the constructors (serde_json reads every float back
+    /// to the bit: the workspace builds it with `float_roundtrip`).
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
-        fn bits(v: &mut serde_json::Value) {
-            match v {
-                serde_json::Value::Number(n) if n.is_f64() => {
-                    let x = n.as_f64().unwrap_or_default();
-                    *v = serde_json::json!({ FLOAT_BITS: x.to_bits() });
-                }
-                serde_json::Value::Object(m) => m.values_mut().for_each(bits),
-                _ => {}
-            }
-        }
         let restore = py.get_type::<PyMethod>().getattr("_from_settings")?;
-        let mut settings = serde_json::to_value(self.0).map_err(errors::internal)?;
-        bits(&mut settings);
-        Ok((restore, (settings.to_string(),)))
+        let settings = serde_json::to_string(&self.0).map_err(errors::internal)?;
+        Ok((restore, (settings,)))
     }
 
-    /// The method of :meth:`__reduce__`'s settings (JSON text, floats by their bits).
+    /// The method of :meth:`__reduce__`'s settings (JSON text).
     #[staticmethod]
     fn _from_settings(settings: &str) -> PyResult<Self> {
-        fn floats(v: &mut serde_json::Value) {
-            if let serde_json::Value::Object(m) = v {
-                match (
-                    m.len(),
-                    m.get(FLOAT_BITS).and_then(serde_json::Value::as_u64),
-                ) {
-                    (1, Some(b)) => *v = serde_json::json!(f64::from_bits(b)),
-                    _ => m.values_mut().for_each(floats),
-                }
-            }
-        }
-        let bad = |e: serde_json::Error| errors::input(format!("settings {settings:?}: {e}"));
-        let mut value: serde_json::Value = serde_json::from_str(settings).map_err(bad)?;
-        floats(&mut value);
-        PyMethod::checked(serde_json::from_value(value).map_err(bad)?)
+        let method: Method = serde_json::from_str(settings)
+            .map_err(|e| errors::input(format!("settings {settings:?}: {e}")))?;
+        PyMethod::checked(method)
     }
 
     /// Methods equal by their settings hash alike (a method can key a dict).

@@ -41,8 +41,9 @@ def test_methods_key_a_dict_by_their_settings():
 
 
 def test_every_float_comes_back_to_the_bit():
-    # decimal text read back by serde_json is one ulp off for about a tenth of the doubles:
-    # 0.09999999999999999 came back as 0.1, and a gate level of 0.9999999999999999 as 1
+    # decimal text read back by serde_json's default parser is one ulp off for about a tenth
+    # of the doubles: 0.09999999999999999 came back as 0.1, a gate level of 0.9999999999999999
+    # as 1 (the workspace builds it with float_roundtrip)
     for method in (
         cpnav.Method.aci(step=0.09999999999999999),
         cpnav.Method.gate(level=0.9999999999999999),
@@ -56,8 +57,7 @@ def test_every_float_comes_back_to_the_bit():
 def test_settings_that_fail_the_checks_are_refused_on_unpickling():
     restore, (settings,) = cpnav.Method.acp(step=0.5).__reduce__()
     assert restore(settings) == cpnav.Method.acp(step=0.5)
-    # the floats travel as their bits: step 0.5 is 4602678819172646912, -0.5 13826050856027422720
-    bad = settings.replace("4602678819172646912", "13826050856027422720")
+    bad = settings.replace('"step":0.5', '"step":-0.5')
     assert bad != settings
     with pytest.raises(cpnav.InputError, match="step"):
         restore(bad)

@@ -161,13 +161,12 @@ pub(crate) fn check_simulation_size(
     if horizon == 0 {
         return Err(SamplingError::bad("planner.horizon", 0, "must be >= 1"));
     }
-    if samples == 0 || samples > MAX_SIMULATED_SAMPLES {
-        return Err(SamplingError::bad(
-            "conformal.simulate.samples",
-            samples,
-            format!("must be in 1..={MAX_SIMULATED_SAMPLES}"),
-        ));
-    }
+    crate::checks::count_in(
+        "conformal.simulate.samples",
+        samples,
+        1..=MAX_SIMULATED_SAMPLES,
+        "",
+    )?;
     if samples.saturating_mul(horizon) > MAX_CELLS {
         return Err(SamplingError::bad(
             "conformal.simulate.samples x planner.horizon",

@@ -19,6 +19,24 @@ pub const MAX_HISTORY: usize = 10_000;
 /// The longest run (`planner.max_steps`).
 pub const MAX_RUN_STEPS: usize = 1_000_000;
 
+/// A count of a scenario key in `range` (`must be in LO..=HI` and the `note`, e.g. where the
+/// cap is documented).
+pub(crate) fn count_in(
+    name: &str,
+    value: usize,
+    range: std::ops::RangeInclusive<usize>,
+    note: &str,
+) -> Result<()> {
+    if range.contains(&value) {
+        return Ok(());
+    }
+    Err(SamplingError::bad(
+        name,
+        value,
+        format!("must be in {}..={}{note}", range.start(), range.end()),
+    ))
+}
+
 fn shape(name: &str, reason: impl Into<String>) -> SamplingError {
     SamplingError::BadShape {
         name: name.into(),
@@ -89,33 +107,19 @@ impl PlannerSettings {
 /// The horizon and the iterations per replan (checked first: every other size is per step
 /// and horizon).
 pub(crate) fn check_budget(horizon: usize, iterations: usize) -> Result<()> {
-    if horizon == 0 || horizon > MAX_PLANNER_HORIZON {
-        return Err(SamplingError::bad(
-            "planner.horizon",
-            horizon,
-            format!("must be in 1..={MAX_PLANNER_HORIZON}"),
-        ));
-    }
-    if iterations == 0 || iterations > MAX_ITERATIONS {
-        return Err(SamplingError::bad(
-            "planner.iterations",
-            iterations,
-            format!("must be in 1..={MAX_ITERATIONS} (docs/limits.md)"),
-        ));
-    }
-    Ok(())
+    count_in("planner.horizon", horizon, 1..=MAX_PLANNER_HORIZON, "")?;
+    count_in(
+        "planner.iterations",
+        iterations,
+        1..=MAX_ITERATIONS,
+        " (docs/limits.md)",
+    )
 }
 
 /// The run's length: `max_steps` in `1..=MAX_RUN_STEPS`, and the log's one radius per step and
 /// horizon within [`MAX_CELLS`].
 pub(crate) fn check_steps(max_steps: usize, horizon: usize) -> Result<()> {
-    if max_steps == 0 || max_steps > MAX_RUN_STEPS {
-        return Err(SamplingError::bad(
-            "planner.max_steps",
-            max_steps,
-            format!("must be in 1..={MAX_RUN_STEPS}"),
-        ));
-    }
+    count_in("planner.max_steps", max_steps, 1..=MAX_RUN_STEPS, "")?;
     if max_steps.saturating_mul(horizon) > MAX_CELLS {
         return Err(SamplingError::bad(
             "planner.max_steps x planner.horizon",
@@ -225,21 +229,18 @@ impl AcpConfig {
 /// The gate's batch and permutation counts (before its block, which a file may spell as text).
 pub(crate) fn check_gate_sizes(warmup: usize, permutations: usize) -> Result<()> {
     // a test batch of one score has no two values to compare (1 became 2 silently)
-    if !(2..=MAX_GATE_WINDOW).contains(&warmup) {
-        return Err(SamplingError::bad(
-            "gate.warmup",
-            warmup,
-            format!("must be in 2..={MAX_GATE_WINDOW} (docs/limits.md)"),
-        ));
-    }
-    if permutations == 0 || permutations > MAX_PERMUTATIONS {
-        return Err(SamplingError::bad(
-            "gate.permutations",
-            permutations,
-            format!("must be in 1..={MAX_PERMUTATIONS} (docs/limits.md)"),
-        ));
-    }
-    Ok(())
+    count_in(
+        "gate.warmup",
+        warmup,
+        2..=MAX_GATE_WINDOW,
+        " (docs/limits.md)",
+    )?;
+    count_in(
+        "gate.permutations",
+        permutations,
+        1..=MAX_PERMUTATIONS,
+        " (docs/limits.md)",
+    )
 }
 
 impl GateSpec {
@@ -253,13 +254,12 @@ impl GateSpec {
     /// [`SamplingError::BadParameter`] naming the `gate.*` key.
     pub fn check(&self, horizon: usize, calibration: usize) -> Result<()> {
         check_gate_sizes(self.warmup, self.permutations)?;
-        if !(1..=horizon).contains(&self.horizon) {
-            return Err(SamplingError::bad(
-                "gate.horizon",
-                self.horizon,
-                format!("must be in 1..={horizon} (planner.horizon)"),
-            ));
-        }
+        count_in(
+            "gate.horizon",
+            self.horizon,
+            1..=horizon,
+            " (planner.horizon)",
+        )?;
         // a test pools its batch with at least one reference score; with the automatic
         // block length, the 8 its choice needs
         let least = if self.block.is_none() { 8 } else { 1 };
