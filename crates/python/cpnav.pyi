@@ -366,8 +366,9 @@ def crowd(
     holonomic: bool = False,
     max_steps: Optional[int] = None,
     log: bool = True,
-    score: Optional[Literal["max", "egocentric"]] = None,
+    score: Optional[Literal["max", "egocentric", "normalized"]] = None,
     score_window: Optional[int] = None,
+    clear_depth: int = 0,
 ) -> dict[str, Any]:
     """One run of the crowd-navigation protocol on ETH/UCY, as ``cpnav crowd --json``."""
 

@@ -25,8 +25,8 @@ use cpnav_crowd::protocol::{
 };
 use cpnav_crowd::summary::{RunSummary, TableRow, table};
 use cpnav_crowd::{
-    Crowd, CrowdPlanner, CrowdReport, CrowdScore, CrowdSettings, RobotModel, SceneSpec,
-    gate_method, run_crowd,
+    Crowd, CrowdPlanner, CrowdReport, CrowdScore, CrowdSettings, ForecastKind, RobotModel,
+    SceneSpec, gate_method, run_crowd,
 };
 use cpnav_predict::{ExternalPredictions, PredictionSource, Predictor, Scene};
 use cpnav_viz::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
@@ -85,9 +85,14 @@ pub struct Args {
     /// only when named.
     #[arg(long, value_delimiter = ',', value_parser = planner_of)]
     planner: Vec<CrowdPlanner>,
-    /// Nonconformity scores (default `max`): `max`, `egocentric` (ECP-MPC's, ACP-MPC only).
+    /// Nonconformity scores (default `max`): `max`, `egocentric` (ECP-MPC's, ACP-MPC only),
+    /// `normalized` (first-seen pedestrians in units of their scale, ACP-MPC only).
     #[arg(long, value_delimiter = ',', value_parser = score_of)]
     score: Vec<CrowdScore>,
+    /// ACP-MPC: choose among the sequences clear of the raw forecasts over their first N
+    /// steps when any meets the certificate depth (`cpnav crowd --clear-depth`; 0: off).
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=12))]
+    clear_depth: u64,
     /// Start sample indices for every scene instead of the protocol's (100, 200, 300; UNIV:
     /// 100): held-out starts, to see how much a result owes to the protocol's few runs. The
     /// tables then say so.
@@ -133,14 +138,17 @@ fn planner_of(s: &str) -> Result<CrowdPlanner, String> {
 }
 
 fn score_of(s: &str) -> Result<CrowdScore, String> {
-    CrowdScore::from_name(s).ok_or_else(|| format!("unknown score `{s}` (max, egocentric)"))
+    CrowdScore::from_name(s)
+        .ok_or_else(|| format!("unknown score `{s}` (max, egocentric, normalized)"))
 }
 
 /// The planner's label in the tables and file names: `acp-mpc (egocentric)` with the
-/// egocentric score.
+/// egocentric score, `acp-mpc (normalized)` with the normalized one.
 fn planner_label(planner: &str, score: CrowdScore) -> String {
     match score {
-        CrowdScore::Egocentric if planner != CrowdPlanner::EcpMpc.name() => {
+        CrowdScore::Egocentric | CrowdScore::Normalized
+            if planner != CrowdPlanner::EcpMpc.name() =>
+        {
             format!("{planner} ({})", score.name())
         }
         _ => planner.to_string(),
@@ -231,13 +239,17 @@ fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
         let pedestrians = crowd
             .pedestrians(frame)
             .iter()
-            .map(|&(ped, p)| CrowdPedestrian {
-                position: p,
-                forecast: forecasts
-                    .iter()
-                    .find(|f| f.ped == ped)
-                    .map(|f| f.path.clone())
-                    .unwrap_or_default(),
+            .map(|&(ped, p)| {
+                let f = forecasts.iter().find(|f| f.ped == ped);
+                CrowdPedestrian {
+                    position: p,
+                    forecast: f.map(|f| f.path.clone()).unwrap_or_default(),
+                    // the normalized score's first-seen pedestrians have their own scale
+                    ring_scale: match (f, &report.first_seen_scale) {
+                        (Some(f), Some(rho)) if f.kind == ForecastKind::Standing => rho.clone(),
+                        _ => Vec::new(),
+                    },
+                }
             })
             .collect();
         let label = s.guarantee.map_or("warm-up", |g| g.label());
@@ -404,6 +416,14 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
     }
+    if scores.contains(&CrowdScore::Normalized) && !planners.contains(&CrowdPlanner::AcpMpc) {
+        bail!(
+            "--score normalized: needs acp-mpc among the planners (the only one with a radius per pedestrian)"
+        );
+    }
+    if args.clear_depth > 0 && !planners.contains(&CrowdPlanner::AcpMpc) {
+        bail!("--clear-depth: needs acp-mpc among the planners");
+    }
     let jobs = jobs(&args, &scenes, &predictors, &planners, &scores);
     if jobs.is_empty() {
         bail!("nothing to run (the Trajectron++ predictions exist for ETH only)");
@@ -422,6 +442,9 @@ pub fn run(args: Args) -> Result<()> {
         s.robot = robot;
         s.score = j.score;
         s.seed = j.seed;
+        if j.planner == CrowdPlanner::AcpMpc {
+            s.options.mpc.clear_depth = args.clear_depth as usize;
+        }
         if args.gate {
             s.method = gate_method(cpnav_crowd::DEFAULT_ACP_STEP, j.seed);
         }
@@ -508,11 +531,14 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let runs: Vec<RunSummary> = results.into_iter().collect::<Result<_>>()?;
     let rows = table(&runs);
-    let variant = format!(
+    let mut variant = format!(
         "{} robot, {}",
         robot.name(),
         if args.gate { "gate then ACP" } else { "ACP" }
     );
+    if args.clear_depth > 0 {
+        variant += &format!(", ACP-MPC clear depth {}", args.clear_depth);
+    }
     let starts = if args.starts.is_empty() {
         "3 starts; UNIV: 1, `students003.txt`".to_string()
     } else {

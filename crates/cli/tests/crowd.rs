@@ -200,6 +200,55 @@ fn the_egocentric_score_is_reported_with_its_window_and_tallied_per_horizon() {
 }
 
 #[test]
+fn the_normalized_score_reports_its_scale_and_the_clear_depth_its_setting() {
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let args: Vec<&str> = ["--predictor", "cv", "--max-steps", "40", "--no-log"]
+            .into_iter()
+            .chain(extra.iter().copied())
+            .collect();
+        hotel_acp_mpc_from_200(&args)
+    };
+    let max = run(&[]);
+    assert!(max.get("first_seen_scale").is_none());
+    let normalized = run(&["--score", "normalized", "--clear-depth", "12"]);
+    assert_eq!(normalized["score"], "normalized");
+    assert!(normalized.get("score_window").is_none());
+    // HOTEL's scale, measured on the other four scenes (cpnav_crowd::FIRST_SEEN_SCALE)
+    let rho: Vec<f64> = normalized["first_seen_scale"]
+        .as_array()
+        .expect("a scale per horizon")
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(rho.len(), 12);
+    assert_eq!((rho[0], rho[11]), (3.749, 2.739));
+    // the run says how it was planned
+    let line = |args: &[&str]| {
+        let out = cpnav()
+            .args([
+                "crowd",
+                "--scene",
+                "hotel",
+                "--planner",
+                "acp-mpc",
+                "--predictor",
+                "cv",
+            ])
+            .args(["--start-index", "200", "--max-steps", "20"])
+            .args(args)
+            .assert()
+            .success();
+        String::from_utf8(out.get_output().stdout.clone()).unwrap()
+    };
+    assert!(line(&[]).starts_with("hotel acp-mpc from sample 200:"));
+    assert!(line(&["--score", "normalized"]).starts_with("hotel acp-mpc (normalized score) from"));
+    assert!(
+        line(&["--score", "normalized", "--clear-depth", "12"])
+            .starts_with("hotel acp-mpc (normalized score, clear depth 12) from")
+    );
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bytes() {
     for planner in ["acp-rrt", "rrt"] {
         let a = short_run(planner, "7");
@@ -292,6 +341,15 @@ fn bad_input_exits_2_with_one_line() {
         eth("acp-mpc", &["--score", "egocentric", "--score-window", "0"]),
         eth("acp-mpc", &["--score-window", "20"]),
         eth("acp-mpc", &["--score", "ego"]),
+        // the normalized score and the clear depth: ACP-MPC's, one radius per pedestrian
+        eth("cp-sipp", &["--score", "normalized"]),
+        eth(
+            "acp-mpc",
+            &["--score", "normalized", "--score-window", "20"],
+        ),
+        eth("rrt", &["--clear-depth", "3"]),
+        eth("acp-mpc", &["--clear-depth", "13"]),
+        eth("acp-mpc", &["--clear-depth", "-1"]),
         // ECP-MPC: its own egocentric regions, the unicycle, its own ACI
         eth("ecp-mpc", &["--score", "max"]),
         eth("ecp-mpc", &["--holonomic"]),
@@ -317,6 +375,18 @@ fn bad_input_exits_2_with_one_line() {
             "cpnav: --method gate: ",
         ),
         (eth("ecp-mpc", &["--score", "max"]), "cpnav: --score max: "),
+        (
+            eth("cp-sipp", &["--score", "normalized"]),
+            "cpnav: --score normalized: needs the planner acp-mpc",
+        ),
+        (
+            eth("acp-mpc", &["--clear-depth", "13"]),
+            "cpnav: --clear-depth 13: must be in 0..=12",
+        ),
+        (
+            eth("rrt", &["--clear-depth", "3"]),
+            "cpnav: --clear-depth 3: needs --planner acp-mpc",
+        ),
         (
             eth("rrt", &["--miscoverage", "-0.1"]),
             "cpnav: --miscoverage -0.1: ",

@@ -2,8 +2,9 @@
 //! planning steps) of ETH from sample 200 with constant velocity, per planner. A whole
 //! benchmark run (`cargo xtask crowd`) is about 13 runs of up to 100 steps per planner and
 //! predictor, so these numbers times ~40 give its planning cost without the GIFs. The last
-//! cases are ACP-MPC with ECP-MPC's egocentric score (a radius per position) and ECP-MPC
-//! itself (the reference, with its own regions).
+//! cases are ACP-MPC with ECP-MPC's egocentric score (a radius per position), ECP-MPC itself
+//! (the reference, with its own regions) and ACP-MPC with the normalized score and clear
+//! depth 12 (a scale per pedestrian, a clearance check per sequence).
 
 use cpnav_conformal::Miscoverage;
 use cpnav_crowd::{Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, run_crowd};
@@ -22,11 +23,15 @@ fn runs(c: &mut Criterion) {
         .chain([
             (CrowdPlanner::AcpMpc, CrowdScore::Egocentric),
             (CrowdPlanner::EcpMpc, CrowdScore::Egocentric),
+            (CrowdPlanner::AcpMpc, CrowdScore::Normalized),
         ]);
     for (planner, score) in cases {
         let mut settings = CrowdSettings::new(planner, a, "cv");
         settings.max_steps = Some(30);
         settings.score = score;
+        if score == CrowdScore::Normalized {
+            settings.options.mpc.clear_depth = 12;
+        }
         group.bench_with_input(
             BenchmarkId::from_parameter(score.tag(planner)),
             &settings,

@@ -14,6 +14,10 @@
 //! (its region is never scored). A pedestrian who appears after `t` is not in the max (it was
 //! not predicted).
 //!
+//! With [`CrowdConformal::with_first_seen_scale`] the score is the normalized one of
+//! [`crate::first_seen`]: the error of a pedestrian forecast standing (seen once) is divided by
+//! its scale `rho(h)` before the max, and its region is `rho(h)` times the issued radius.
+//!
 //! The warm-up's predictions are never issued, so their scores only calibrate (the online
 //! layer's rule); from the first planning step on, [`CrowdConformal::issue`] hands out the
 //! radii `r_t(h)` and every later score is fed back against the radius issued for it (delayed
@@ -37,7 +41,7 @@
 //! `r_t(h)` at full margin, less on a degraded step); the issued regions are tallied beside it; the run scores every issued region whose truth exists in the
 //! tracks, also those whose truth comes after the robot reached the goal.
 
-use crate::crowd::Forecast;
+use crate::crowd::{Forecast, ForecastKind};
 use crate::error::{CrowdError, Result};
 use cpnav_conformal::Miscoverage;
 use cpnav_conformal::Point2;
@@ -57,8 +61,41 @@ use std::collections::VecDeque;
 /// assert_eq!(crowd_score(&predicted, &[(3, [9.0, 9.0])], 1), None);
 /// ```
 pub fn crowd_score(predicted: &[Forecast], present: &[(i64, Point2)], h: usize) -> Option<f64> {
-    matched(predicted, present, h)
-        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+    normalized_score(predicted, present, h, 1.0)
+}
+
+/// The normalized score of [`crate::first_seen`]: as [`crowd_score`], with the error of a
+/// pedestrian forecast standing (seen once, [`ForecastKind::Standing`](crate::ForecastKind))
+/// divided by `rho`, its scale at horizon `h`.
+///
+/// # Example
+/// ```
+/// use cpnav_crowd::{Forecast, ForecastKind, normalized_score};
+/// let f = |ped, kind| Forecast { ped, observed: [0.0, 0.0], path: vec![[0.0, 0.0]], kind };
+/// let predicted = [f(1, ForecastKind::Model), f(2, ForecastKind::Standing)];
+/// let present = [(1, [0.5, 0.0]), (2, [3.0, 0.0])];
+/// // the first-seen pedestrian's 3 m counts as 1 m at scale 3; the other's 0.5 m as itself
+/// assert_eq!(normalized_score(&predicted, &present, 1, 3.0), Some(1.0));
+/// assert_eq!(normalized_score(&predicted, &present, 1, 12.0), Some(0.5));
+/// ```
+pub fn normalized_score(
+    predicted: &[Forecast],
+    present: &[(i64, Point2)],
+    h: usize,
+    rho: f64,
+) -> Option<f64> {
+    predicted
+        .iter()
+        .filter_map(|f| {
+            let p = f.path.get(h.wrapping_sub(1))?;
+            let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
+            let e = (p[0] - q[0]).hypot(p[1] - q[1]);
+            Some(if f.kind == ForecastKind::Standing {
+                e / rho
+            } else {
+                e
+            })
+        })
         .reduce(f64::max)
 }
 
@@ -211,6 +248,8 @@ pub struct CrowdConformal {
     /// The known scores per horizon, sorted (for the external ACP base).
     known: Vec<Vec<f64>>,
     external: bool,
+    /// The normalized score's `rho(h)`, `[h - 1]` (empty: the max score).
+    first_seen: Vec<f64>,
 }
 
 /// Refuses a horizon outside `1..=`[`MAX_HORIZONS`] (the online layer's cap), for the states
@@ -249,7 +288,26 @@ impl CrowdConformal {
             used_misses: vec![0; horizon],
             known: vec![Vec::new(); horizon],
             external,
+            first_seen: Vec::new(),
         })
+    }
+
+    /// The same regions on the normalized score ([`crate::first_seen`]): a pedestrian forecast
+    /// standing has its error divided by `scale[h - 1]`, and its region is `scale[h - 1]`
+    /// times the issued radius.
+    ///
+    /// # Errors
+    /// [`CrowdError::BadParameter`] naming `first-seen scale` for a scale without one finite
+    /// value `> 0` per horizon.
+    pub fn with_first_seen_scale(mut self, scale: &[f64]) -> Result<Self> {
+        crate::first_seen::check_scale(scale, self.horizon)?;
+        self.first_seen = scale.to_vec();
+        Ok(self)
+    }
+
+    /// The scale of a first-seen pedestrian's region, `[h - 1]` (empty on the max score).
+    pub fn first_seen_scale(&self) -> &[f64] {
+        &self.first_seen
     }
 
     /// The external ACP base `b_t(h)`, `[h - 1]`, from the scores known now (module docs).
@@ -275,6 +333,11 @@ impl CrowdConformal {
         out
     }
 
+    /// `rho(h)` (1 on the max score).
+    fn rho(&self, h: usize) -> f64 {
+        self.first_seen.get(h - 1).copied().unwrap_or(1.0)
+    }
+
     /// The method.
     pub fn method(&self) -> Method {
         self.method
@@ -294,7 +357,7 @@ impl CrowdConformal {
         self.layer.advance(now)?;
         let mut out = Vec::new();
         for (p, h) in due(&self.pending, |p| p.made_at, now, self.horizon) {
-            let Some(score) = crowd_score(&p.forecasts, present, h) else {
+            let Some(score) = normalized_score(&p.forecasts, present, h, self.rho(h)) else {
                 continue;
             };
             if let Some(used) = &p.used {

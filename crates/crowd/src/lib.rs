@@ -30,7 +30,11 @@
 //!    the gated pipeline (split until the exchangeability gate rejects, then ACP) is
 //!    [`gate_method`]. With [`CrowdScore::Egocentric`], ECP-MPC's score instead
 //!    ([`EgocentricConformal`]): how much closer the pedestrians came to a position than
-//!    predicted, so every position ACP-MPC considers has its own radius.
+//!    predicted, so every position ACP-MPC considers has its own radius. With
+//!    [`CrowdScore::Normalized`] ([`first_seen`]), the max score with the error of a
+//!    pedestrian seen only once divided by its scale `rho(h)`, measured on the other scenes:
+//!    a normalized nonconformity score, with the same guarantee and smaller regions around
+//!    the pedestrians the predictor knows.
 //! 3. **Plan** ([`CrowdPlanner`]): ACP-RRT checks every motion against the forecasts inflated
 //!    by `1/sqrt 2 + r_t(h)`; the baseline RRT plans on the raw forecasts and checks the margin
 //!    afterwards; CP-SIPP searches the rasterised scene ([`SceneGrid`], [`plan_sipp_step`]) at
@@ -67,6 +71,7 @@ mod crowd;
 mod ecp;
 mod egocentric;
 mod error;
+pub mod first_seen;
 mod grid;
 mod mpc;
 mod planner;
@@ -76,7 +81,9 @@ mod robot;
 mod run;
 pub mod summary;
 
-pub use conformal::{CrowdConformal, MiscoverageReport, RegionTally, Scored, crowd_score};
+pub use conformal::{
+    CrowdConformal, MiscoverageReport, RegionTally, Scored, crowd_score, normalized_score,
+};
 pub use crowd::{AREA_MARGIN, Crowd, Forecast, ForecastCounts, ForecastKind, Forecaster};
 pub use ecp::{
     ECP_INFINITE_PER_STEP, ECP_PRIOR_PER_STEP, ECP_SEGMENT, ECP_STEP, ECP_WINDOW, EcpMpc,
@@ -86,6 +93,7 @@ pub use egocentric::{
     Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal, MAX_EGOCENTRIC_WINDOW, egocentric_score,
 };
 pub use error::{CrowdError, Result};
+pub use first_seen::{FIRST_SEEN_SCALE, FirstSeenErrors, first_seen_scale};
 pub use grid::{DEFAULT_CELL, SceneGrid, SippPlan, SippPolicy, plan_sipp_step};
 pub use mpc::{
     MpcPlan, MpcSettings, REACH_GRID, one_step_reach, plan_mpc_step, plan_mpc_step_with,

@@ -21,8 +21,9 @@
 //! |x_h - pred_i(h)| >= 0.4 + 1/sqrt 2 + s r_t(h)   for every forecast pedestrian i,
 //! ```
 //!
-//! and `x_h` lies in the navigable area; its *certified horizon* `c` is the number of leading
-//! steps that keep it. As CP-SIPP, the step is planned at full margin when some sequence has
+//! (with the normalized score of [`crate::first_seen`], `s rho(h) r_t(h)` around a pedestrian
+//! forecast standing) and `x_h` lies in the navigable area; its *certified horizon* `c` is the
+//! number of leading steps that keep it. As CP-SIPP, the step is planned at full margin when some sequence has
 //! `c >= 1`; ACP-MPC then picks, among the sequences with `c >= min(D, c_max)` (`D =`
 //! [`MpcSettings::depth`], `c_max` the best `c` of any sequence), the one of least cost
 //!
@@ -32,8 +33,13 @@
 //!
 //! (mean distance to a point 0.1 m inside the goal's tolerance over the whole horizon, so
 //! early progress counts; a bonus per certified step, so a longer certificate wins near-ties;
-//! ties: the first sequence in the grid order). It executes the first step of the chosen
-//! sequence and replans. When no sequence keeps the full margin for one step, the rungs of the
+//! ties: the first sequence in the grid order). With a *clear depth* `C > 0`
+//! ([`MpcSettings::clear_depth`]), when some of those sequences keeps clear of the raw
+//! forecasts (`|x_h - pred_i(h)| >= 0.4 + 1/sqrt 2`, no conformal margin) over its first `C`
+//! steps, only those are chosen from: past its certificate the plan does not run into a
+//! forecast (with perfect forecasts this is ECP-MPC's rule of keeping clear over the whole
+//! horizon, without its standing still when nothing is). It executes the first step of the
+//! chosen sequence and replans. When no sequence keeps the full margin for one step, the rungs of the
 //! degraded-operation policy are tried in order: `shrink:S` repeats the choice with the radii
 //! scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still is in
 //! every grid), and `escape` takes the sequence that violates the full margin least over its
@@ -43,7 +49,7 @@
 //! `stuck`. A forecast shorter than the horizon holds its last point. Nothing is random: the
 //! same inputs give the same command.
 
-use crate::crowd::Forecast;
+use crate::crowd::{Forecast, ForecastKind};
 use crate::error::{CrowdError, Result};
 use crate::protocol::{COLLISION_DISTANCE, MAX_SPEED, MAX_TURN_RATE, Pose, STEP_SECONDS};
 use crate::robot::{Command, RobotModel, integrate_unicycle};
@@ -64,15 +70,21 @@ pub struct MpcSettings {
     pub depth: usize,
     /// `b`: the cost bonus per certified step (m).
     pub certified_bonus: f64,
+    /// `C`: when some sequence that meets the certificate depth also keeps clear of the raw
+    /// forecasts (no conformal margin) over its first `C` steps, only those are chosen from
+    /// (0: off; at most `H`).
+    pub clear_depth: usize,
 }
 
 impl Default for MpcSettings {
-    /// `first_steps = 4`, `depth = 6`, `certified_bonus = 0.1` (measured in `docs/crowd.md`).
+    /// `first_steps = 4`, `depth = 6`, `certified_bonus = 0.1`, `clear_depth = 0` (measured in
+    /// `docs/crowd.md`).
     fn default() -> Self {
         MpcSettings {
             first_steps: 4,
             depth: 6,
             certified_bonus: 0.1,
+            clear_depth: 0,
         }
     }
 }
@@ -285,6 +297,7 @@ pub fn plan_mpc_step(
         forecasts,
         issued.len(),
         &|h: usize, _: Point2| issued[h - 1],
+        &[],
         area,
         fallback,
         settings,
@@ -297,13 +310,21 @@ pub fn plan_mpc_step(
 /// the positions the choice needs, once each. A `horizon` of 0 stands still,
 /// [`Guarantee::Stuck`].
 ///
+/// `first_seen[h - 1]` (the normalized score's scale `rho(h)`, [`crate::first_seen`])
+/// multiplies the radius around a pedestrian forecast standing; empty: 1. Clearances are then
+/// counted in units of each pedestrian's scale: `x_h` keeps the margin when
+/// `(|x_h - pred_i(h)| - 0.4 - 1/sqrt 2) / rho_i(h) >= r_t(h)` for every `i` (`rho_i(h)` is
+/// `rho(h)` for a pedestrian forecast standing, 1 for the others), and the escape rung's
+/// violation is measured the same way.
+///
 /// # Errors
 /// [`CrowdError::BadParameter`] naming `horizon` for a horizon over [`MAX_HORIZONS`] (the
 /// online layer's cap; the candidates hold `horizon` poses each, so `usize::MAX` aborted on
-/// allocation).
+/// allocation); naming `first-seen scale` for a non-empty scale without one finite value
+/// `> 0` per horizon.
 #[expect(
     clippy::too_many_arguments,
-    reason = "one step's inputs: pose, robot, goal, forecasts, horizon, radius, area, policy, settings"
+    reason = "one step's inputs: pose, robot, goal, forecasts, horizon, radius, scale, area, policy, settings"
 )]
 pub fn plan_mpc_step_with(
     pose: Pose,
@@ -312,6 +333,7 @@ pub fn plan_mpc_step_with(
     forecasts: &[Forecast],
     horizon: usize,
     radius: &impl Fn(usize, Point2) -> f64,
+    first_seen: &[f64],
     area: &Bounds,
     fallback: &[Fallback],
     settings: &MpcSettings,
@@ -323,23 +345,41 @@ pub fn plan_mpc_step_with(
             format!("must be at most {MAX_HORIZONS}"),
         ));
     }
+    if !first_seen.is_empty() {
+        crate::first_seen::check_scale(first_seen, horizon)?;
+    }
     let h = horizon;
     let seqs = sequences(pose, model, h, settings.first_steps);
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
-    // the collision distance (-inf outside the area)
-    // the forecasts per step, contiguous
+    // the collision distance, in units of the pedestrian's scale (-inf outside the area)
     let at = Forecast::per_step(forecasts, h);
+    // the pedestrians forecast standing, by index in each step's positions (`per_step` keeps
+    // the forecasts' order and drops those with an empty path)
+    let standing: Vec<bool> = forecasts
+        .iter()
+        .filter(|f| !f.path.is_empty())
+        .map(|f| f.kind == ForecastKind::Standing)
+        .collect();
+    let scaled = !first_seen.is_empty() && standing.iter().any(|&s| s);
     let mut clearance = Vec::with_capacity(seqs.len() * h);
     for s in &seqs {
-        for (x, peds) in s.poses.iter().zip(&at) {
-            let c = if area.contains(x.position()) {
+        for (j, (x, peds)) in s.poses.iter().zip(&at).enumerate() {
+            let c = if !area.contains(x.position()) {
+                f64::NEG_INFINITY
+            } else if scaled {
+                peds.iter()
+                    .zip(&standing)
+                    .map(|(q, &st)| {
+                        let c = (x.x - q[0]).hypot(x.y - q[1]) - COLLISION_DISTANCE;
+                        if st { c / first_seen[j] } else { c }
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            } else {
                 peds.iter()
                     .map(|q| (x.x - q[0]).powi(2) + (x.y - q[1]).powi(2))
                     .fold(f64::INFINITY, f64::min)
                     .sqrt()
                     - COLLISION_DISTANCE
-            } else {
-                f64::NEG_INFINITY
             };
             clearance.push(c);
         }
@@ -387,9 +427,14 @@ pub fn plan_mpc_step_with(
             return None;
         }
         let need = settings.depth.clamp(1, h).min(best);
+        // clear of the raw forecasts over the first `clear_depth` steps (a clearance does not
+        // depend on the radii), when some sequence that meets the depth is
+        let depth = settings.clear_depth.min(h);
+        let clear = |k: usize| row(k)[..depth].iter().all(|&c| c >= 0.0);
+        let only_clear = depth > 0 && (0..seqs.len()).any(|k| certified[k] >= need && clear(k));
         let mut pick: Option<(f64, usize)> = None;
         for (k, s) in seqs.iter().enumerate() {
-            if certified[k] < need {
+            if certified[k] < need || (only_clear && !clear(k)) {
                 continue;
             }
             let cost = s
@@ -464,7 +509,6 @@ pub fn plan_mpc_step_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::crowd::ForecastKind;
     use crate::protocol::MAX_SPEED;
 
     fn standing(ped: i64, at: Point2) -> Forecast {
@@ -701,6 +745,7 @@ mod tests {
                 &[],
                 h,
                 &|_: usize, _: Point2| 0.3,
+                &[],
                 &area(),
                 &cpnav_sampling::DEFAULT_FALLBACK,
                 &MpcSettings::default(),
@@ -754,6 +799,7 @@ mod tests {
             &peds,
             12,
             &radius,
+            &[],
             &area(),
             &cpnav_sampling::DEFAULT_FALLBACK,
             &MpcSettings::default(),
@@ -789,11 +835,131 @@ mod tests {
             &peds,
             12,
             &|_: usize, _: Point2| 0.3,
+            &[],
             &area(),
             &cpnav_sampling::DEFAULT_FALLBACK,
             &MpcSettings::default(),
         )
         .expect("plan");
         assert_eq!(a, b);
+    }
+
+    /// One unicycle step from the origin to `[6, 0]` with the default fallback, `first_seen`
+    /// and `clear_depth`.
+    fn with(
+        forecasts: &[Forecast],
+        radii: &[f64],
+        first_seen: &[f64],
+        clear_depth: usize,
+    ) -> MpcPlan {
+        let settings = MpcSettings {
+            clear_depth,
+            ..MpcSettings::default()
+        };
+        plan_mpc_step_with(
+            ORIGIN,
+            RobotModel::Unicycle,
+            [6.0, 0.0],
+            forecasts,
+            radii.len(),
+            &|h: usize, _: Point2| radii[h - 1],
+            first_seen,
+            &area(),
+            &cpnav_sampling::DEFAULT_FALLBACK,
+            &settings,
+        )
+        .expect("plan")
+    }
+
+    /// The radii `0.3` at `h = 1..=6` and infinite after: no certificate past 6 steps.
+    fn six_steps() -> Vec<f64> {
+        let mut r = vec![0.3; 6];
+        r.resize(12, f64::INFINITY);
+        r
+    }
+
+    fn distance(x: Point2, q: Point2) -> f64 {
+        (x[0] - q[0]).hypot(x[1] - q[1])
+    }
+
+    #[test]
+    fn the_clear_depth_keeps_the_plan_off_the_raw_forecasts_past_its_certificate() {
+        // a pedestrian standing 3.5 m ahead on the way: certified for 6 steps, the straight
+        // plan reaches its raw forecast at step 8
+        let peds = [standing(1, [3.5, 0.0])];
+        let plain = with(&peds, &six_steps(), &[], 0);
+        let clear = with(&peds, &six_steps(), &[], 12);
+        for p in [&plain, &clear] {
+            assert_eq!(p.guarantee, Guarantee::Full);
+            assert_eq!(p.certified, 6);
+        }
+        let hits = |p: &MpcPlan| {
+            p.positions[1..]
+                .iter()
+                .any(|&x| distance(x, [3.5, 0.0]) < COLLISION_DISTANCE)
+        };
+        assert!(hits(&plain), "{:?}", plain.positions);
+        assert!(!hits(&clear), "{:?}", clear.positions);
+        // a depth of 6 asks nothing the certificate does not already give
+        assert_eq!(with(&peds, &six_steps(), &[], 6), plain);
+    }
+
+    #[test]
+    fn the_clear_depth_changes_nothing_when_no_certified_sequence_is_clear() {
+        // from step 7 on, forecasts 1.5 m apart cover every place the robot can reach (no
+        // point is farther than 1.06 m from one, inside the collision distance 1.107 m)
+        let mut peds = Vec::new();
+        for i in -4..=4 {
+            for j in -4..=4 {
+                let mut path = vec![[100.0, 100.0]; 6];
+                path.resize(12, [1.5 * f64::from(i), 1.5 * f64::from(j)]);
+                peds.push(Forecast::of(10 * i64::from(i) + i64::from(j), path));
+            }
+        }
+        let plain = with(&peds, &six_steps(), &[], 0);
+        assert_eq!(plain.guarantee, Guarantee::Full);
+        assert_eq!(with(&peds, &six_steps(), &[], 12), plain);
+    }
+
+    #[test]
+    fn a_first_seen_pedestrian_keeps_its_scale_times_the_radius() {
+        let at = [3.0, 0.0];
+        let first_seen = Forecast {
+            kind: ForecastKind::Standing,
+            ..standing(1, at)
+        };
+        let radii = [0.3; 12];
+        let scale = [3.0; 12];
+        let p = with(std::slice::from_ref(&first_seen), &radii, &scale, 0);
+        assert_eq!(p.guarantee, Guarantee::Full);
+        assert!(p.certified >= 6);
+        for x in &p.positions[1..=p.certified] {
+            assert!(distance(*x, at) >= COLLISION_DISTANCE + 0.9 - 1e-9, "{x:?}");
+        }
+        // the scale is the first-seen pedestrian's only: another keeps the radius itself
+        let other = [standing(1, at)];
+        assert_eq!(
+            with(&other, &radii, &scale, 0),
+            with(&other, &radii, &[], 0)
+        );
+        assert_ne!(p, with(std::slice::from_ref(&first_seen), &radii, &[], 0));
+        // a scale needs one finite value > 0 per horizon
+        for bad in [&[3.0; 11][..], &[0.0; 12], &[f64::NAN; 12]] {
+            let e = plan_mpc_step_with(
+                ORIGIN,
+                RobotModel::Unicycle,
+                [6.0, 0.0],
+                &other,
+                12,
+                &|_: usize, _: Point2| 0.3,
+                bad,
+                &area(),
+                &cpnav_sampling::DEFAULT_FALLBACK,
+                &MpcSettings::default(),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("first-seen scale"), "{e}");
+        }
     }
 }

@@ -179,6 +179,13 @@ impl PlannerOptions {
         if m.depth == 0 {
             return Err(CrowdError::bad("mpc.depth", 0, "must be >= 1"));
         }
+        if m.clear_depth > HORIZON {
+            return Err(CrowdError::bad(
+                "mpc.clear_depth",
+                m.clear_depth,
+                format!("must be in 0..={HORIZON}"),
+            ));
+        }
         if !m.certified_bonus.is_finite() {
             return Err(CrowdError::bad(
                 "mpc.certified_bonus",
@@ -279,16 +286,25 @@ impl StepPlanner {
         })
     }
 
-    /// Plans one step from `pose` with the issued radii.
+    /// Plans one step from `pose` with the issued radii; `first_seen` is the normalized score's
+    /// scale (empty on the max score; ACP-MPC only).
     pub(crate) fn plan(
         &self,
         pose: Pose,
         forecasts: &[Forecast],
         issued: &[f64],
+        first_seen: &[f64],
         rng: &mut ChaCha8Rng,
     ) -> Result<CrowdPlan> {
         let start = pose.position();
         let h = issued.len();
+        if !first_seen.is_empty() && self.kind != CrowdPlanner::AcpMpc {
+            return Err(CrowdError::bad(
+                "planner",
+                self.kind.name(),
+                "plans with one radius around every pedestrian (the normalized score needs acp-mpc)",
+            ));
+        }
         let hold = |mut p: Vec<Point2>| {
             let last = p.last().copied().unwrap_or(start);
             p.resize(h + 1, last);
@@ -328,7 +344,7 @@ impl StepPlanner {
             CrowdPlanner::AcpMpc => {
                 let radius = |j: usize, _: Point2| issued[j - 1];
                 return self
-                    .plan_per_position(pose, forecasts, h, &radius)
+                    .plan_per_position(pose, forecasts, h, &radius, first_seen)
                     .map(|(plan, _)| plan);
             }
             CrowdPlanner::AcpRrt => PlannerKind::AcpRrt,
@@ -431,14 +447,16 @@ impl StepPlanner {
         self.goal.center
     }
 
-    /// Plans one ACP-MPC step with a radius per position (the egocentric score's); returns the
-    /// plan and the radii issued at its positions.
+    /// Plans one ACP-MPC step with a radius per position (the egocentric score's) and the
+    /// scale of a first-seen pedestrian's radius (the normalized score's; empty: 1); returns
+    /// the plan and the radii issued at its positions.
     pub(crate) fn plan_per_position(
         &self,
         pose: Pose,
         forecasts: &[Forecast],
         horizon: usize,
         radius: &impl Fn(usize, Point2) -> f64,
+        first_seen: &[f64],
     ) -> Result<(CrowdPlan, Vec<f64>)> {
         if self.kind != CrowdPlanner::AcpMpc {
             return Err(CrowdError::bad(
@@ -454,6 +472,7 @@ impl StepPlanner {
             forecasts,
             horizon,
             radius,
+            first_seen,
             &self.area,
             &self.fallback,
             &self.mpc,

@@ -126,11 +126,16 @@ pub struct CrowdReport {
     /// [`crate::EcpMpc::candidate_miscoverage`]; absent for the other planners).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub candidate_miscoverage: Option<f64>,
-    /// The nonconformity score (`max`, or ECP-MPC's `egocentric`).
+    /// The nonconformity score (`max`, ECP-MPC's `egocentric`, or `normalized`).
     pub score: CrowdScore,
-    /// The egocentric score's window `W` (absent for `max`).
+    /// The egocentric score's window `W` (absent for the others).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub score_window: Option<usize>,
+    /// The normalized score's scale `rho(h)`, `[h - 1]` ([`crate::first_seen`]): the region
+    /// around a pedestrian forecast standing is `rho(h)` times the step's radius (absent for
+    /// the other scores).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_seen_scale: Option<Vec<f64>>,
     /// The seed.
     pub seed: u64,
     /// The step cap.

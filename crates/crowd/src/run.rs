@@ -22,6 +22,7 @@ use crate::crowd::{Crowd, Forecast, ForecastCounts};
 use crate::ecp::{ECP_WINDOW, EcpMpc, EcpSettings};
 use crate::egocentric::{Chosen, DEFAULT_EGOCENTRIC_WINDOW, EgocentricConformal};
 use crate::error::{CrowdError, Result};
+use crate::first_seen::first_seen_scale;
 use crate::mpc::one_step_reach;
 use crate::planner::{CrowdPlan, CrowdPlanner, PlannerOptions, StepPlanner};
 use crate::protocol::{
@@ -31,7 +32,7 @@ use crate::report::{CrowdReport, CrowdStep, guarantee_counts, is_degraded, is_fe
 use crate::robot::{Command, RobotModel, Tracker, holonomic_step, integrate_unicycle};
 use cpnav_conformal::online::{AcpBase, AcpSettings, GateSettings, Method};
 use cpnav_conformal::{Miscoverage, Point2};
-use cpnav_predict::PredictionSource;
+use cpnav_predict::{PredictionSource, Scene};
 use rand::rngs::ChaCha8Rng;
 
 /// Samples of the executed motion checked for collisions between two frames.
@@ -78,38 +79,49 @@ pub enum CrowdScore {
     /// ECP-MPC's egocentric score ([`EgocentricConformal`]): one radius per position and
     /// horizon. ACP-MPC with the method `acp` only.
     Egocentric,
+    /// The max score with a first-seen pedestrian's error in units of its scale
+    /// ([`crate::first_seen`], the scene's [`first_seen_scale`]): one radius per horizon,
+    /// that scale times it around a pedestrian forecast standing. ACP-MPC only, any method.
+    Normalized,
 }
 
 impl CrowdScore {
-    /// Both, in the command line's order.
-    pub const ALL: [CrowdScore; 2] = [CrowdScore::Max, CrowdScore::Egocentric];
+    /// Every score, in the command line's order.
+    pub const ALL: [CrowdScore; 3] = [
+        CrowdScore::Max,
+        CrowdScore::Egocentric,
+        CrowdScore::Normalized,
+    ];
 
     /// The score the command line names `name`, if any.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|c| c.name() == name)
     }
 
-    /// `max` or `egocentric`.
+    /// `max`, `egocentric` or `normalized`.
     pub fn name(self) -> &'static str {
         match self {
             CrowdScore::Max => "max",
             CrowdScore::Egocentric => "egocentric",
+            CrowdScore::Normalized => "normalized",
         }
     }
 
     /// `planner`'s name for files and benchmarks: the name itself with the max score (and for
-    /// `ecp-mpc`, whose score is its own), `acp-mpc-egocentric` with the egocentric score.
+    /// `ecp-mpc`, whose score is its own), `acp-mpc-egocentric` with the egocentric score,
+    /// `acp-mpc-normalized` with the normalized one.
     ///
     /// ```
     /// use cpnav_crowd::{CrowdPlanner, CrowdScore};
     /// assert_eq!(CrowdScore::Max.tag(CrowdPlanner::Rrt), "rrt");
     /// assert_eq!(CrowdScore::Egocentric.tag(CrowdPlanner::AcpMpc), "acp-mpc-egocentric");
     /// assert_eq!(CrowdScore::Egocentric.tag(CrowdPlanner::EcpMpc), "ecp-mpc");
+    /// assert_eq!(CrowdScore::Normalized.tag(CrowdPlanner::AcpMpc), "acp-mpc-normalized");
     /// ```
     pub fn tag(self, planner: CrowdPlanner) -> String {
         match self {
             // ECP-MPC has one score, its own
-            CrowdScore::Egocentric if planner != CrowdPlanner::EcpMpc => {
+            CrowdScore::Egocentric | CrowdScore::Normalized if planner != CrowdPlanner::EcpMpc => {
                 format!("{}-{}", planner.name(), self.name())
             }
             _ => planner.name().to_string(),
@@ -210,28 +222,41 @@ enum Regions {
 }
 
 impl Regions {
-    fn new(settings: &CrowdSettings) -> Result<Self> {
+    fn new(settings: &CrowdSettings, scene: Scene) -> Result<Self> {
         let a = settings.miscoverage;
         if settings.planner == CrowdPlanner::EcpMpc {
             return Self::new_ecp(settings);
         }
+        // a score whose regions only ACP-MPC plans with
+        let needs_acp_mpc = |what: &str| {
+            if settings.planner == CrowdPlanner::AcpMpc {
+                return Ok(());
+            }
+            Err(CrowdError::bad(
+                "score",
+                settings.score.name(),
+                format!(
+                    "needs the planner acp-mpc, the only one with {what} (not {})",
+                    settings.planner.name()
+                ),
+            ))
+        };
         match settings.score {
             CrowdScore::Max => Ok(Regions::Max(CrowdConformal::new(
                 settings.method,
                 a,
                 HORIZON,
             )?)),
+            CrowdScore::Normalized => {
+                needs_acp_mpc("a radius per pedestrian")?;
+                let rho = first_seen_scale(scene);
+                Ok(Regions::Max(
+                    CrowdConformal::new(settings.method, a, HORIZON)?
+                        .with_first_seen_scale(&rho)?,
+                ))
+            }
             CrowdScore::Egocentric => {
-                if settings.planner != CrowdPlanner::AcpMpc {
-                    return Err(CrowdError::bad(
-                        "score",
-                        "egocentric",
-                        format!(
-                            "needs the planner acp-mpc, the only one with a radius per position (not {})",
-                            settings.planner.name()
-                        ),
-                    ));
-                }
+                needs_acp_mpc("a radius per position")?;
                 let Method::Acp(acp) = settings.method else {
                     return Err(CrowdError::bad(
                         "score",
@@ -311,12 +336,12 @@ impl Regions {
         match self {
             Regions::Max(c) => {
                 let issued = c.issue(t)?;
-                let plan = planner.plan(pose, forecasts, &issued, rng)?;
+                let plan = planner.plan(pose, forecasts, &issued, c.first_seen_scale(), rng)?;
                 Ok((plan, issued))
             }
             Regions::Egocentric(e) => {
                 let radius = |h: usize, x: Point2| e.radius(h, x);
-                planner.plan_per_position(pose, forecasts, HORIZON, &radius)
+                planner.plan_per_position(pose, forecasts, HORIZON, &radius, &[])
             }
             Regions::Ecp(e) => Ok(e.plan(pose, planner.goal(), forecasts)),
         }
@@ -363,6 +388,16 @@ impl Regions {
         match self {
             Regions::Ecp(e) => (Some(e.settings()), e.candidate_miscoverage()),
             _ => (None, None),
+        }
+    }
+
+    /// The normalized score's scale (`None` for the other scores).
+    fn first_seen_scale(&self) -> Option<Vec<f64>> {
+        match self {
+            Regions::Max(c) if !c.first_seen_scale().is_empty() => {
+                Some(c.first_seen_scale().to_vec())
+            }
+            _ => None,
         }
     }
 
@@ -474,7 +509,7 @@ pub fn run_crowd(
     // the warm-up's predictions are the calibration: split, PID, the gate and ACP on the
     // calibrated base need enough of them for a finite radius
     settings.method.check_warmup(WARMUP_STEPS, a)?;
-    let mut conformal = Regions::new(settings)?;
+    let mut conformal = Regions::new(settings, spec.scene)?;
     let planner = StepPlanner::new(
         settings.planner,
         settings.robot,
@@ -673,6 +708,7 @@ pub fn run_crowd(
         candidate_miscoverage,
         score: settings.score,
         score_window: (settings.score == CrowdScore::Egocentric).then_some(settings.score_window),
+        first_seen_scale: conformal.first_seen_scale(),
         seed: settings.seed,
         max_steps: cap,
         warmup_steps: warmup,

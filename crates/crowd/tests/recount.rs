@@ -4,8 +4,10 @@
 //! miscoverage from the log's scores and radii.
 
 use cpnav_conformal::Miscoverage;
+use cpnav_crowd::protocol::COLLISION_DISTANCE;
 use cpnav_crowd::{
-    Crowd, CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, realized_until, run_crowd,
+    Crowd, CrowdPlanner, CrowdScore, CrowdSettings, FIRST_SEEN_SCALE, FirstSeenErrors,
+    ForecastKind, SCENES, SceneSpec, first_seen_scale, realized_until, run_crowd,
 };
 use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
 use cpnav_sampling::Guarantee;
@@ -317,6 +319,47 @@ fn ecp_mpc_scores_margins_and_stand_stills_match_a_recount_from_the_raw_tracks()
     assert!(stuck >= 1, "the run has stand-still steps to check");
 }
 
+/// The regions of a run recounted from the scores a test recomputed: scored, issued and used
+/// misses per horizon.
+#[derive(Default)]
+struct Tally {
+    scored: [usize; 12],
+    issued_misses: [usize; 12],
+    used_misses: [usize; 12],
+}
+
+impl Tally {
+    /// Checks step `s`'s logged score of horizon `h` against the recomputed `expected` (none
+    /// when nobody predicted is present at `t + h`) and counts it.
+    fn count(&mut self, s: &cpnav_crowd::CrowdStep, h: usize, expected: Option<f64>) {
+        match (expected, s.scores[h - 1]) {
+            (None, None) => {}
+            (Some(e), Some(got)) => {
+                assert!((e - got).abs() < 1e-9, "step {} h {h}: {e} {got}", s.step);
+                self.scored[h - 1] += 1;
+                self.issued_misses[h - 1] += usize::from(got > s.radii[h - 1]);
+                self.used_misses[h - 1] += usize::from(got > s.used[h - 1]);
+            }
+            other => panic!("step {} h {h}: {other:?}", s.step),
+        }
+    }
+
+    /// The run's tallies are the recount's.
+    fn check(&self, report: &cpnav_crowd::CrowdReport) {
+        let m = &report.miscoverage;
+        assert_eq!(m.issued.scored, self.scored);
+        assert_eq!(m.issued.misses, self.issued_misses);
+        assert_eq!(m.used.misses, self.used_misses);
+        assert_eq!(realized_until(&report.log, usize::MAX), m.realized);
+    }
+
+    /// The run has regions and misses to count.
+    fn has_regions_and_misses(&self) {
+        assert!(self.scored.iter().sum::<usize>() > 100, "{:?}", self.scored);
+        assert!(self.issued_misses.iter().sum::<usize>() > 0);
+    }
+}
+
 /// Runs `planner` with the egocentric score on HOTEL from 100 (constant velocity) and recounts
 /// every logged score, tally and certified margin from the raw tracks.
 fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
@@ -337,7 +380,7 @@ fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
             .map(|p| (x[0] - p[0]).hypot(x[1] - p[1]))
             .fold(f64::INFINITY, f64::min)
     };
-    let (mut scored, mut issued_misses, mut used_misses) = (vec![0; 12], vec![0; 12], vec![0; 12]);
+    let mut tally = Tally::default();
     let mut margins = 0;
     for s in report.log.iter().filter(|s| s.guarantee.is_some()) {
         let forecasts = s.predictions.as_ref().expect("recorded");
@@ -354,16 +397,7 @@ fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
             }
             let x = s.plan[h];
             let expected = (!p.is_empty()).then(|| (d(x, &p) - d(x, &y)).max(0.0));
-            match (expected, s.scores[h - 1]) {
-                (None, None) => {}
-                (Some(e), Some(got)) => {
-                    assert!((e - got).abs() < 1e-9, "step {} h {h}: {e} {got}", s.step);
-                    scored[h - 1] += 1;
-                    issued_misses[h - 1] += usize::from(got > s.radii[h - 1]);
-                    used_misses[h - 1] += usize::from(got > s.used[h - 1]);
-                }
-                other => panic!("step {} h {h}: {other:?}", s.step),
-            }
+            tally.count(s, h, expected);
             // the radius at the plan's position is what it kept (or less, degraded)
             assert!(s.used[h - 1] <= s.radii[h - 1]);
         }
@@ -376,14 +410,9 @@ fn egocentric_recount(planner: CrowdPlanner) -> cpnav_crowd::CrowdReport {
             }
         }
     }
-    let m = &report.miscoverage;
-    assert_eq!(m.issued.scored, scored);
-    assert_eq!(m.issued.misses, issued_misses);
-    assert_eq!(m.used.misses, used_misses);
-    assert_eq!(realized_until(&report.log, usize::MAX), m.realized);
+    tally.check(&report);
     // the run has regions, misses and certified margins to count
-    assert!(scored.iter().sum::<usize>() > 100, "{scored:?}");
-    assert!(issued_misses.iter().sum::<usize>() > 0);
+    tally.has_regions_and_misses();
     assert!(margins >= 30, "{margins}");
     report
 }
@@ -404,7 +433,7 @@ fn hand_set_planner_options_are_checked_before_the_run() {
         observe: 8,
     };
     let base = CrowdSettings::new(CrowdPlanner::AcpMpc, a, "cv");
-    let cases: [(&str, Setter); 6] = [
+    let cases: [(&str, Setter); 7] = [
         (
             "rrt.goal_bias",
             Box::new(|s| s.options.rrt.goal_bias = f64::NAN),
@@ -419,6 +448,10 @@ fn hand_set_planner_options_are_checked_before_the_run() {
             Box::new(|s| s.options.mpc.first_steps = 0),
         ),
         ("certify", Box::new(|s| s.options.certify = 13)),
+        (
+            "mpc.clear_depth",
+            Box::new(|s| s.options.mpc.clear_depth = 13),
+        ),
         ("iterations", Box::new(|s| s.options.iterations = 0)),
     ];
     for (field, set) in cases {
@@ -429,4 +462,111 @@ fn hand_set_planner_options_are_checked_before_the_run() {
             .to_string();
         assert!(e.contains(field), "{field}: {e}");
     }
+}
+
+#[test]
+fn the_first_seen_scale_table_is_the_ratio_measured_on_the_other_four_scenes() {
+    let errors: Vec<FirstSeenErrors> = SCENES
+        .iter()
+        .map(|spec| FirstSeenErrors::measure(&Crowd::load(spec).expect("scene")).expect("errors"))
+        .collect();
+    let a = Miscoverage::new(0.1).expect("a");
+    for (i, spec) in SCENES.iter().enumerate() {
+        let mut others = FirstSeenErrors::new(12);
+        for (j, e) in errors.iter().enumerate() {
+            if j != i {
+                others.merge(e);
+            }
+        }
+        let rho = others.scale(a).expect("scale");
+        for (h, (got, want)) in rho.iter().zip(first_seen_scale(spec.scene)).enumerate() {
+            assert!(
+                (got - want).abs() <= 5e-4,
+                "{} h {}: measured {got:.4}, table {want}",
+                spec.scene.name(),
+                h + 1
+            );
+        }
+        // its own scene's ratio is another number: the table does not use it
+        let own = errors[i].scale(a).expect("own scale");
+        assert!(own.iter().zip(&rho).any(|(o, r)| (o - r).abs() > 0.05));
+    }
+    assert_eq!(FIRST_SEEN_SCALE.len(), SCENES.len());
+}
+
+#[test]
+fn normalized_scores_misses_and_per_pedestrian_margins_match_a_recount_from_the_raw_tracks() {
+    // ACP-MPC on the normalized score, ZARA1 from 100 with constant velocity: every logged
+    // score is recomputed from the raw tracks with a first-seen pedestrian's error divided by
+    // the scene's scale, the tallies from those scores, and every certified position keeps
+    // each pedestrian's own margin, the scale times the radius around a first-seen one
+    let spec = SceneSpec::of(Scene::Zara1);
+    let crowd = Crowd::load(spec).expect("ZARA1");
+    let raw = raw_tracks_with_ids(spec);
+    let mut settings = CrowdSettings::new(
+        CrowdPlanner::AcpMpc,
+        Miscoverage::new(0.1).expect("a"),
+        "cv",
+    );
+    settings.score = CrowdScore::Normalized;
+    settings.options.mpc.clear_depth = 12;
+    settings.record_predictions = true;
+    let source = PredictionSource::Model {
+        predictor: &ConstantVelocity,
+        observe: 8,
+    };
+    let report = run_crowd(&crowd, 100, source, &settings).expect("run");
+    let rho = first_seen_scale(Scene::Zara1);
+    assert_eq!(report.score, CrowdScore::Normalized);
+    assert_eq!(report.first_seen_scale.as_deref(), Some(&rho[..]));
+    let mut tally = Tally::default();
+    let (mut margins, mut first_seen_margins) = (0, 0);
+    for s in report.log.iter().filter(|s| s.guarantee.is_some()) {
+        let forecasts = s.predictions.as_ref().expect("recorded");
+        let scale = |kind: ForecastKind, h: usize| {
+            if kind == ForecastKind::Standing {
+                rho[h - 1]
+            } else {
+                1.0
+            }
+        };
+        for h in 1..=12 {
+            // the truth at t + h: frame 10 (100 + t + h) on ZARA1
+            let present = raw
+                .get(&(10 * (100 + s.t + h as i64)))
+                .cloned()
+                .unwrap_or_default();
+            let expected = forecasts
+                .iter()
+                .filter_map(|f| {
+                    let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
+                    let p = f.path[h - 1];
+                    Some((p[0] - q[0]).hypot(p[1] - q[1]) / scale(f.kind, h))
+                })
+                .reduce(f64::max);
+            tally.count(s, h, expected);
+        }
+        if s.feasible == Some(true) {
+            for h in 1..=s.certified_horizon.expect("certified") {
+                let x = s.plan[h];
+                for f in forecasts {
+                    let p = f.path[h - 1];
+                    let margin = COLLISION_DISTANCE + scale(f.kind, h) * s.used[h - 1];
+                    assert!(
+                        (x[0] - p[0]).hypot(x[1] - p[1]) >= margin - 1e-9,
+                        "step {} h {h} ped {}",
+                        s.step,
+                        f.ped
+                    );
+                    margins += 1;
+                    first_seen_margins += usize::from(f.kind == ForecastKind::Standing);
+                }
+            }
+        }
+    }
+    tally.check(&report);
+    // the run has regions, misses and certified margins, first-seen ones among them
+    tally.has_regions_and_misses();
+    assert!(margins >= 100, "{margins}");
+    assert!(first_seen_margins >= 5, "{first_seen_margins}");
 }

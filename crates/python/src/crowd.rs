@@ -41,6 +41,7 @@ fn argument(name: &str, value: &str) -> Option<String> {
         "max-steps" => with_value("max_steps"),
         "start-index" => with_value("start_index"),
         "score-window" => with_value("score_window"),
+        "mpc.clear_depth" => with_value("clear_depth"),
         "score" | "planner" | "miscoverage" => with_value(name),
         "robot" if value == "holonomic" => Some("holonomic=True".into()),
         _ => None,
@@ -82,11 +83,16 @@ enum Failure {
 ///     holonomic: the labelled holonomic variant instead of the unicycle.
 ///     max_steps: a step cap below the scene's.
 ///     log: keep the per-step log (``False`` is ``--no-log``).
-///     score: ``"max"`` (the largest error over the pedestrians, one radius per horizon) or
+///     score: ``"max"`` (the largest error over the pedestrians, one radius per horizon),
 ///         ``"egocentric"`` (ECP-MPC's score, one radius per position; ``"acp-mpc"`` and
-///         ``"ecp-mpc"``); None: ``"egocentric"`` for ``"ecp-mpc"``, else ``"max"``.
+///         ``"ecp-mpc"``) or ``"normalized"`` (the max score with a first-seen pedestrian's
+///         error in units of its scale; ``"acp-mpc"``); None: ``"egocentric"`` for
+///         ``"ecp-mpc"``, else ``"max"``.
 ///     score_window: the egocentric score's window of predictions (``--score-window``;
 ///         default 50, 15 for ``"ecp-mpc"``).
+///     clear_depth: ``"acp-mpc"``: choose among the sequences clear of the raw forecasts over
+///         their first ``clear_depth`` steps when any meets the certificate depth
+///         (``--clear-depth``; 0: off, at most 12).
 ///
 /// Returns:
 ///     The dict of ``cpnav crowd --json``: ``reached``, ``exit_time``, ``collision_ratio``,
@@ -104,8 +110,8 @@ enum Failure {
 #[pyo3(signature = (
     scene, planner = "acp-rrt", *, predictor = None, predictions = None,
     start_index = 100, miscoverage = None, seed = 0, holonomic = false, max_steps = None,
-    log = true, score = None, score_window = None
-), text_signature = "(scene, planner='acp-rrt', *, predictor=None, predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None)")]
+    log = true, score = None, score_window = None, clear_depth = 0
+), text_signature = "(scene, planner='acp-rrt', *, predictor=None, predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None, clear_depth=0)")]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
     py: Python<'py>,
@@ -121,6 +127,7 @@ pub fn crowd<'py>(
     log: bool,
     score: Option<&str>,
     #[pyo3(from_py_with = crate::args::score_window)] score_window: Option<usize>,
+    #[pyo3(from_py_with = crate::args::clear_depth)] clear_depth: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scene = scene_of(scene)?;
     let Some(kind) = CrowdPlanner::from_name(planner) else {
@@ -130,8 +137,11 @@ pub fn crowd<'py>(
     };
     let score = score
         .map(|name| {
-            CrowdScore::from_name(name)
-                .ok_or_else(|| errors::input(format!("score {name:?}: expected max or egocentric")))
+            CrowdScore::from_name(name).ok_or_else(|| {
+                errors::input(format!(
+                    "score {name:?}: expected max, egocentric or normalized"
+                ))
+            })
         })
         .transpose()?;
     let a = match miscoverage {
@@ -185,7 +195,7 @@ pub fn crowd<'py>(
         settings.score = score;
     }
     match (settings.score, score_window) {
-        (CrowdScore::Max, Some(w)) => {
+        (CrowdScore::Max | CrowdScore::Normalized, Some(w)) => {
             return Err(errors::input(format!(
                 "score_window {w}: needs score=\"egocentric\""
             )));
@@ -196,6 +206,12 @@ pub fn crowd<'py>(
     if holonomic {
         settings.robot = RobotModel::Holonomic;
     }
+    if clear_depth > 0 && kind != CrowdPlanner::AcpMpc {
+        return Err(errors::input(format!(
+            "clear_depth {clear_depth}: needs planner \"acp-mpc\""
+        )));
+    }
+    settings.options.mpc.clear_depth = clear_depth;
     let mut report = py
         .detach(|| {
             let forecaster = match source {

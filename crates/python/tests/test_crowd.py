@@ -104,6 +104,29 @@ def test_egocentric_errors():
         cpnav.crowd("eth", "acp-mpc", score="egocentric", score_window=-1)
 
 
+def test_the_normalized_score_and_the_clear_depth_are_the_cli_json(cli):
+    args = ["--planner", "acp-mpc", "--predictor", "cv", "--start-index", 200, "--max-steps", 40]
+    extra = ["--score", "normalized", "--clear-depth", 12]
+    want = cli.json("crowd", "--scene", "hotel", *args, *extra)
+    got = cpnav.crowd(
+        "hotel", "acp-mpc", predictor="cv", start_index=200, max_steps=40,
+        score="normalized", clear_depth=12,
+    )
+    assert got == want
+    assert got["score"] == "normalized" and len(got["first_seen_scale"]) == 12
+    assert got["method"] and "score_window" not in got
+    with pytest.raises(cpnav.InputError, match="^score normalized: needs the planner acp-mpc"):
+        cpnav.crowd("eth", "cp-sipp", score="normalized")
+    with pytest.raises(cpnav.InputError, match="score_window"):
+        cpnav.crowd("eth", "acp-mpc", score="normalized", score_window=20)
+    with pytest.raises(cpnav.InputError, match="^clear_depth 3: needs planner"):
+        cpnav.crowd("eth", "rrt", clear_depth=3)
+    with pytest.raises(cpnav.InputError, match="^clear_depth 13: must be in 0..=12"):
+        cpnav.crowd("eth", "acp-mpc", clear_depth=13)
+    with pytest.raises(cpnav.InputError, match="clear_depth -1"):
+        cpnav.crowd("eth", "acp-mpc", clear_depth=-1)
+
+
 def test_ecp_mpc_is_the_cli_json_with_its_own_score(cli):
     args = ["--planner", "ecp-mpc", "--predictor", "cv", "--start-index", 100, "--max-steps", 40]
     want = cli.json("crowd", "--scene", "hotel", *args)
@@ -142,3 +165,4 @@ def test_the_signature_shows_the_defaults():
     assert params["miscoverage"].default == 0.1
     assert params["planner"].default == "acp-rrt"
     assert params["score"].default is None
+    assert params["clear_depth"].default == 0

@@ -23,6 +23,9 @@ pub struct CrowdPedestrian {
     pub position: Point2,
     /// Forecast at horizons `1..=H` (may be empty).
     pub forecast: Vec<Point2>,
+    /// Its rings' radii are these times the frame's, `[h - 1]` (empty: 1; a first-seen
+    /// pedestrian's under the crowd's normalized score).
+    pub ring_scale: Vec<f64>,
 }
 
 /// One animation frame.
@@ -162,6 +165,7 @@ where
             let (Some(c), Some(&r)) = (p.forecast.get(i), f.radii.get(i)) else {
                 continue;
             };
+            let r = r * p.ring_scale.get(i).copied().unwrap_or(1.0);
             // an unbounded region has no ring; a ring wider than the view is drawn at four
             // view diagonals (1e9 m overflowed plotters' pixel arithmetic)
             if !r.is_finite() {
@@ -259,6 +263,7 @@ mod tests {
                     forecast: (1..=12)
                         .map(|h| [5.0, 1.0 + (t + h) as f64 * 0.3])
                         .collect(),
+                    ring_scale: Vec::new(),
                 }],
                 radii: vec![0.3; 12],
                 plan: vec![[1.0 + t as f64, 3.0], [2.0 + t as f64, 3.0]],
@@ -292,17 +297,31 @@ mod tests {
         huge[0].radii = vec![1e12; 12];
         crowd_animation(&odd, &huge, &path, 400, 200).expect("drawn");
         // an infinite radius draws no ring (capping it first drew one four views wide)
-        let rings = |radius: f64| {
-            let mut f = frames[0].clone();
-            f.radii = vec![radius; 12];
+        let svg_of = |f: &CrowdFrame| {
             let mut svg = String::new();
             crate::fonts(std::path::Path::new("frame.svg")).expect("the embedded font");
             {
                 let root = SVGBackend::with_string(&mut svg, (400, 300)).into_drawing_area();
-                draw_frame(&root, &scene, &f).expect("drawn");
+                draw_frame(&root, &scene, f).expect("drawn");
             }
-            svg.matches("<polyline").count()
+            svg
+        };
+        let rings = |radius: f64| {
+            let mut f = frames[0].clone();
+            f.radii = vec![radius; 12];
+            svg_of(&f).matches("<polyline").count()
         };
         assert_eq!(rings(0.3), rings(f64::INFINITY) + 3);
+        // a pedestrian's ring scale multiplies its rings' radii; a scale of 1 is no scale
+        let scaled = |scale: Vec<f64>| {
+            let mut f = frames[0].clone();
+            f.pedestrians[0].ring_scale = scale;
+            svg_of(&f)
+        };
+        assert_eq!(scaled(vec![1.0; 12]), scaled(Vec::new()));
+        assert_ne!(scaled(vec![3.0; 12]), scaled(Vec::new()));
+        let mut wide = frames[0].clone();
+        wide.radii = vec![0.9; 12];
+        assert_eq!(scaled(vec![3.0; 12]), svg_of(&wide));
     }
 }

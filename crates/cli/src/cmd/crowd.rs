@@ -83,6 +83,9 @@ pub enum ScoreName {
     /// ECP-MPC's egocentric score: how much closer the pedestrians came than predicted, one
     /// radius per position (acp-mpc with the method acp only).
     Egocentric,
+    /// The max score with a first-seen pedestrian's error divided by its scale (measured on
+    /// the other scenes): smaller regions around the others (acp-mpc only).
+    Normalized,
 }
 
 /// Arguments of `cpnav crowd`.
@@ -141,6 +144,15 @@ pub struct Args {
     /// RRT iterations per replan.
     #[arg(long, default_value_t = 1000, allow_hyphen_values = true)]
     iterations: usize,
+    /// ACP-MPC: choose among the sequences clear of the raw forecasts (no conformal margin)
+    /// over their first N steps, when any meets the certificate depth (0: off; at most 12).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        allow_hyphen_values = true
+    )]
+    clear_depth: usize,
     /// ACP-RRT: the time depth (steps) a partial branch should reach.
     #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
     commit: f64,
@@ -193,6 +205,7 @@ fn crowd_flag(name: &str, value: &str) -> Option<String> {
         "iterations" => with_value("--iterations"),
         "miscoverage" => with_value("--miscoverage"),
         "rrt.commit" => with_value("--commit"),
+        "mpc.clear_depth" => with_value("--clear-depth"),
         "robot" if value == "holonomic" => Some("--holonomic".into()),
         _ => None,
     }
@@ -295,6 +308,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     settings.options.iterations = args.iterations;
     settings.options.rrt.commit = args.commit;
+    if args.clear_depth > 0 && planner != CrowdPlanner::AcpMpc {
+        return Err(CliError::input(format!(
+            "--clear-depth {}: needs --planner acp-mpc",
+            args.clear_depth
+        )));
+    }
+    settings.options.mpc.clear_depth = args.clear_depth;
     if let Some(cell) = args.cell {
         if !(cell.is_finite() && cell > 0.0) {
             return Err(CliError::input(format!(
@@ -309,10 +329,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         settings.score = match score {
             ScoreName::Max => CrowdScore::Max,
             ScoreName::Egocentric => CrowdScore::Egocentric,
+            ScoreName::Normalized => CrowdScore::Normalized,
         };
     }
     match (settings.score, args.score_window) {
-        (CrowdScore::Max, Some(w)) => {
+        (CrowdScore::Max | CrowdScore::Normalized, Some(w)) => {
             return Err(CliError::input(format!(
                 "--score-window {w}: needs --score egocentric"
             )));
@@ -367,10 +388,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
         "{} {}{} from sample {}: reached = {}, exit time = {} steps, collision ratio = {:.3} (along the motion {:.3}), infeasible ratio = {:.3}",
         report.scene,
         report.planner,
-        // the egocentric score reports its window; the max score has none
-        report.score_window.map_or(String::new(), |w| format!(
-            " (egocentric score, window {w})"
-        )),
+        // the egocentric score reports its window, the normalized one its name, and ACP-MPC
+        // its clear depth when set; the max score says nothing
+        [
+            report
+                .score_window
+                .map(|w| format!("egocentric score, window {w}")),
+            (report.score == CrowdScore::Normalized).then(|| "normalized score".to_string()),
+            (settings.options.mpc.clear_depth > 0)
+                .then(|| format!("clear depth {}", settings.options.mpc.clear_depth)),
+        ]
+        .into_iter()
+        .flatten()
+        .reduce(|a, b| format!("{a}, {b}"))
+        .map_or(String::new(), |s| format!(" ({s})")),
         report.start_index,
         report.reached,
         report.exit_time,
