@@ -25,8 +25,8 @@ use cpnav_crowd::protocol::{
 };
 use cpnav_crowd::summary::{RunSummary, TableRow, table};
 use cpnav_crowd::{
-    Crowd, CrowdPlanner, CrowdReport, CrowdScore, CrowdSettings, ForecastKind, RobotModel,
-    SceneSpec, gate_method, run_crowd,
+    Crowd, CrowdPlanner, CrowdReport, CrowdScore, CrowdSettings, RobotModel, SceneSpec,
+    gate_method, run_crowd,
 };
 use cpnav_predict::{ExternalPredictions, PredictionSource, Predictor, Scene};
 use cpnav_viz::{CrowdFrame, CrowdPedestrian, CrowdScene, crowd_animation};
@@ -246,7 +246,9 @@ fn gif_frames(crowd: &Crowd, report: &CrowdReport) -> Vec<CrowdFrame> {
                     forecast: f.map(|f| f.path.clone()).unwrap_or_default(),
                     // the normalized score's first-seen pedestrians have their own scale
                     ring_scale: match (f, &report.first_seen_scale) {
-                        (Some(f), Some(rho)) if f.kind == ForecastKind::Standing => rho.clone(),
+                        (Some(f), Some(rho)) => {
+                            (1..=rho.len()).map(|h| f.region_scale(rho, h)).collect()
+                        }
                         _ => Vec::new(),
                     },
                 }
@@ -442,9 +444,8 @@ pub fn run(args: Args) -> Result<()> {
         s.robot = robot;
         s.score = j.score;
         s.seed = j.seed;
-        if j.planner == CrowdPlanner::AcpMpc {
-            s.options.mpc.clear_depth = args.clear_depth as usize;
-        }
+        // only ACP-MPC reads it; set for every job, so metrics.json's options say it
+        s.options.mpc.clear_depth = args.clear_depth as usize;
         if args.gate {
             s.method = gate_method(cpnav_crowd::DEFAULT_ACP_STEP, j.seed);
         }
@@ -666,6 +667,40 @@ mod tests {
             held.iter()
                 .filter(|j| j.predictor == PredictorArg::Trajectron)
                 .all(|j| j.scene == Scene::Eth)
+        );
+    }
+
+    #[test]
+    fn the_normalized_score_and_the_clear_depth_need_acp_mpc_and_are_labelled() {
+        let dir = std::env::temp_dir().join(format!("cpnav-crowd-norm-{}", std::process::id()));
+        let out = dir.to_str().expect("utf8");
+        for (line, want) in [
+            (
+                vec!["--planner", "rrt", "--score", "normalized"],
+                "--score normalized: needs acp-mpc",
+            ),
+            (
+                vec!["--planner", "cp-sipp", "--clear-depth", "12"],
+                "--clear-depth: needs acp-mpc",
+            ),
+        ] {
+            let line: Vec<&str> = line.into_iter().chain(["--out", out]).collect();
+            let e = run(args(&line)).expect_err("refused");
+            assert!(e.to_string().contains(want), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(Cli::try_parse_from(["crowd", "--clear-depth", "13"]).is_err());
+        assert_eq!(args(&["--clear-depth", "12"]).clear_depth, 12);
+        assert_eq!(
+            planner_label("acp-mpc", CrowdScore::Normalized),
+            "acp-mpc (normalized)"
+        );
+        // ACP-MPC runs every score given, the others the max score only
+        let scores = [CrowdScore::Max, CrowdScore::Normalized];
+        assert_eq!(scores_of(CrowdPlanner::AcpMpc, &scores), scores.to_vec());
+        assert_eq!(
+            scores_of(CrowdPlanner::AcpRrt, &scores),
+            vec![CrowdScore::Max]
         );
     }
 

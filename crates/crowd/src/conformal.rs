@@ -41,7 +41,7 @@
 //! `r_t(h)` at full margin, less on a degraded step); the issued regions are tallied beside it; the run scores every issued region whose truth exists in the
 //! tracks, also those whose truth comes after the robot reached the goal.
 
-use crate::crowd::{Forecast, ForecastKind};
+use crate::crowd::Forecast;
 use crate::error::{CrowdError, Result};
 use cpnav_conformal::Miscoverage;
 use cpnav_conformal::Point2;
@@ -61,12 +61,14 @@ use std::collections::VecDeque;
 /// assert_eq!(crowd_score(&predicted, &[(3, [9.0, 9.0])], 1), None);
 /// ```
 pub fn crowd_score(predicted: &[Forecast], present: &[(i64, Point2)], h: usize) -> Option<f64> {
-    normalized_score(predicted, present, h, 1.0)
+    normalized_score(predicted, present, h, &[])
 }
 
 /// The normalized score of [`crate::first_seen`]: as [`crowd_score`], with the error of a
 /// pedestrian forecast standing (seen once, [`ForecastKind::Standing`](crate::ForecastKind))
-/// divided by `rho`, its scale at horizon `h`.
+/// divided by `rho[h - 1]`, its scale at horizon `h` ([`Forecast::region_scale`]; an empty
+/// `rho` is the max score). The scale should be finite and `> 0`, as
+/// [`CrowdConformal::with_first_seen_scale`] checks: a 0 gives an infinite or NaN score.
 ///
 /// # Example
 /// ```
@@ -75,28 +77,32 @@ pub fn crowd_score(predicted: &[Forecast], present: &[(i64, Point2)], h: usize) 
 /// let predicted = [f(1, ForecastKind::Model), f(2, ForecastKind::Standing)];
 /// let present = [(1, [0.5, 0.0]), (2, [3.0, 0.0])];
 /// // the first-seen pedestrian's 3 m counts as 1 m at scale 3; the other's 0.5 m as itself
-/// assert_eq!(normalized_score(&predicted, &present, 1, 3.0), Some(1.0));
-/// assert_eq!(normalized_score(&predicted, &present, 1, 12.0), Some(0.5));
+/// assert_eq!(normalized_score(&predicted, &present, 1, &[3.0]), Some(1.0));
+/// assert_eq!(normalized_score(&predicted, &present, 1, &[12.0]), Some(0.5));
 /// ```
 pub fn normalized_score(
     predicted: &[Forecast],
     present: &[(i64, Point2)],
     h: usize,
-    rho: f64,
+    rho: &[f64],
 ) -> Option<f64> {
-    predicted
-        .iter()
-        .filter_map(|f| {
-            let p = f.path.get(h.wrapping_sub(1))?;
-            let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
-            let e = (p[0] - q[0]).hypot(p[1] - q[1]);
-            Some(if f.kind == ForecastKind::Standing {
-                e / rho
-            } else {
-                e
-            })
-        })
+    matched_forecasts(predicted, present, h)
+        .map(|(f, p, q)| (p[0] - q[0]).hypot(p[1] - q[1]) / f.region_scale(rho, h))
         .reduce(f64::max)
+}
+
+/// Every forecast of a pedestrian predicted and present now, with its position at horizon `h`
+/// and the true one now, in the forecasts' order.
+pub(crate) fn matched_forecasts<'a>(
+    predicted: &'a [Forecast],
+    present: &'a [(i64, Point2)],
+    h: usize,
+) -> impl Iterator<Item = (&'a Forecast, Point2, Point2)> + 'a {
+    predicted.iter().filter_map(move |f| {
+        let p = f.path.get(h.wrapping_sub(1))?;
+        let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
+        Some((f, *p, *q))
+    })
 }
 
 /// The forecast position at horizon `h` and the true one now of every pedestrian predicted and
@@ -106,11 +112,7 @@ pub(crate) fn matched<'a>(
     present: &'a [(i64, Point2)],
     h: usize,
 ) -> impl Iterator<Item = (Point2, Point2)> + 'a {
-    predicted.iter().filter_map(move |f| {
-        let p = f.path.get(h.wrapping_sub(1))?;
-        let (_, q) = present.iter().find(|(id, _)| *id == f.ped)?;
-        Some((*p, *q))
-    })
+    matched_forecasts(predicted, present, h).map(|(_, p, q)| (p, q))
 }
 
 /// The remembered predictions that target `now`, with their horizon `h = now - made_at` in
@@ -333,11 +335,6 @@ impl CrowdConformal {
         out
     }
 
-    /// `rho(h)` (1 on the max score).
-    fn rho(&self, h: usize) -> f64 {
-        self.first_seen.get(h - 1).copied().unwrap_or(1.0)
-    }
-
     /// The method.
     pub fn method(&self) -> Method {
         self.method
@@ -357,7 +354,7 @@ impl CrowdConformal {
         self.layer.advance(now)?;
         let mut out = Vec::new();
         for (p, h) in due(&self.pending, |p| p.made_at, now, self.horizon) {
-            let Some(score) = normalized_score(&p.forecasts, present, h, self.rho(h)) else {
+            let Some(score) = normalized_score(&p.forecasts, present, h, &self.first_seen) else {
                 continue;
             };
             if let Some(used) = &p.used {

@@ -122,6 +122,28 @@ pub struct Forecast {
 }
 
 impl Forecast {
+    /// The scale of this pedestrian's region at horizon `h` under the normalized score's
+    /// `rho` (`[h - 1]`; empty: the max score, [`crate::first_seen`]): `rho[h - 1]` if it was
+    /// forecast standing (seen once), else 1.
+    ///
+    /// ```
+    /// use cpnav_crowd::{Forecast, ForecastKind};
+    /// let f = |kind| Forecast { ped: 1, observed: [0.0, 0.0], path: vec![[0.0, 0.0]; 2], kind };
+    /// assert_eq!(f(ForecastKind::Standing).region_scale(&[3.0, 2.5], 2), 2.5);
+    /// assert_eq!(f(ForecastKind::Model).region_scale(&[3.0, 2.5], 2), 1.0);
+    /// assert_eq!(f(ForecastKind::Standing).region_scale(&[], 2), 1.0);
+    /// ```
+    pub fn region_scale(&self, rho: &[f64], h: usize) -> f64 {
+        match self.kind {
+            ForecastKind::Standing => h
+                .checked_sub(1)
+                .and_then(|k| rho.get(k))
+                .copied()
+                .unwrap_or(1.0),
+            _ => 1.0,
+        }
+    }
+
     /// `forecasts`' positions at the steps `1..=h`, `[j]` for step `j + 1` (a forecast shorter
     /// than the horizon holds its last point).
     pub(crate) fn per_step(forecasts: &[Forecast], h: usize) -> Vec<Vec<Point2>> {

@@ -33,6 +33,7 @@
 //! `Q_{0.9}` the empirical quantile (rank `ceil(0.9 m)`). [`FirstSeenErrors`] measures it on
 //! any crowd; a test recomputes the table from the bundled tracks.
 
+use crate::conformal::matched_forecasts;
 use crate::crowd::{Crowd, ForecastKind};
 use crate::error::{CrowdError, Result};
 use crate::protocol::{FRAMES_PER_STEP, HORIZON, OBSERVE};
@@ -151,11 +152,7 @@ impl FirstSeenErrors {
                 };
                 let truth = crowd.pedestrians(at);
                 let (mut first, mut other) = (None::<f64>, None::<f64>);
-                for f in &forecasts {
-                    let Some((_, q)) = truth.iter().find(|(id, _)| *id == f.ped) else {
-                        continue;
-                    };
-                    let p = f.path[h - 1];
+                for (f, p, q) in matched_forecasts(&forecasts, truth, h) {
                     let e = (p[0] - q[0]).hypot(p[1] - q[1]);
                     let slot = if f.kind == ForecastKind::Standing {
                         &mut first

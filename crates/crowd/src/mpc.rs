@@ -314,8 +314,8 @@ pub fn plan_mpc_step(
 /// multiplies the radius around a pedestrian forecast standing; empty: 1. Clearances are then
 /// counted in units of each pedestrian's scale: `x_h` keeps the margin when
 /// `(|x_h - pred_i(h)| - 0.4 - 1/sqrt 2) / rho_i(h) >= r_t(h)` for every `i` (`rho_i(h)` is
-/// `rho(h)` for a pedestrian forecast standing, 1 for the others), and the escape rung's
-/// violation is measured the same way.
+/// `rho(h)` for a pedestrian forecast standing, 1 for the others); the escape rung's violation
+/// stays in metres, `min_i (|x_h - pred_i(h)| - 0.4 - 1/sqrt 2 - rho_i(h) r_t(h))`.
 ///
 /// # Errors
 /// [`CrowdError::BadParameter`] naming `horizon` for a horizon over [`MAX_HORIZONS`] (the
@@ -345,7 +345,7 @@ pub fn plan_mpc_step_with(
             format!("must be at most {MAX_HORIZONS}"),
         ));
     }
-    if !first_seen.is_empty() {
+    if horizon > 0 && !first_seen.is_empty() {
         crate::first_seen::check_scale(first_seen, horizon)?;
     }
     let h = horizon;
@@ -353,14 +353,11 @@ pub fn plan_mpc_step_with(
     // clearance[k * h + j]: sequence k's distance at step j + 1 to the nearest forecast, less
     // the collision distance, in units of the pedestrian's scale (-inf outside the area)
     let at = Forecast::per_step(forecasts, h);
-    // the pedestrians forecast standing, by index in each step's positions (`per_step` keeps
-    // the forecasts' order and drops those with an empty path)
-    let standing: Vec<bool> = forecasts
-        .iter()
-        .filter(|f| !f.path.is_empty())
-        .map(|f| f.kind == ForecastKind::Standing)
-        .collect();
-    let scaled = !first_seen.is_empty() && standing.iter().any(|&s| s);
+    // the forecasts by index in each step's positions (`per_step` keeps the forecasts' order
+    // and drops those with an empty path), for their region's scale
+    let kept: Vec<&Forecast> = forecasts.iter().filter(|f| !f.path.is_empty()).collect();
+    let scale = |i: usize, j: usize| kept[i].region_scale(first_seen, j + 1);
+    let scaled = !first_seen.is_empty() && kept.iter().any(|f| f.kind == ForecastKind::Standing);
     let mut clearance = Vec::with_capacity(seqs.len() * h);
     for s in &seqs {
         for (j, (x, peds)) in s.poses.iter().zip(&at).enumerate() {
@@ -368,13 +365,13 @@ pub fn plan_mpc_step_with(
                 f64::NEG_INFINITY
             } else if scaled {
                 peds.iter()
-                    .zip(&standing)
-                    .map(|(q, &st)| {
-                        let c = (x.x - q[0]).hypot(x.y - q[1]) - COLLISION_DISTANCE;
-                        if st { c / first_seen[j] } else { c }
+                    .enumerate()
+                    .map(|(i, q)| {
+                        ((x.x - q[0]).hypot(x.y - q[1]) - COLLISION_DISTANCE) / scale(i, j)
                     })
                     .fold(f64::INFINITY, f64::min)
             } else {
+                // one square root per position, not per pedestrian: the hot path
                 peds.iter()
                     .map(|q| (x.x - q[0]).powi(2) + (x.y - q[1]).powi(2))
                     .fold(f64::INFINITY, f64::min)
@@ -477,17 +474,30 @@ pub fn plan_mpc_step_with(
                 }
             }
             Fallback::Escape => {
-                // the least violation of the full margin over the first two steps (an
-                // infinite radius counts as 0 there); ties go to standing still, then to
-                // the first sequence in the grid order
+                // the least violation of the full margin over the first two steps, in metres
+                // (an infinite radius counts as 0 there; a first-seen pedestrian's margin is
+                // its scale times the radius); ties go to standing still, then to the first
+                // sequence in the grid order
+                let margin = |k: usize, j: usize| {
+                    let r = issued_at(k, j);
+                    if r.is_finite() { r } else { 0.0 }
+                };
                 let violation = |k: usize| {
-                    row(k)
-                        .iter()
-                        .enumerate()
-                        .take(2)
-                        .map(|(j, c)| {
-                            let r = issued_at(k, j);
-                            if r.is_finite() { c - r } else { *c }
+                    (0..h.min(2))
+                        .map(|j| {
+                            let x = seqs[k].poses[j];
+                            if !scaled || !area.contains(x.position()) {
+                                return row(k)[j] - margin(k, j);
+                            }
+                            at[j]
+                                .iter()
+                                .enumerate()
+                                .map(|(i, q)| {
+                                    (x.x - q[0]).hypot(x.y - q[1])
+                                        - COLLISION_DISTANCE
+                                        - scale(i, j) * margin(k, j)
+                                })
+                                .fold(f64::INFINITY, f64::min)
                         })
                         .fold(f64::INFINITY, f64::min)
                 };
@@ -856,6 +866,18 @@ mod tests {
             clear_depth,
             ..MpcSettings::default()
         };
+        let policy = &cpnav_sampling::DEFAULT_FALLBACK;
+        with_policy(forecasts, radii, first_seen, policy, &settings).expect("plan")
+    }
+
+    /// [`plan_mpc_step_with`] from the origin to `[6, 0]` with one radius per horizon.
+    fn with_policy(
+        forecasts: &[Forecast],
+        radii: &[f64],
+        first_seen: &[f64],
+        fallback: &[Fallback],
+        settings: &MpcSettings,
+    ) -> Result<MpcPlan> {
         plan_mpc_step_with(
             ORIGIN,
             RobotModel::Unicycle,
@@ -865,10 +887,9 @@ mod tests {
             &|h: usize, _: Point2| radii[h - 1],
             first_seen,
             &area(),
-            &cpnav_sampling::DEFAULT_FALLBACK,
-            &settings,
+            fallback,
+            settings,
         )
-        .expect("plan")
     }
 
     /// The radii `0.3` at `h = 1..=6` and infinite after: no certificate past 6 steps.
@@ -945,21 +966,49 @@ mod tests {
         assert_ne!(p, with(std::slice::from_ref(&first_seen), &radii, &[], 0));
         // a scale needs one finite value > 0 per horizon
         for bad in [&[3.0; 11][..], &[0.0; 12], &[f64::NAN; 12]] {
-            let e = plan_mpc_step_with(
-                ORIGIN,
-                RobotModel::Unicycle,
-                [6.0, 0.0],
-                &other,
-                12,
-                &|_: usize, _: Point2| 0.3,
-                bad,
-                &area(),
-                &cpnav_sampling::DEFAULT_FALLBACK,
-                &MpcSettings::default(),
-            )
-            .unwrap_err()
-            .to_string();
+            let policy = &cpnav_sampling::DEFAULT_FALLBACK;
+            let e = with_policy(&other, &radii, bad, policy, &MpcSettings::default())
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("first-seen scale"), "{e}");
         }
+    }
+
+    #[test]
+    fn the_escape_rung_ranks_violations_in_metres_with_a_first_seen_scale() {
+        // pedestrians forecast on either side of the robot: no sequence keeps the margin at
+        // step 1, so the escape rung chooses; the one ahead was seen once (scale 3)
+        let ahead = Forecast {
+            kind: ForecastKind::Standing,
+            ..standing(1, [0.5, 0.0])
+        };
+        let peds = [ahead, standing(2, [-0.6, 0.0])];
+        let scale = [3.0; 12];
+        let escape = [Fallback::Escape];
+        let plan =
+            with_policy(&peds, &[0.3; 12], &scale, &escape, &MpcSettings::default()).expect("plan");
+        assert_eq!(plan.guarantee, Guarantee::Escape);
+        // the least violation of each pedestrian's own margin over the first two steps, in
+        // metres: the chosen sequence attains the best of every sequence's
+        let violation = |at: &[Point2]| {
+            (0..2)
+                .map(|j| {
+                    peds.iter()
+                        .map(|f| {
+                            distance(at[j], f.path[j])
+                                - COLLISION_DISTANCE
+                                - f.region_scale(&scale, j + 1) * 0.3
+                        })
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let best = sequences(ORIGIN, RobotModel::Unicycle, 12, 4)
+            .iter()
+            .map(|s| violation(&s.poses.iter().map(Pose::position).collect::<Vec<_>>()))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(violation(&plan.positions[1..]), best);
+        // it backs away from both, not into the first-seen pedestrian's forecast
+        assert!(plan.positions[1][0] < 0.0, "{:?}", plan.positions);
     }
 }

@@ -21,6 +21,7 @@
 use crate::conformal::MiscoverageReport;
 use crate::crowd::{Forecast, ForecastCounts};
 use crate::ecp::EcpSettings;
+use crate::mpc::MpcSettings;
 use crate::protocol::Pose;
 use crate::robot::Command;
 use crate::run::CrowdScore;
@@ -121,6 +122,10 @@ pub struct CrowdReport {
     /// `ecp-mpc`: its ACI step, window and segment length (absent for the other planners).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ecp: Option<EcpSettings>,
+    /// `acp-mpc`: its settings (first segment, certificate depth, bonus, clear depth; absent
+    /// for the other planners).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<MpcSettings>,
     /// `ecp-mpc`: the mean miss over every candidate and horizon scored, the rate ECP-MPC's
     /// published miscoverage counts, without its dilution by zero-padded steps (see
     /// [`crate::EcpMpc::candidate_miscoverage`]; absent for the other planners).

@@ -705,6 +705,7 @@ pub fn run_crowd(
         predictor: settings.predictor_label.clone(),
         method: settings.method,
         ecp,
+        mpc: (settings.planner == CrowdPlanner::AcpMpc).then_some(settings.options.mpc),
         candidate_miscoverage,
         score: settings.score,
         score_window: (settings.score == CrowdScore::Egocentric).then_some(settings.score_window),

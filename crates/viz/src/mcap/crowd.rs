@@ -8,7 +8,7 @@ use super::{
 use crate::VizError;
 use cpnav_conformal::Point2;
 use cpnav_crowd::protocol::{COLLISION_DISTANCE, GOAL_TOLERANCE, PEDESTRIAN_RADIUS, ROBOT_RADIUS};
-use cpnav_crowd::{Crowd, CrowdReport, CrowdStep, ForecastKind, is_degraded, realized_until};
+use cpnav_crowd::{Crowd, CrowdReport, CrowdStep, is_degraded, realized_until};
 use serde_json::{Value, json};
 use std::path::Path;
 
@@ -163,17 +163,12 @@ pub fn write_crowd_run(
                     .collect();
                 pred.line_strip(&centres, 0.03, Rgba(0.0, 0.45, 0.7, 0.7));
                 // the normalized score's first-seen pedestrians have their own scale
-                let scale = |k: usize| match &report.first_seen_scale {
-                    Some(rho) if f.kind == ForecastKind::Standing => {
-                        rho.get(k - 1).copied().unwrap_or(1.0)
-                    }
-                    _ => 1.0,
-                };
+                let rho = report.first_seen_scale.as_deref().unwrap_or_default();
                 for k in crowd_horizons(f.path.len()) {
                     if let (Some(&c), Some(&u)) = (f.path.get(k - 1), s.used.get(k - 1))
                         && u.is_finite()
                     {
-                        let r = PEDESTRIAN_RADIUS + u * scale(k);
+                        let r = PEDESTRIAN_RADIUS + u * f.region_scale(rho, k);
                         pred.cylinder(c, r, 0.02, Rgba(0.84, 0.37, 0.0, 0.15));
                     }
                 }
