@@ -368,7 +368,7 @@ def crowd(
     log: bool = True,
     score: Optional[Literal["max", "egocentric", "normalized"]] = None,
     score_window: Optional[int] = None,
-    clear_depth: int = 0,
+    clear_depth: Optional[int] = None,
 ) -> dict[str, Any]:
     """One run of the crowd-navigation protocol on ETH/UCY, as ``cpnav crowd --json``."""
 

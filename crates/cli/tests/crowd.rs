@@ -348,6 +348,7 @@ fn bad_input_exits_2_with_one_line() {
             &["--score", "normalized", "--score-window", "20"],
         ),
         eth("rrt", &["--clear-depth", "3"]),
+        eth("ecp-mpc", &["--clear-depth", "0"]),
         eth("acp-mpc", &["--clear-depth", "13"]),
         eth("acp-mpc", &["--clear-depth", "-1"]),
         // ECP-MPC: its own egocentric regions, the unicycle, its own ACI

@@ -181,7 +181,7 @@ unsigned_arguments! {
     window: value usize;
     window_base: value usize;
     score_window: optional usize;
-    clear_depth: value usize;
+    clear_depth: optional usize;
     horizon: value usize;
     horizons: value usize;
     observe: value usize;

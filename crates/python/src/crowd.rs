@@ -92,7 +92,7 @@ enum Failure {
 ///         default 50, 15 for ``"ecp-mpc"``).
 ///     clear_depth: ``"acp-mpc"``: choose among the sequences clear of the raw forecasts over
 ///         their first ``clear_depth`` steps when any meets the certificate depth
-///         (``--clear-depth``; 0: off, at most 12).
+///         (``--clear-depth``, at most 12; None: 0, off).
 ///
 /// Returns:
 ///     The dict of ``cpnav crowd --json``: ``reached``, ``exit_time``, ``collision_ratio``,
@@ -110,8 +110,8 @@ enum Failure {
 #[pyo3(signature = (
     scene, planner = "acp-rrt", *, predictor = None, predictions = None,
     start_index = 100, miscoverage = None, seed = 0, holonomic = false, max_steps = None,
-    log = true, score = None, score_window = None, clear_depth = 0
-), text_signature = "(scene, planner='acp-rrt', *, predictor=None, predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None, clear_depth=0)")]
+    log = true, score = None, score_window = None, clear_depth = None
+), text_signature = "(scene, planner='acp-rrt', *, predictor=None, predictions=None, start_index=100, miscoverage=0.1, seed=0, holonomic=False, max_steps=None, log=True, score=None, score_window=None, clear_depth=None)")]
 #[expect(clippy::too_many_arguments, reason = "the Python keyword arguments")]
 pub fn crowd<'py>(
     py: Python<'py>,
@@ -127,7 +127,7 @@ pub fn crowd<'py>(
     log: bool,
     score: Option<&str>,
     #[pyo3(from_py_with = crate::args::score_window)] score_window: Option<usize>,
-    #[pyo3(from_py_with = crate::args::clear_depth)] clear_depth: usize,
+    #[pyo3(from_py_with = crate::args::clear_depth)] clear_depth: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scene = scene_of(scene)?;
     let Some(kind) = CrowdPlanner::from_name(planner) else {
@@ -206,12 +206,14 @@ pub fn crowd<'py>(
     if holonomic {
         settings.robot = RobotModel::Holonomic;
     }
-    if clear_depth > 0 && kind != CrowdPlanner::AcpMpc {
-        return Err(errors::input(format!(
-            "clear_depth {clear_depth}: needs planner \"acp-mpc\""
-        )));
+    if let Some(depth) = clear_depth {
+        if kind != CrowdPlanner::AcpMpc {
+            return Err(errors::input(format!(
+                "clear_depth {depth}: needs planner \"acp-mpc\""
+            )));
+        }
+        settings.options.mpc.clear_depth = depth;
     }
-    settings.options.mpc.clear_depth = clear_depth;
     let mut report = py
         .detach(|| {
             let forecaster = match source {

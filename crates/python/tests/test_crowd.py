@@ -121,6 +121,8 @@ def test_the_normalized_score_and_the_clear_depth_are_the_cli_json(cli):
         cpnav.crowd("eth", "acp-mpc", score="normalized", score_window=20)
     with pytest.raises(cpnav.InputError, match="^clear_depth 3: needs planner"):
         cpnav.crowd("eth", "rrt", clear_depth=3)
+    with pytest.raises(cpnav.InputError, match="^clear_depth 0: needs planner"):
+        cpnav.crowd("eth", "acp-rrt", clear_depth=0)
     with pytest.raises(cpnav.InputError, match="^clear_depth 13: must be in 0..=12"):
         cpnav.crowd("eth", "acp-mpc", clear_depth=13)
     with pytest.raises(cpnav.InputError, match="clear_depth -1"):
@@ -165,4 +167,4 @@ def test_the_signature_shows_the_defaults():
     assert params["miscoverage"].default == 0.1
     assert params["planner"].default == "acp-rrt"
     assert params["score"].default is None
-    assert params["clear_depth"].default == 0
+    assert params["clear_depth"].default is None

@@ -145,14 +145,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1000, allow_hyphen_values = true)]
     iterations: usize,
     /// ACP-MPC: choose among the sequences clear of the raw forecasts (no conformal margin)
-    /// over their first N steps, when any meets the certificate depth (0: off; at most 12).
-    #[arg(
-        long,
-        value_name = "N",
-        default_value_t = 0,
-        allow_hyphen_values = true
-    )]
-    clear_depth: usize,
+    /// over their first N steps, when any meets the certificate depth (at most 12) [default:
+    /// 0, off].
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    clear_depth: Option<usize>,
     /// ACP-RRT: the time depth (steps) a partial branch should reach.
     #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
     commit: f64,
@@ -308,13 +304,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     settings.options.iterations = args.iterations;
     settings.options.rrt.commit = args.commit;
-    if args.clear_depth > 0 && planner != CrowdPlanner::AcpMpc {
-        return Err(CliError::input(format!(
-            "--clear-depth {}: needs --planner acp-mpc",
-            args.clear_depth
-        )));
+    if let Some(depth) = args.clear_depth {
+        if planner != CrowdPlanner::AcpMpc {
+            return Err(CliError::input(format!(
+                "--clear-depth {depth}: needs --planner acp-mpc"
+            )));
+        }
+        settings.options.mpc.clear_depth = depth;
     }
-    settings.options.mpc.clear_depth = args.clear_depth;
     if let Some(cell) = args.cell {
         if !(cell.is_finite() && cell > 0.0) {
             return Err(CliError::input(format!(
