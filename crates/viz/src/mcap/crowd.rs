@@ -195,3 +195,76 @@ pub fn write_crowd_run(
     }
     log.finish()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cpnav_conformal::Miscoverage;
+    use cpnav_crowd::{CrowdPlanner, CrowdScore, CrowdSettings, SceneSpec, run_crowd};
+    use cpnav_predict::{ConstantVelocity, PredictionSource, Scene};
+
+    /// The diameters of every cylinder on `topic`, sorted.
+    fn diameters(file: &Path, topic: &str) -> Vec<f64> {
+        let bytes = std::fs::read(file).expect("log");
+        let mut out = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+            let m = m.expect("message");
+            if m.channel.topic != topic {
+                continue;
+            }
+            let v: Value = serde_json::from_slice(&m.data).expect("json");
+            for e in v["entities"].as_array().expect("entities") {
+                for c in e["cylinders"].as_array().expect("cylinders") {
+                    out.push(c["size"]["x"].as_f64().expect("size"));
+                }
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        out
+    }
+
+    #[test]
+    fn the_normalized_scores_discs_are_its_scale_times_the_radius_around_first_seen_pedestrians() {
+        let spec = SceneSpec::of(Scene::Zara1);
+        let crowd = Crowd::load(spec).expect("ZARA1");
+        let mut settings = CrowdSettings::new(
+            CrowdPlanner::AcpMpc,
+            Miscoverage::new(0.1).expect("a"),
+            "cv",
+        );
+        settings.score = CrowdScore::Normalized;
+        settings.record_predictions = true;
+        settings.max_steps = Some(60);
+        let source = PredictionSource::Model {
+            predictor: &ConstantVelocity,
+            observe: 8,
+        };
+        let report = run_crowd(&crowd, 100, source, &settings).expect("run");
+        let rho = report.first_seen_scale.clone().expect("a scale");
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("crowd.mcap");
+        write_crowd_run(&crowd, &report, Clock::seconds_per_step(0.4), &file).expect("written");
+        // every disc of every step, recomputed from the report: the pedestrian's radius plus
+        // the used radius, times the scale around a pedestrian forecast standing
+        let discs = |scale: &[f64]| {
+            let mut out = Vec::new();
+            for s in &report.log {
+                for f in s.predictions.as_deref().unwrap_or(&[]) {
+                    for k in crowd_horizons(f.path.len()) {
+                        if let (Some(_), Some(&u)) = (f.path.get(k - 1), s.used.get(k - 1))
+                            && u.is_finite()
+                        {
+                            out.push(2.0 * (PEDESTRIAN_RADIUS + u * f.region_scale(scale, k)));
+                        }
+                    }
+                }
+            }
+            out.sort_by(f64::total_cmp);
+            out
+        };
+        let logged = diameters(&file, "/predictions");
+        assert_eq!(logged, discs(&rho));
+        // the run has first-seen pedestrians with discs, drawn larger than without the scale
+        assert_ne!(logged, discs(&[]));
+    }
+}
