@@ -23,9 +23,10 @@
 //!
 //! (with the normalized score of [`crate::first_seen`], `s rho(h) r_t(h)` around a pedestrian
 //! forecast standing) and `x_h` lies in the navigable area; its *certified horizon* `c` is the
-//! number of leading steps that keep it. As CP-SIPP, the step is planned at full margin when some sequence has
-//! `c >= 1`; ACP-MPC then picks, among the sequences with `c >= min(D, c_max)` (`D =`
-//! [`MpcSettings::depth`], `c_max` the best `c` of any sequence), the one of least cost
+//! number of leading steps that keep it. As CP-SIPP, the step is planned at full margin when
+//! some sequence has `c >= 1`; ACP-MPC then picks, among the sequences with
+//! `c >= min(D, c_max)` (`D =` [`MpcSettings::depth`], `c_max` the best `c` of any sequence),
+//! the one of least cost
 //!
 //! ```text
 //! J = (1/H) sum_h max(0, |x_h - goal| - 0.5) - b c        (b = MpcSettings::certified_bonus)
@@ -39,13 +40,13 @@
 //! steps, only those are chosen from: past its certificate the plan does not run into a
 //! forecast (with perfect forecasts this is ECP-MPC's rule of keeping clear over the whole
 //! horizon, without its standing still when nothing is). It executes the first step of the
-//! chosen sequence and replans. When no sequence keeps the full margin for one step, the rungs of the
-//! degraded-operation policy are tried in order: `shrink:S` repeats the choice with the radii
-//! scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still is in
-//! every grid), and `escape` takes the sequence that violates the full margin least over its
-//! first two steps (the largest `min_h (min_i |x_h - pred_i(h)| - 0.4 - 1/sqrt 2 - r_t(h))`,
-//! `h = 1, 2`; an infinite radius counts as 0 there; ties: standing still, then the grid
-//! order). With no rung left, or with no horizon at all, the robot stands still, labelled
+//! chosen sequence and replans. When no sequence keeps the full margin for one step, the rungs
+//! of the degraded-operation policy are tried in order: `shrink:S` repeats the choice with the
+//! radii scaled by `S` (0: the raw forecasts), `wait` is already a candidate (standing still
+//! is in every grid), and `escape` takes the sequence that violates the full margin least over
+//! its first two steps (the largest `min_h (min_i |x_h - pred_i(h)| - 0.4 - 1/sqrt 2 -
+//! r_t(h))`, `h = 1, 2`, in metres, `rho(h) r_t(h)` around a first-seen pedestrian; an
+//! infinite radius counts as 0 there; ties: standing still, then the grid order). With no rung left, or with no horizon at all, the robot stands still, labelled
 //! `stuck`. A forecast shorter than the horizon holds its last point. Nothing is random: the
 //! same inputs give the same command.
 
