@@ -927,6 +927,36 @@ mod tests {
     }
 
     #[test]
+    fn the_clear_depth_applies_to_a_degraded_choice_too() {
+        // a pedestrian 1.6 m to the left: no position one step away keeps the full margin
+        // 0.4 + 1/sqrt 2 + 0.8, half of it is kept; another standing 3.5 m ahead, reached by
+        // the straight plan at step 8, past its certificate of 6 steps
+        let peds = [standing(1, [0.0, 1.6]), standing(2, [3.5, 0.0])];
+        let mut radii = vec![0.8; 6];
+        radii.resize(12, f64::INFINITY);
+        let shrink = [Fallback::Shrink { scale: 0.5 }];
+        let plan = |clear_depth| {
+            let settings = MpcSettings {
+                clear_depth,
+                ..MpcSettings::default()
+            };
+            with_policy(&peds, &radii, &[], &shrink, &settings).expect("plan")
+        };
+        let hits = |p: &MpcPlan| {
+            p.positions[1..]
+                .iter()
+                .any(|&x| distance(x, [3.5, 0.0]) < COLLISION_DISTANCE)
+        };
+        let (plain, clear) = (plan(0), plan(12));
+        for p in [&plain, &clear] {
+            assert_eq!(p.guarantee, Guarantee::Degraded { scale: 0.5 });
+            assert!(p.certified >= 1);
+        }
+        assert!(hits(&plain), "{:?}", plain.positions);
+        assert!(!hits(&clear), "{:?}", clear.positions);
+    }
+
+    #[test]
     fn the_clear_depth_changes_nothing_when_no_certified_sequence_is_clear() {
         // from step 7 on, forecasts 1.5 m apart cover every place the robot can reach (no
         // point is farther than 1.06 m from one, inside the collision distance 1.107 m)
