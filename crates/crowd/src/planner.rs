@@ -287,7 +287,8 @@ impl StepPlanner {
     }
 
     /// Plans one step from `pose` with the issued radii; `first_seen` is the normalized score's
-    /// scale (empty on the max score; ACP-MPC only).
+    /// scale (empty on the max score), which only ACP-MPC plans with (`run_crowd` refuses the
+    /// normalized score for the other planners before the run).
     pub(crate) fn plan(
         &self,
         pose: Pose,
@@ -298,13 +299,6 @@ impl StepPlanner {
     ) -> Result<CrowdPlan> {
         let start = pose.position();
         let h = issued.len();
-        if !first_seen.is_empty() && self.kind != CrowdPlanner::AcpMpc {
-            return Err(CrowdError::bad(
-                "planner",
-                self.kind.name(),
-                "plans with one radius around every pedestrian (the normalized score needs acp-mpc)",
-            ));
-        }
         let hold = |mut p: Vec<Point2>| {
             let last = p.last().copied().unwrap_or(start);
             p.resize(h + 1, last);
